@@ -1,0 +1,34 @@
+// Small shared helpers for the subcommands: option parsing and input checks.
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+#include "commands.hpp"
+#include "weft/errors.hpp"
+
+namespace weft::app {
+
+void parseSize2(const std::string& flag, const std::string& text, double& w, double& h) {
+  auto x = text.find_first_of("xX");
+  try {
+    if (x == std::string::npos) throw std::invalid_argument("no x");
+    size_t p1 = 0, p2 = 0;
+    std::string a = text.substr(0, x), b = text.substr(x + 1);
+    w = std::stod(a, &p1);
+    h = std::stod(b, &p2);
+    if (p1 != a.size() || p2 != b.size()) throw std::invalid_argument("trailing");
+  } catch (const std::exception&) {
+    throw InputError(flag + ": expected WIDTHxHEIGHT (e.g. 1000x610), got '" + text + "'");
+  }
+  if (!(w > 0) || !(h > 0) || !std::isfinite(w) || !std::isfinite(h))
+    throw InputError(flag + ": both sizes must be positive and finite, got '" + text + "'");
+}
+
+void requireInputFile(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw InputError(path, 0, "no such file");
+  if (fs::is_directory(path, ec)) throw InputError(path, 0, "is a directory, expected a file");
+}
+
+}  // namespace weft::app

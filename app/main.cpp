@@ -1,0 +1,53 @@
+// weft: entry point. Parses the command line (CLI11), runs one subcommand inside the error
+// boundary: InputError -> "weft: <file>:<line>: <problem>" on stderr, exit 2; any other
+// exception -> "weft: internal error: ...", exit 1.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+#include <iostream>
+
+#include "commands.hpp"
+#include "weft/errors.hpp"
+
+int main(int argc, char** argv) {
+  using namespace weft::app;
+  CLI::App app{"weft: design woven 3D surfaces from flat curved ribbons, and everything needed to build them"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "weft 0.1.0");
+  CommandRunner run;
+  // -- subcommands (one line each) --
+  addDemoCommand(app, run);
+  addInspectCommand(app, run);
+  addGraphCommand(app, run);
+  addDesignCommand(app, run);
+  addFabCommand(app, run);
+  addRenderCommands(app, run);
+  addBenchCommand(app, run);
+  addGuiCommand(app, run);
+  // -- end subcommands --
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "weft: " << e.what() << " (see weft --help)\n";
+    return 2;
+  } catch (const weft::InputError& e) {
+    std::cerr << "weft: " << e.what() << "\n";
+    return 2;
+  }
+  if (!run) return 0;
+  try {
+    return run();
+  } catch (const weft::InputError& e) {
+    std::cerr << "weft: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "weft: internal error: " << e.what() << "\n";
+    return 1;
+  }
+}

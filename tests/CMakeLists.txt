@@ -1,0 +1,27 @@
+# Catch2 v2 suites, one executable per library, registered with CTest test-by-test.
+include(Catch)
+add_library(weft_catch_main OBJECT catch_main.cpp)
+target_link_libraries(weft_catch_main PUBLIC Catch2::Catch2)
+
+set(WEFT_TEST_DEFS
+  WEFT_SHARED_DIR="${WEFT_SHARED_DIR}"
+  WEFT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  WEFT_BINARY="$<TARGET_FILE:weft>")
+
+function(weft_add_suite name dir)
+  file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
+  if(NOT srcs)
+    return()
+  endif()
+  add_executable(${name} ${srcs} $<TARGET_OBJECTS:weft_catch_main>)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE Catch2::Catch2 ${ARGN})
+  target_compile_definitions(${name} PRIVATE ${WEFT_TEST_DEFS})
+  add_dependencies(${name} weft)
+  catch_discover_tests(${name} TEST_PREFIX "${dir}: " PROPERTIES TIMEOUT 900)
+endfunction()
+
+weft_add_suite(weft_core_tests core weft_core TBB::tbb)
+weft_add_suite(weft_fab_tests fab weft_fab weft_core)
+weft_add_suite(weft_render_tests render weft_render weft_core)
+weft_add_suite(weft_cli_tests cli weft_core)
