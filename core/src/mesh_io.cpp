@@ -1,0 +1,320 @@
+// OBJ readers and writers for target surfaces and weaving graphs, with input validation
+// (DESIGN.md §6, §8). Every problem becomes one InputError "FILE:LINE: problem".
+#include "weft/mesh_io.hpp"
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cerrno>
+#include <cstring>
+#include <functional>
+#include <numeric>
+#include <queue>
+#include <set>
+#include <sstream>
+
+#include "weft/errors.hpp"
+#include "weft/file_util.hpp"
+
+namespace weft {
+namespace {
+
+constexpr size_t kMaxLineBytes = size_t(1) << 20;        // 1 MiB
+constexpr size_t kMaxFileBytes = size_t(1) << 30;        // 1 GiB
+constexpr long long kMaxElements = 50'000'000;
+
+// Splits a file into lines, rejecting binary content and over-long lines.
+class LineReader {
+ public:
+  LineReader(const std::string& path, const std::string& bytes) : m_path(path), m_bytes(bytes) {}
+  // Returns false at the end. `line` excludes the newline and a trailing '\r'.
+  bool next(std::string_view& line) {
+    if (m_pos >= m_bytes.size()) return false;
+    size_t end = m_bytes.find('\n', m_pos);
+    if (end == std::string::npos) end = m_bytes.size();
+    ++m_lineNo;
+    if (end - m_pos > kMaxLineBytes)
+      throw InputError(m_path, m_lineNo, "line longer than 1 MiB");
+    line = std::string_view(m_bytes).substr(m_pos, end - m_pos);
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    for (unsigned char c : line) {
+      if (c == 0 || (c < 32 && c != '\t' && c != '\f' && c != '\v'))
+        throw InputError(m_path, m_lineNo, "binary content (not a text OBJ file)");
+    }
+    m_pos = end + 1;
+    return true;
+  }
+  long lineNo() const { return m_lineNo; }
+
+ private:
+  const std::string& m_path;
+  const std::string& m_bytes;
+  size_t m_pos = 0;
+  long m_lineNo = 0;
+};
+
+std::vector<std::string_view> tokens(std::string_view line) {
+  std::vector<std::string_view> out;
+  size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+    if (i >= line.size() || line[i] == '#') break;
+    size_t j = i;
+    while (j < line.size() && !std::isspace(static_cast<unsigned char>(line[j])) && line[j] != '#') ++j;
+    out.push_back(line.substr(i, j - i));
+    i = j;
+  }
+  return out;
+}
+
+bool parseDouble(std::string_view tok, double& v) {
+  if (tok.empty() || tok.size() > 64) return false;
+  char buf[80];
+  std::memcpy(buf, tok.data(), tok.size());
+  buf[tok.size()] = '\0';
+  char* end = nullptr;
+  errno = 0;
+  v = std::strtod(buf, &end);
+  return end == buf + tok.size();
+}
+
+Eigen::Vector3d parseVertex(const std::vector<std::string_view>& t, const std::string& path,
+                            long line) {
+  if (t.size() < 4) throw InputError(path, line, "vertex needs 3 coordinates");
+  Eigen::Vector3d p;
+  for (int k = 0; k < 3; ++k) {
+    double v;
+    if (!parseDouble(t[k + 1], v))
+      throw InputError(path, line, "vertex coordinate '" + std::string(t[k + 1]) + "' is not a number");
+    if (!std::isfinite(v))
+      throw InputError(path, line, "vertex coordinate is not finite (NaN or inf)");
+    p[k] = v;
+  }
+  return p;
+}
+
+// OBJ index (1-based, negative = relative to the vertices read so far). `allowFloat` accepts
+// "3.0". Returns a 0-based index, range-checked against `count` (the vertices read so far).
+long long parseIndex(std::string_view tok, long long count, bool allowFloat, const std::string& path,
+                     long line) {
+  size_t slash = tok.find('/');
+  if (slash != std::string_view::npos) tok = tok.substr(0, slash);
+  double v;
+  if (!parseDouble(tok, v) || !std::isfinite(v))
+    throw InputError(path, line, "index '" + std::string(tok) + "' is not a number");
+  if (v != std::floor(v) || (!allowFloat && tok.find_first_of(".eE") != std::string_view::npos))
+    throw InputError(path, line, "index '" + std::string(tok) + "' is not an integer");
+  if (std::fabs(v) > 9e15) throw InputError(path, line, "index '" + std::string(tok) + "' out of range");
+  long long i = static_cast<long long>(v);
+  long long idx = i > 0 ? i - 1 : count + i;
+  if (i == 0 || idx < 0 || idx >= count)
+    throw InputError(path, line, "index " + std::to_string(i) + " out of range (" +
+                                     std::to_string(count) + " vertices defined before this line)");
+  return idx;
+}
+
+std::string readObjBytes(const std::string& path) {
+  std::string bytes = readFileBytes(path, kMaxFileBytes);
+  if (bytes.empty()) throw InputError(path, 0, "empty file");
+  return bytes;
+}
+
+}  // namespace
+
+TriangleMesh readSurfaceObj(const std::string& path) {
+  std::string bytes = readObjBytes(path);
+  LineReader reader(path, bytes);
+  std::vector<Eigen::Vector3d> V;
+  std::vector<Eigen::Vector3i> F;
+  std::string_view line;
+  while (reader.next(line)) {
+    auto t = tokens(line);
+    if (t.empty()) continue;
+    const long ln = reader.lineNo();
+    if (t[0] == "v") {
+      V.push_back(parseVertex(t, path, ln));
+    } else if (t[0] == "f") {
+      if (t.size() < 4) throw InputError(path, ln, "face needs at least 3 vertices");
+      std::vector<int> idx;
+      for (size_t k = 1; k < t.size(); ++k)
+        idx.push_back(static_cast<int>(parseIndex(t[k], (long long)V.size(), false, path, ln)));
+      for (size_t k = 0; k < idx.size(); ++k)
+        for (size_t m = k + 1; m < idx.size(); ++m)
+          if (idx[k] == idx[m]) throw InputError(path, ln, "face repeats vertex " + std::to_string(idx[k] + 1));
+      for (size_t k = 1; k + 1 < idx.size(); ++k) F.emplace_back(idx[0], idx[k], idx[k + 1]);
+    } else if (t[0] == "l") {
+      throw InputError(path, ln, "line element in a surface file (is this a graph? pass it with --graph)");
+    }
+    // vt, vn, vp, g, o, s, usemtl, mtllib and unknown statements are ignored.
+    if ((long long)(V.size() + F.size()) > kMaxElements) throw InputError(path, ln, "too many elements");
+  }
+  if (V.empty()) throw InputError(path, 0, "no vertices (is this an OBJ file?)");
+  if (F.empty()) throw InputError(path, 0, "no faces: a target surface needs triangles");
+  TriangleMesh mesh;
+  mesh.V.resize((Eigen::Index)V.size(), 3);
+  mesh.F.resize((Eigen::Index)F.size(), 3);
+  for (size_t i = 0; i < V.size(); ++i) mesh.V.row((Eigen::Index)i) = V[i].transpose();
+  for (size_t i = 0; i < F.size(); ++i) mesh.F.row((Eigen::Index)i) = F[i].transpose();
+  double diag = boundingBoxDiagonal(mesh.V);
+  if (!(diag > 0)) throw InputError(path, 0, "all vertices coincide (zero-size surface)");
+  int degenerate = 0;
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+    Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), c = mesh.V.row(mesh.F(f, 2));
+    if ((b - a).cross(c - a).norm() <= 1e-14 * diag * diag) ++degenerate;
+  }
+  if (degenerate == mesh.F.rows()) throw InputError(path, 0, "every face is degenerate (zero area)");
+  return mesh;
+}
+
+WeaveGraph readGraphObj(const std::string& path) {
+  std::string bytes = readObjBytes(path);
+  LineReader reader(path, bytes);
+  WeaveGraph g;
+  std::vector<long> nodeLines;
+  std::string_view line;
+  while (reader.next(line)) {
+    auto t = tokens(line);
+    if (t.empty()) continue;
+    const long ln = reader.lineNo();
+    if (t[0] == "v") {
+      g.nodes.push_back(parseVertex(t, path, ln));
+      nodeLines.push_back(ln);
+    } else if (t[0] == "l") {
+      if (t.size() < 3) throw InputError(path, ln, "line element needs at least 2 vertices");
+      long long prev = parseIndex(t[1], (long long)g.nodes.size(), true, path, ln);
+      for (size_t k = 2; k < t.size(); ++k) {
+        long long cur = parseIndex(t[k], (long long)g.nodes.size(), true, path, ln);
+        g.edges.push_back({(int)prev, (int)cur});
+        g.edgeLines.push_back(ln);
+        prev = cur;
+      }
+    } else if (t[0] == "f") {
+      throw InputError(path, ln, "face element in a graph file (is this a surface? pass it with --target)");
+    }
+    if ((long long)(g.nodes.size() + g.edges.size()) > kMaxElements)
+      throw InputError(path, ln, "too many elements");
+  }
+  if (g.nodes.empty()) throw InputError(path, 0, "no vertices (is this an OBJ graph with v and l lines?)");
+  if (g.edges.empty()) throw InputError(path, 0, "no edges: a weaving graph needs 'l' lines");
+  validateAndMergeGraph(g, path);
+  return g;
+}
+
+void validateAndMergeGraph(WeaveGraph& g, const std::string& file, double tol) {
+  const int n = (int)g.nodes.size();
+  auto edgeLine = [&](size_t e) -> long { return e < g.edgeLines.size() ? g.edgeLines[e] : 0; };
+  for (size_t e = 0; e < g.edges.size(); ++e)
+    for (int k = 0; k < 2; ++k)
+      if (g.edges[e][k] < 0 || g.edges[e][k] >= n)
+        throw InputError(file, edgeLine(e), "edge refers to a missing node");
+  for (int i = 0; i < n; ++i)
+    if (!g.nodes[i].allFinite()) throw InputError(file, 0, "node " + std::to_string(i + 1) + " is not finite");
+
+  // Merge nodes closer than tol (sort by x, sweep a window of width tol).
+  std::vector<int> order(n), rep(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::iota(rep.begin(), rep.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    return g.nodes[a].x() < g.nodes[b].x() || (g.nodes[a].x() == g.nodes[b].x() && a < b);
+  });
+  std::function<int(int)> find = [&](int a) { return rep[a] == a ? a : rep[a] = find(rep[a]); };
+  for (int s = 0; s < n; ++s) {
+    for (int t = s + 1; t < n && g.nodes[order[t]].x() - g.nodes[order[s]].x() <= tol; ++t) {
+      if ((g.nodes[order[t]] - g.nodes[order[s]]).norm() <= tol) {
+        int a = find(order[s]), b = find(order[t]);
+        if (a != b) rep[std::max(a, b)] = std::min(a, b);
+      }
+    }
+  }
+  std::vector<int> newIndex(n, -1);
+  std::vector<Eigen::Vector3d> nodes;
+  for (int i = 0; i < n; ++i)
+    if (find(i) == i) { newIndex[i] = (int)nodes.size(); nodes.push_back(g.nodes[i]); }
+  for (int i = 0; i < n; ++i) newIndex[i] = newIndex[find(i)];
+
+  std::set<std::pair<int, int>> seen;
+  std::vector<std::array<int, 2>> edges;
+  std::vector<long> lines;
+  for (size_t e = 0; e < g.edges.size(); ++e) {
+    int a0 = g.edges[e][0], b0 = g.edges[e][1];
+    if (a0 == b0) throw InputError(file, edgeLine(e), "self-loop: edge joins node " + std::to_string(a0 + 1) + " to itself");
+    int a = newIndex[a0], b = newIndex[b0];
+    if (a == b)
+      throw InputError(file, edgeLine(e), "zero-length edge between nodes " + std::to_string(a0 + 1) +
+                                              " and " + std::to_string(b0 + 1));
+    auto key = std::minmax(a, b);
+    if (!seen.insert({key.first, key.second}).second)
+      throw InputError(file, edgeLine(e), "duplicate edge between nodes " + std::to_string(a0 + 1) +
+                                              " and " + std::to_string(b0 + 1));
+    edges.push_back({a, b});
+    lines.push_back(edgeLine(e));
+  }
+  const int m = (int)nodes.size();
+  std::vector<int> valence(m, 0);
+  std::vector<std::vector<int>> adj(m);
+  for (auto& e : edges) {
+    ++valence[e[0]]; ++valence[e[1]];
+    adj[e[0]].push_back(e[1]); adj[e[1]].push_back(e[0]);
+  }
+  for (int i = 0; i < m; ++i) {
+    if (valence[i] == 0)
+      throw InputError(file, 0, "node " + std::to_string(i + 1) + " is not on any edge (valence 0)");
+    if (valence[i] > 4) {
+      long ln = 0;
+      for (size_t e = 0; e < edges.size(); ++e) if (edges[e][0] == i || edges[e][1] == i) { ln = lines[e]; break; }
+      throw InputError(file, ln, "node " + std::to_string(i + 1) + " has valence " + std::to_string(valence[i]) +
+                                     " (a crossing joins at most 2 ribbons: valence 1-4)");
+    }
+  }
+  if (std::none_of(valence.begin(), valence.end(), [](int v) { return v >= 2; }))
+    throw InputError(file, 0, "no crossings: every node has valence 1");
+  // Connected?
+  std::vector<char> vis(m, 0);
+  std::queue<int> q;
+  q.push(0); vis[0] = 1;
+  int count = 1;
+  while (!q.empty()) {
+    int u = q.front(); q.pop();
+    for (int v : adj[u]) if (!vis[v]) { vis[v] = 1; ++count; q.push(v); }
+  }
+  if (count != m)
+    throw InputError(file, 0, "graph is disconnected (" + std::to_string(count) + " of " + std::to_string(m) +
+                                  " nodes reachable from the first)");
+  g.nodes = std::move(nodes);
+  g.edges = std::move(edges);
+  g.edgeLines = std::move(lines);
+}
+
+namespace {
+std::string fmt(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+}  // namespace
+
+void writeGraphObj(const WeaveGraph& g, const std::string& path) {
+  std::ostringstream os;
+  os << "# weft weaving graph: " << g.nodes.size() << " nodes, " << g.edges.size() << " edges\n";
+  for (auto& p : g.nodes) os << "v " << fmt(p.x()) << ' ' << fmt(p.y()) << ' ' << fmt(p.z()) << '\n';
+  for (auto& e : g.edges) os << "l " << e[0] + 1 << ' ' << e[1] + 1 << '\n';
+  writeFileAtomically(path, os.str());
+}
+
+void writeSurfaceObj(const TriangleMesh& m, const std::string& path) {
+  std::ostringstream os;
+  for (Eigen::Index i = 0; i < m.V.rows(); ++i)
+    os << "v " << fmt(m.V(i, 0)) << ' ' << fmt(m.V(i, 1)) << ' ' << fmt(m.V(i, 2)) << '\n';
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    os << "f " << m.F(f, 0) + 1 << ' ' << m.F(f, 1) + 1 << ' ' << m.F(f, 2) + 1 << '\n';
+  writeFileAtomically(path, os.str());
+}
+
+double boundingBoxDiagonal(const Eigen::MatrixX3d& P) {
+  if (P.rows() == 0) return 0;
+  return (P.colwise().maxCoeff() - P.colwise().minCoeff()).norm();
+}
+
+}  // namespace weft

@@ -1,2 +1,0 @@
-// Placeholder until the first core source lands.
-namespace weft { int coreModulePlaceholder() { return 0; } }
