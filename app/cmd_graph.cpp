@@ -1,0 +1,116 @@
+// `weft graph`: automatic weaving topology graph on a target surface (weft/auto_graph.hpp).
+//   weft graph --target S.obj --pattern triaxial|biaxial --spacing L --out G.obj [--size 250mm]
+// L is the remeshed triangle edge length in model units (graph edges come out at ~L/2), or a
+// physical length ("30mm", "3cm", "0.03m") when --size gives the physical size of the target's
+// largest bounding-box extent. Bad flags and inputs: one line, exit 2, nothing written.
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "commands.hpp"
+#include "weft/auto_graph.hpp"
+#include "weft/errors.hpp"
+#include "weft/mesh_io.hpp"
+#include "weft/ribbon_network.hpp"
+
+namespace weft::app {
+namespace {
+
+struct GraphCommandOptions {
+  std::string target, pattern = "triaxial", spacing, size, out;
+  int iterations = 6;
+  int relax = 40;
+};
+
+// Parses "12", "12mm", "1.2cm", "0.012m". Returns the number; `unitMm` = mm per unit (0 = bare).
+double parseLength(const std::string& flag, const std::string& text, double& unitMm) {
+  size_t used = 0;
+  double value = 0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    throw InputError(flag + ": expected a length such as 0.2 or 30mm, got '" + text + "'");
+  }
+  std::string unit = text.substr(used);
+  if (unit.empty()) unitMm = 0;
+  else if (unit == "mm") unitMm = 1;
+  else if (unit == "cm") unitMm = 10;
+  else if (unit == "m") unitMm = 1000;
+  else if (unit == "in") unitMm = 25.4;
+  else throw InputError(flag + ": unknown unit '" + unit + "' in '" + text + "' (use mm, cm, m or in)");
+  if (!std::isfinite(value) || !(value > 0))
+    throw InputError(flag + ": must be a positive length, got '" + text + "'");
+  return value;
+}
+
+int runGraph(const GraphCommandOptions& o) {
+  AutoGraphOptions opt;
+  opt.pattern = parseWeavePattern(o.pattern, "--pattern");
+  if (o.iterations < 1 || o.iterations > 100)
+    throw InputError("--iterations: must be between 1 and 100, got " + std::to_string(o.iterations));
+  if (o.relax < 0 || o.relax > 1000)
+    throw InputError("--relax: must be between 0 and 1000, got " + std::to_string(o.relax));
+  opt.remeshIterations = o.iterations;
+  opt.quadRelaxIterations = o.relax;
+  double spacingUnit = 0, sizeUnit = 0;
+  double spacing = parseLength("--spacing", o.spacing, spacingUnit);
+  double size = 0;
+  if (!o.size.empty()) {
+    size = parseLength("--size", o.size, sizeUnit);
+    if (sizeUnit == 0) throw InputError("--size: needs a unit (e.g. 250mm), got '" + o.size + "'");
+  }
+  if (spacingUnit != 0 && o.size.empty())
+    throw InputError("--spacing: a physical length ('" + o.spacing +
+                     "') needs --size (the target's largest extent, e.g. --size 250mm)");
+
+  requireInputFile(o.target);
+  TriangleMesh target = readSurfaceObj(o.target);
+  if (spacingUnit != 0) {
+    Eigen::Vector3d extent = target.V.colwise().maxCoeff() - target.V.colwise().minCoeff();
+    double mmPerModelUnit = size * sizeUnit / extent.maxCoeff();
+    spacing = spacing * spacingUnit / mmPerModelUnit;
+  }
+  opt.spacing = spacing;
+  opt.sourceName = o.target;
+
+  AutoGraphResult result = generateWeaveGraph(target, opt);
+  RibbonNetwork net = RibbonNetwork::build(result.graph, o.out);
+  RibbonNetworkStats st = net.stats(20);
+  writeGraphObj(result.graph, o.out);
+
+  const AutoGraphStats& s = result.stats;
+  std::printf("wrote %s: %s graph, %zu nodes, %zu edges, median edge %.4g (spacing %.4g model units)\n",
+              o.out.c_str(), weavePatternName(opt.pattern), result.graph.nodes.size(),
+              result.graph.edges.size(), s.medianGraphEdge, opt.spacing);
+  std::printf("crossings %d, ribbons %d (%d closed, %d open), valence 2: %d  3: %d  4: %d, over/under conflicts %d\n",
+              st.crossings, st.ribbons, st.closedRibbons, st.openRibbons, st.valenceHistogram[2],
+              st.valenceHistogram[3], st.valenceHistogram[4], st.conflicts);
+  std::printf("base mesh %d vertices, %d faces (%s), chi %d, %d boundary loop(s), %d singular vertices",
+              s.baseVertices, s.baseFaces, opt.pattern == WeavePattern::Biaxial ? "quads" : "triangles",
+              s.eulerCharacteristic, s.boundaryLoops, s.singularities);
+  if (opt.pattern == WeavePattern::Biaxial) std::printf(", %d unpaired triangles", s.unpairedTriangles);
+  std::printf("\ntime %.2f s (remeshing %.2f s)\n", s.seconds, s.remeshSeconds);
+  return 0;
+}
+
+}  // namespace
+
+void addGraphCommand(CLI::App& app, CommandRunner& run) {
+  auto o = std::make_shared<GraphCommandOptions>();
+  auto* sub = app.add_subcommand("graph", "Generate a weaving topology graph (triaxial or biaxial) on a target surface");
+  sub->add_option("--target", o->target, "Target surface (OBJ triangle mesh)")->required();
+  sub->add_option("--pattern", o->pattern, "Weave pattern: triaxial (kagome) or biaxial")->capture_default_str();
+  sub->add_option("--spacing", o->spacing,
+                  "Remeshed triangle edge length L: model units (0.2) or physical with --size (30mm); "
+                  "graph edges come out at about L/2")
+      ->required();
+  sub->add_option("--size", o->size, "Physical size of the target's largest bounding-box extent (e.g. 250mm)");
+  sub->add_option("--out", o->out, "Output graph (OBJ v/l lines, written atomically)")->required();
+  sub->add_option("--iterations", o->iterations, "Isotropic remeshing iterations (1-100)")->capture_default_str();
+  sub->add_option("--relax", o->relax, "Biaxial: square-relaxation sweeps of the quad mesh (0-1000)")
+      ->capture_default_str();
+  sub->callback([o, &run] { run = [o] { return runGraph(*o); }; });
+}
+
+}  // namespace weft::app

@@ -1,0 +1,487 @@
+// Automatic weaving graphs (weft/auto_graph.hpp): medial graphs of remeshed targets.
+//
+// Triaxial: isotropic triangle remesh (auto_graph_cgal.cpp) -> medial graph (kagome weave).
+// Biaxial: isotropic triangle remesh at sqrt(2) L -> pairing of adjacent triangles into rhombi
+// (greedy breadth-first growth: each new pair removes the edge most parallel to its neighbour's
+// removed diagonal, so regular lattice regions become strips of parallel rhombi) -> one
+// Catmull-Clark-style split (n-gon -> n quads through face point and edge points) -> relaxation
+// towards squares (per-quad best-fit square, Procrustes with scale; vertices move to the average
+// of their targets and are projected back onto the target; boundary vertices slide along the
+// boundary, corners stay) -> medial graph (ribbons along the quads' diagonals, crossing at ~90 deg).
+// All geometry in model units; every output node is a closest point on the target.
+#include "weft/auto_graph.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <complex>
+#include <deque>
+#include <numeric>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "auto_graph_detail.hpp"
+#include "weft/errors.hpp"
+
+namespace weft {
+namespace {
+
+using Vec3 = Eigen::Vector3d;
+
+std::uint64_t edgeKey(int a, int b) {
+  if (a > b) std::swap(a, b);
+  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) |
+         static_cast<std::uint32_t>(b);
+}
+
+// Undirected edges of a polygon mesh and their incident faces.
+struct EdgeTopology {
+  std::vector<std::array<int, 2>> edges;      // vertex pairs (a < b)
+  std::vector<std::vector<int>> edgeFaces;    // faces incident to each edge (1 = boundary)
+  std::vector<std::vector<int>> faceEdges;    // face f: edge of (v_i, v_{i+1}) at index i
+};
+
+EdgeTopology buildEdgeTopology(const PolygonMesh& mesh) {
+  EdgeTopology topo;
+  std::unordered_map<std::uint64_t, int> index;
+  index.reserve(mesh.faces.size() * 3);
+  topo.faceEdges.resize(mesh.faces.size());
+  for (size_t f = 0; f < mesh.faces.size(); ++f) {
+    const auto& face = mesh.faces[f];
+    const size_t n = face.size();
+    for (size_t i = 0; i < n; ++i) {
+      int a = face[i], b = face[(i + 1) % n];
+      auto [it, inserted] = index.emplace(edgeKey(a, b), static_cast<int>(topo.edges.size()));
+      if (inserted) {
+        topo.edges.push_back({std::min(a, b), std::max(a, b)});
+        topo.edgeFaces.emplace_back();
+      }
+      topo.edgeFaces[it->second].push_back(static_cast<int>(f));
+      topo.faceEdges[f].push_back(it->second);
+    }
+  }
+  return topo;
+}
+
+struct UnionFind {
+  std::vector<int> parent;
+  explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  int find(int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  }
+  void unite(int a, int b) { parent[find(a)] = find(b); }
+};
+
+double triangleArea(const TriangleMesh& m) {
+  double area = 0;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    Vec3 a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+    area += 0.5 * (b - a).cross(c - a).norm();
+  }
+  return area;
+}
+
+PolygonMesh toPolygonMesh(const TriangleMesh& m) {
+  PolygonMesh p;
+  p.V = m.V;
+  p.faces.reserve(static_cast<size_t>(m.F.rows()));
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) p.faces.push_back({m.F(f, 0), m.F(f, 1), m.F(f, 2)});
+  return p;
+}
+
+// Checks the remeshed surface: edge-manifold and one connected component.
+void requireSingleManifoldComponent(const PolygonMesh& mesh, const EdgeTopology& topo,
+                                    const std::string& source) {
+  UnionFind uf(mesh.faces.size());
+  for (const auto& ef : topo.edgeFaces) {
+    if (ef.size() > 2) throw InputError(source, 0, "the surface has a non-manifold edge");
+    if (ef.size() == 2) uf.unite(ef[0], ef[1]);
+  }
+  std::unordered_set<int> roots;
+  for (size_t f = 0; f < mesh.faces.size(); ++f) roots.insert(uf.find(static_cast<int>(f)));
+  if (roots.size() > 1)
+    throw InputError(source, 0,
+                     "the surface has " + std::to_string(roots.size()) +
+                         " connected components; weft graph needs one connected surface");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Biaxial: rhombus pairing, quad split, square relaxation.
+
+// Returns, for each triangle, its partner across a shared edge or -1 (left over).
+std::vector<int> pairTriangles(const PolygonMesh& mesh, const EdgeTopology& topo) {
+  const int nf = static_cast<int>(mesh.faces.size());
+  std::vector<int> partner(nf, -1);
+  std::vector<Vec3> normal(nf);
+  for (int f = 0; f < nf; ++f) {
+    const auto& t = mesh.faces[f];
+    Vec3 a = mesh.V.row(t[0]), b = mesh.V.row(t[1]), c = mesh.V.row(t[2]);
+    Vec3 n = (b - a).cross(c - a);
+    normal[f] = n.norm() > 0 ? Vec3(n.normalized()) : Vec3::UnitZ();
+  }
+  auto edgeDir = [&](int e) {
+    Vec3 d = mesh.V.row(topo.edges[e][1]) - mesh.V.row(topo.edges[e][0]);
+    return d.norm() > 0 ? Vec3(d.normalized()) : Vec3::UnitX();
+  };
+  auto other = [&](int e, int f) {
+    const auto& ef = topo.edgeFaces[e];
+    if (ef.size() != 2) return -1;
+    return ef[0] == f ? ef[1] : ef[0];
+  };
+  struct Pair {
+    int f0, f1;
+    Vec3 dir;  // the removed diagonal
+  };
+  std::deque<Pair> queue;
+  auto makePair = [&](int f, int e) {
+    int g = other(e, f);
+    partner[f] = g;
+    partner[g] = f;
+    queue.push_back({f, g, edgeDir(e)});
+  };
+  // Picks the edge of unmatched face g (towards an unmatched neighbour) best aligned with dir.
+  auto bestEdge = [&](int g, const Vec3* dir, double minAbsCos) {
+    int best = -1;
+    double bestScore = -1;
+    for (int e : topo.faceEdges[g]) {
+      int h = other(e, g);
+      if (h < 0 || partner[h] >= 0) continue;
+      double score;
+      if (dir) {
+        Vec3 d = *dir - dir->dot(normal[g]) * normal[g];
+        if (d.norm() < 1e-12) continue;
+        score = std::abs(d.normalized().dot(edgeDir(e)));
+        if (score < minAbsCos) continue;
+      } else {  // seed: the longest edge gives the squarest rhombus
+        score = (mesh.V.row(topo.edges[e][1]) - mesh.V.row(topo.edges[e][0])).norm();
+      }
+      if (score > bestScore) bestScore = score, best = e;
+    }
+    return best;
+  };
+  for (int seed = 0; seed < nf; ++seed) {
+    if (partner[seed] >= 0) continue;
+    int e = bestEdge(seed, nullptr, 0);
+    if (e < 0) continue;
+    makePair(seed, e);
+    while (!queue.empty()) {
+      Pair p = queue.front();
+      queue.pop_front();
+      for (int f : {p.f0, p.f1}) {
+        for (int fe : topo.faceEdges[f]) {
+          int g = other(fe, f);
+          if (g < 0 || partner[g] >= 0) continue;
+          int ge = bestEdge(g, &p.dir, 0.8);
+          if (ge >= 0) makePair(g, ge);
+        }
+      }
+    }
+  }
+  return partner;
+}
+
+// Quad-dominant mesh from the pairing: each pair (a,b,c)+(b,a,x) -> quad (a,x,b,c).
+PolygonMesh mergePairs(const PolygonMesh& tri, const EdgeTopology& topo,
+                       const std::vector<int>& partner, int& unpaired) {
+  PolygonMesh out;
+  out.V = tri.V;
+  unpaired = 0;
+  for (size_t f = 0; f < tri.faces.size(); ++f) {
+    int g = partner[f];
+    if (g < 0) {
+      out.faces.push_back(tri.faces[f]);
+      ++unpaired;
+      continue;
+    }
+    if (g < static_cast<int>(f)) continue;
+    const auto& t = tri.faces[f];
+    // Find the shared edge position i in f: (t[i], t[i+1]).
+    for (int i = 0; i < 3; ++i) {
+      int e = topo.faceEdges[f][i];
+      const auto& ef = topo.edgeFaces[e];
+      if (ef.size() == 2 && (ef[0] == g || ef[1] == g)) {
+        int a = t[i], b = t[(i + 1) % 3], c = t[(i + 2) % 3];
+        int x = -1;
+        for (int v : tri.faces[g])
+          if (v != a && v != b) x = v;
+        out.faces.push_back({a, x, b, c});
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+// One Catmull-Clark-style split: every n-gon becomes n quads (corner, edge point, face point,
+// previous edge point). New points are projected onto the target.
+PolygonMesh quadSplit(const PolygonMesh& mesh, const auto_graph_detail::SurfaceProjector& proj) {
+  EdgeTopology topo = buildEdgeTopology(mesh);
+  const int nv = static_cast<int>(mesh.V.rows());
+  const int ne = static_cast<int>(topo.edges.size());
+  const int nf = static_cast<int>(mesh.faces.size());
+  PolygonMesh out;
+  out.V.resize(nv + ne + nf, 3);
+  out.V.topRows(nv) = mesh.V;
+  for (int e = 0; e < ne; ++e) {
+    Vec3 m = 0.5 * (Vec3(mesh.V.row(topo.edges[e][0])) + Vec3(mesh.V.row(topo.edges[e][1])));
+    out.V.row(nv + e) = proj.closestPoint(m);
+  }
+  for (int f = 0; f < nf; ++f) {
+    Vec3 c = Vec3::Zero();
+    for (int v : mesh.faces[f]) c += mesh.V.row(v);
+    c /= static_cast<double>(mesh.faces[f].size());
+    out.V.row(nv + ne + f) = proj.closestPoint(c);
+  }
+  for (int f = 0; f < nf; ++f) {
+    const auto& face = mesh.faces[f];
+    const int n = static_cast<int>(face.size());
+    for (int i = 0; i < n; ++i) {
+      int ei = nv + topo.faceEdges[f][i];
+      int eprev = nv + topo.faceEdges[f][(i + n - 1) % n];
+      out.faces.push_back({face[i], ei, nv + ne + f, eprev});
+    }
+  }
+  return out;
+}
+
+// Closest point on a set of segments (the mesh boundary), brute force: boundaries are short.
+struct BoundaryPolyline {
+  std::vector<std::array<Vec3, 2>> segments;
+  Vec3 closest(const Vec3& p) const {
+    Vec3 best = p;
+    double bestD = std::numeric_limits<double>::infinity();
+    for (const auto& s : segments) {
+      Vec3 d = s[1] - s[0];
+      double len2 = d.squaredNorm();
+      double t = len2 > 0 ? std::clamp((p - s[0]).dot(d) / len2, 0.0, 1.0) : 0.0;
+      Vec3 q = s[0] + t * d;
+      double dist = (q - p).squaredNorm();
+      if (dist < bestD) bestD = dist, best = q;
+    }
+    return best;
+  }
+};
+
+// Moves quad vertices towards per-quad best-fit squares (shape matching with scale).
+void relaxQuadsTowardSquares(PolygonMesh& mesh, int iterations,
+                             const auto_graph_detail::SurfaceProjector& proj) {
+  if (iterations <= 0) return;
+  EdgeTopology topo = buildEdgeTopology(mesh);
+  const int nv = static_cast<int>(mesh.V.rows());
+  std::vector<bool> boundary(nv, false), fixed(nv, false);
+  std::vector<std::vector<int>> boundaryNbrs(nv);
+  BoundaryPolyline polyline;
+  for (size_t e = 0; e < topo.edges.size(); ++e) {
+    if (topo.edgeFaces[e].size() != 1) continue;
+    int a = topo.edges[e][0], b = topo.edges[e][1];
+    boundary[a] = boundary[b] = true;
+    boundaryNbrs[a].push_back(b);
+    boundaryNbrs[b].push_back(a);
+    polyline.segments.push_back({Vec3(mesh.V.row(a)), Vec3(mesh.V.row(b))});
+  }
+  for (int v = 0; v < nv; ++v) {
+    if (!boundary[v]) continue;
+    if (boundaryNbrs[v].size() != 2) {
+      fixed[v] = true;
+      continue;
+    }
+    Vec3 d0 = (Vec3(mesh.V.row(v)) - Vec3(mesh.V.row(boundaryNbrs[v][0]))).normalized();
+    Vec3 d1 = (Vec3(mesh.V.row(boundaryNbrs[v][1])) - Vec3(mesh.V.row(v))).normalized();
+    if (d0.dot(d1) < std::cos(30.0 * M_PI / 180.0)) fixed[v] = true;  // a corner of the boundary
+  }
+  const std::complex<double> rot[4] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}};
+  Eigen::MatrixX3d sum(nv, 3);
+  std::vector<int> count(nv);
+  for (int it = 0; it < iterations; ++it) {
+    sum.setZero();
+    std::fill(count.begin(), count.end(), 0);
+    for (const auto& q : mesh.faces) {
+      if (q.size() != 4) continue;
+      Vec3 p[4];
+      for (int k = 0; k < 4; ++k) p[k] = mesh.V.row(q[k]);
+      Vec3 c = 0.25 * (p[0] + p[1] + p[2] + p[3]);
+      Vec3 n = (p[2] - p[0]).cross(p[3] - p[1]);
+      if (n.norm() < 1e-300) continue;
+      n.normalize();
+      Vec3 e1 = (p[0] - c) - (p[0] - c).dot(n) * n;
+      if (e1.norm() < 1e-300) continue;
+      e1.normalize();
+      Vec3 e2 = n.cross(e1);
+      std::complex<double> w(0, 0);
+      for (int k = 0; k < 4; ++k)
+        w += std::complex<double>((p[k] - c).dot(e1), (p[k] - c).dot(e2)) * std::conj(rot[k]);
+      w *= 0.25;
+      for (int k = 0; k < 4; ++k) {
+        std::complex<double> z = rot[k] * w;
+        sum.row(q[k]) += (c + z.real() * e1 + z.imag() * e2).transpose();
+        ++count[q[k]];
+      }
+    }
+    for (int v = 0; v < nv; ++v) {
+      if (fixed[v] || count[v] == 0) continue;
+      Vec3 target = sum.row(v) / count[v];
+      Vec3 p = mesh.V.row(v);
+      p += 0.7 * (target - p);
+      mesh.V.row(v) = boundary[v] ? polyline.closest(p) : proj.closestPoint(p);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+
+void fillBaseStats(const PolygonMesh& mesh, const EdgeTopology& topo, int regularInterior,
+                   int regularBoundary, AutoGraphStats& s) {
+  std::vector<int> valence;
+  std::vector<bool> onBoundary;
+  polygonMeshValences(mesh, valence, onBoundary);
+  s.baseVertices = static_cast<int>(mesh.V.rows());
+  s.baseEdges = static_cast<int>(topo.edges.size());
+  s.baseFaces = static_cast<int>(mesh.faces.size());
+  s.eulerCharacteristic = s.baseVertices - s.baseEdges + s.baseFaces;
+  s.singularities = 0;
+  s.valenceDefectSum = 0;
+  s.interiorValenceHistogram.assign(1, 0);
+  s.boundaryValenceHistogram.assign(1, 0);
+  for (int v = 0; v < s.baseVertices; ++v) {
+    auto& hist = onBoundary[v] ? s.boundaryValenceHistogram : s.interiorValenceHistogram;
+    if (static_cast<int>(hist.size()) <= valence[v]) hist.resize(valence[v] + 1, 0);
+    ++hist[valence[v]];
+    int regular = onBoundary[v] ? regularBoundary : regularInterior;
+    if (valence[v] != regular) ++s.singularities;
+    s.valenceDefectSum += regular - valence[v];
+  }
+  // Boundary loops: components of the boundary-edge graph.
+  UnionFind uf(mesh.V.rows());
+  std::unordered_set<int> bverts;
+  for (size_t e = 0; e < topo.edges.size(); ++e) {
+    if (topo.edgeFaces[e].size() != 1) continue;
+    uf.unite(topo.edges[e][0], topo.edges[e][1]);
+    bverts.insert(topo.edges[e][0]);
+    bverts.insert(topo.edges[e][1]);
+  }
+  std::unordered_set<int> loops;
+  for (int v : bverts) loops.insert(uf.find(v));
+  s.boundaryLoops = static_cast<int>(loops.size());
+}
+
+double medianEdge(const WeaveGraph& g) {
+  std::vector<double> len;
+  len.reserve(g.edges.size());
+  for (const auto& e : g.edges) len.push_back((g.nodes[e[0]] - g.nodes[e[1]]).norm());
+  if (len.empty()) return 0;
+  std::nth_element(len.begin(), len.begin() + len.size() / 2, len.end());
+  return len[len.size() / 2];
+}
+
+}  // namespace
+
+WeavePattern parseWeavePattern(const std::string& text, const std::string& flag) {
+  if (text == "triaxial") return WeavePattern::Triaxial;
+  if (text == "biaxial") return WeavePattern::Biaxial;
+  throw InputError(flag + ": expected 'triaxial' or 'biaxial', got '" + text + "'");
+}
+
+const char* weavePatternName(WeavePattern pattern) {
+  return pattern == WeavePattern::Biaxial ? "biaxial" : "triaxial";
+}
+
+void polygonMeshValences(const PolygonMesh& mesh, std::vector<int>& valence,
+                         std::vector<bool>& onBoundary) {
+  EdgeTopology topo = buildEdgeTopology(mesh);
+  valence.assign(static_cast<size_t>(mesh.V.rows()), 0);
+  onBoundary.assign(static_cast<size_t>(mesh.V.rows()), false);
+  for (size_t e = 0; e < topo.edges.size(); ++e) {
+    for (int v : topo.edges[e]) {
+      ++valence[v];
+      if (topo.edgeFaces[e].size() == 1) onBoundary[v] = true;
+    }
+  }
+}
+
+WeaveGraph medialGraph(const PolygonMesh& mesh, std::vector<std::array<int, 2>>* edgeVertices) {
+  EdgeTopology topo = buildEdgeTopology(mesh);
+  WeaveGraph g;
+  g.nodes.reserve(topo.edges.size());
+  for (const auto& e : topo.edges)
+    g.nodes.push_back(0.5 * (Vec3(mesh.V.row(e[0])) + Vec3(mesh.V.row(e[1]))));
+  std::unordered_set<std::uint64_t> seen;
+  for (size_t f = 0; f < mesh.faces.size(); ++f) {
+    const auto& fe = topo.faceEdges[f];
+    const size_t n = fe.size();
+    for (size_t i = 0; i < n; ++i) {
+      int a = fe[i], b = fe[(i + 1) % n];
+      if (a == b || !seen.insert(edgeKey(a, b)).second) continue;
+      g.edges.push_back({a, b});
+    }
+  }
+  if (edgeVertices) *edgeVertices = topo.edges;
+  return g;
+}
+
+AutoGraphResult generateWeaveGraph(const TriangleMesh& target, const AutoGraphOptions& options) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  const std::string& source = options.sourceName;
+  if (target.F.rows() == 0 || target.V.rows() < 3) throw InputError(source, 0, "the target has no faces");
+  const double L = options.spacing;
+  if (!(L > 0) || !std::isfinite(L))
+    throw InputError("--spacing: must be a positive length, got " + std::to_string(L));
+  const double diag = boundingBoxDiagonal(target.V);
+  if (L > 0.5 * diag)
+    throw InputError("--spacing: " + std::to_string(L) + " is more than half the target's bounding-box diagonal (" +
+                     std::to_string(diag) + "); use a smaller spacing");
+  const bool biaxial = options.pattern == WeavePattern::Biaxial;
+  const double remeshLength = biaxial ? std::sqrt(2.0) * L : L;
+  // Estimated crossings: an equilateral mesh of edge l has ~ 4A/(sqrt3 l^2) triangles and 1.5 edges
+  // per triangle; the biaxial quad split has ~4 edges per original triangle.
+  const double area = triangleArea(target);
+  const double triangles = 4.0 * area / (std::sqrt(3.0) * remeshLength * remeshLength);
+  const double crossings = triangles * (biaxial ? 4.0 : 1.5);
+  if (crossings > static_cast<double>(options.maxCrossings))
+    throw InputError("--spacing: " + std::to_string(L) + " would give about " +
+                     std::to_string(static_cast<long>(crossings)) + " crossings (limit " +
+                     std::to_string(options.maxCrossings) + "); use a larger spacing");
+
+  AutoGraphResult result;
+  AutoGraphStats& stats = result.stats;
+  const auto tr = Clock::now();
+  TriangleMesh remeshed =
+      auto_graph_detail::remeshIsotropic(target, remeshLength, std::max(1, options.remeshIterations), source);
+  stats.remeshSeconds = std::chrono::duration<double>(Clock::now() - tr).count();
+  stats.remeshedVertices = static_cast<int>(remeshed.V.rows());
+  stats.remeshedFaces = static_cast<int>(remeshed.F.rows());
+  if (remeshed.F.rows() < 4)
+    throw InputError(source, 0, "remeshing at spacing " + std::to_string(L) +
+                                    " left fewer than 4 triangles; use a smaller spacing");
+  PolygonMesh tri = toPolygonMesh(remeshed);
+  EdgeTopology triTopo = buildEdgeTopology(tri);
+  requireSingleManifoldComponent(tri, triTopo, source);
+
+  auto_graph_detail::SurfaceProjector projector(target);
+  if (!biaxial) {
+    result.base = std::move(tri);
+    fillBaseStats(result.base, triTopo, 6, 4, stats);
+  } else {
+    std::vector<int> partner = pairTriangles(tri, triTopo);
+    PolygonMesh quadDominant = mergePairs(tri, triTopo, partner, stats.unpairedTriangles);
+    result.base = quadSplit(quadDominant, projector);
+    relaxQuadsTowardSquares(result.base, options.quadRelaxIterations, projector);
+    fillBaseStats(result.base, buildEdgeTopology(result.base), 4, 3, stats);
+  }
+
+  WeaveGraph graph = medialGraph(result.base);
+  for (auto& p : graph.nodes) {
+    Vec3 q = projector.closestPoint(p);
+    stats.maxProjectionDistance = std::max(stats.maxProjectionDistance, (q - p).norm());
+    p = q;
+  }
+  validateAndMergeGraph(graph, source + " (generated " + weavePatternName(options.pattern) + " graph)");
+  stats.medianGraphEdge = medianEdge(graph);
+  result.graph = std::move(graph);
+  stats.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return result;
+}
+
+}  // namespace weft
