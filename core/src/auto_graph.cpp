@@ -23,6 +23,7 @@
 
 #include "auto_graph_detail.hpp"
 #include "weft/errors.hpp"
+#include "weft/ribbon_network.hpp"
 
 namespace weft {
 namespace {
@@ -135,10 +136,17 @@ std::vector<int> pairTriangles(const PolygonMesh& mesh, const EdgeTopology& topo
     Vec3 dir;  // the removed diagonal
   };
   std::deque<Pair> queue;
+  // Removing an edge lowers its endpoints' valence; keep every vertex at valence >= 3 so that no
+  // two quads share two consecutive edges (their medial edges would coincide).
+  std::vector<int> valence(static_cast<size_t>(mesh.V.rows()), 0);
+  for (const auto& e : topo.edges) ++valence[e[0]], ++valence[e[1]];
+  auto removable = [&](int e) { return valence[topo.edges[e][0]] > 3 && valence[topo.edges[e][1]] > 3; };
   auto makePair = [&](int f, int e) {
     int g = other(e, f);
     partner[f] = g;
     partner[g] = f;
+    --valence[topo.edges[e][0]];
+    --valence[topo.edges[e][1]];
     queue.push_back({f, g, edgeDir(e)});
   };
   // Picks the edge of unmatched face g (towards an unmatched neighbour) best aligned with dir.
@@ -147,7 +155,7 @@ std::vector<int> pairTriangles(const PolygonMesh& mesh, const EdgeTopology& topo
     double bestScore = -1;
     for (int e : topo.faceEdges[g]) {
       int h = other(e, g);
-      if (h < 0 || partner[h] >= 0) continue;
+      if (h < 0 || partner[h] >= 0 || !removable(e)) continue;
       double score;
       if (dir) {
         Vec3 d = *dir - dir->dot(normal[g]) * normal[g];
@@ -477,7 +485,21 @@ AutoGraphResult generateWeaveGraph(const TriangleMesh& target, const AutoGraphOp
     stats.maxProjectionDistance = std::max(stats.maxProjectionDistance, (q - p).norm());
     p = q;
   }
-  validateAndMergeGraph(graph, source + " (generated " + weavePatternName(options.pattern) + " graph)");
+  const std::string graphName = source + " (generated " + weavePatternName(options.pattern) + " graph)";
+  validateAndMergeGraph(graph, graphName);
+  std::vector<int> valence(graph.nodes.size(), 0);
+  for (const auto& e : graph.edges) ++valence[e[0]], ++valence[e[1]];
+  for (size_t v = 0; v < valence.size(); ++v)
+    if (valence[v] != 2 && valence[v] != 4)
+      throw InputError(source, 0, "the generated graph has a node of valence " + std::to_string(valence[v]) +
+                                      " (the surface is too thin or folded at this spacing); try another --spacing");
+  RibbonNetwork net = RibbonNetwork::build(graph, graphName);
+  RibbonNetworkStats rs = net.stats(20);
+  stats.crossings = rs.crossings;
+  stats.ribbons = rs.ribbons;
+  stats.closedRibbons = rs.closedRibbons;
+  stats.openRibbons = rs.openRibbons;
+  stats.overUnderConflicts = rs.conflicts;
   stats.medianGraphEdge = medianEdge(graph);
   result.graph = std::move(graph);
   stats.seconds = std::chrono::duration<double>(Clock::now() - t0).count();

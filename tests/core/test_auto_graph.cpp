@@ -219,6 +219,10 @@ void checkGraph(const weft::AutoGraphResult& r, const TriangleMesh& target, doub
   CHECK(st.crossings == static_cast<int>(g.nodes.size()));
   CHECK(st.segments == static_cast<int>(g.edges.size()));
   CHECK(st.ribbons > 0);
+  CHECK(r.stats.crossings == st.crossings);
+  CHECK(r.stats.ribbons == st.ribbons);
+  CHECK(r.stats.openRibbons == st.openRibbons);
+  CHECK(r.stats.overUnderConflicts == st.conflicts);
   if (closed) CHECK(st.openRibbons == 0);
   else CHECK(st.openRibbons > 0);
 }
@@ -327,6 +331,14 @@ TEST_CASE("biaxial graph: all-quad base mesh, sphere and square patch", "[auto_g
     // The rhombus pairing leaves few triangles, so most quad-mesh vertices are regular.
     CHECK(r.stats.unpairedTriangles < r.stats.remeshedFaces / 5);
     CHECK(r.stats.singularities < r.stats.baseVertices / 4);
+  }
+  SECTION("hemisphere") {
+    TriangleMesh s = hemisphere(3);
+    opt.spacing = 0.25;
+    weft::AutoGraphResult r = weft::generateWeaveGraph(s, opt);
+    for (const auto& f : r.base.faces) CHECK(f.size() == 4);
+    checkGraph(r, s, opt.spacing, false);
+    checkValenceDefects(r, 4, 3, 1);
   }
   SECTION("square patch") {
     TriangleMesh s = squarePatch(10);

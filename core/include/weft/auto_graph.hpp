@@ -12,7 +12,8 @@
 //
 // Units: model units throughout. Invariants of the returned graph: every node lies on the target
 // (closest-point projection), it passed validateAndMergeGraph, interior valence 4, boundary
-// valence 2; graph edges (crossing to crossing along a ribbon) are ~ spacing / 2 for both patterns.
+// valence 2, it traces into a RibbonNetwork; graph edges (crossing to crossing along a ribbon) are
+// ~ spacing / 2 for both patterns.
 #pragma once
 #include <Eigen/Core>
 #include <array>
@@ -55,6 +56,8 @@ struct AutoGraphStats {
   std::vector<int> interiorValenceHistogram;  // index = valence
   std::vector<int> boundaryValenceHistogram;
   int unpairedTriangles = 0;   // biaxial: triangles left over by the rhombus pairing
+  // The graph traced by RibbonNetwork::build (done here as a check).
+  int crossings = 0, ribbons = 0, closedRibbons = 0, openRibbons = 0, overUnderConflicts = 0;
   double medianGraphEdge = 0.0;
   double maxProjectionDistance = 0.0;  // largest node displacement by the projection
   double seconds = 0.0, remeshSeconds = 0.0;
