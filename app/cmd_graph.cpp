@@ -5,6 +5,7 @@
 // largest bounding-box extent. Bad flags and inputs: one line, exit 2, nothing written.
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -65,6 +66,14 @@ int runGraph(const GraphCommandOptions& o) {
                      "') needs --size (the target's largest extent, e.g. --size 250mm)");
 
   requireInputFile(o.target);
+  {  // Fail before the work if the output cannot be written there.
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    fs::path out(o.out), parent = fs::path(o.out).parent_path();
+    if (fs::is_directory(out, ec)) throw InputError(o.out, 0, "is a directory, expected an output file name");
+    if (!parent.empty() && !fs::is_directory(parent, ec))
+      throw InputError(o.out, 0, "the output folder " + parent.string() + " does not exist");
+  }
   TriangleMesh target = readSurfaceObj(o.target);
   if (spacingUnit != 0) {
     Eigen::Vector3d extent = target.V.colwise().maxCoeff() - target.V.colwise().minCoeff();

@@ -16,6 +16,7 @@
 #include <chrono>
 #include <cmath>
 #include <complex>
+#include <cstdio>
 #include <deque>
 #include <numeric>
 #include <unordered_map>
@@ -374,6 +375,12 @@ void fillBaseStats(const PolygonMesh& mesh, const EdgeTopology& topo, int regula
   s.boundaryLoops = static_cast<int>(loops.size());
 }
 
+std::string fmt(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
+
 double medianEdge(const WeaveGraph& g) {
   std::vector<double> len;
   len.reserve(g.edges.size());
@@ -435,11 +442,11 @@ AutoGraphResult generateWeaveGraph(const TriangleMesh& target, const AutoGraphOp
   if (target.F.rows() == 0 || target.V.rows() < 3) throw InputError(source, 0, "the target has no faces");
   const double L = options.spacing;
   if (!(L > 0) || !std::isfinite(L))
-    throw InputError("--spacing: must be a positive length, got " + std::to_string(L));
+    throw InputError("--spacing: must be a positive length, got " + fmt(L));
   const double diag = boundingBoxDiagonal(target.V);
   if (L > 0.5 * diag)
-    throw InputError("--spacing: " + std::to_string(L) + " is more than half the target's bounding-box diagonal (" +
-                     std::to_string(diag) + "); use a smaller spacing");
+    throw InputError("--spacing: " + fmt(L) + " is more than half the target's bounding-box diagonal (" +
+                     fmt(diag) + "); use a smaller spacing");
   const bool biaxial = options.pattern == WeavePattern::Biaxial;
   const double remeshLength = biaxial ? std::sqrt(2.0) * L : L;
   // Estimated crossings: an equilateral mesh of edge l has ~ 4A/(sqrt3 l^2) triangles and 1.5 edges
@@ -448,7 +455,7 @@ AutoGraphResult generateWeaveGraph(const TriangleMesh& target, const AutoGraphOp
   const double triangles = 4.0 * area / (std::sqrt(3.0) * remeshLength * remeshLength);
   const double crossings = triangles * (biaxial ? 4.0 : 1.5);
   if (crossings > static_cast<double>(options.maxCrossings))
-    throw InputError("--spacing: " + std::to_string(L) + " would give about " +
+    throw InputError("--spacing: " + fmt(L) + " would give about " +
                      std::to_string(static_cast<long>(crossings)) + " crossings (limit " +
                      std::to_string(options.maxCrossings) + "); use a larger spacing");
 
@@ -461,7 +468,7 @@ AutoGraphResult generateWeaveGraph(const TriangleMesh& target, const AutoGraphOp
   stats.remeshedVertices = static_cast<int>(remeshed.V.rows());
   stats.remeshedFaces = static_cast<int>(remeshed.F.rows());
   if (remeshed.F.rows() < 4)
-    throw InputError(source, 0, "remeshing at spacing " + std::to_string(L) +
+    throw InputError(source, 0, "remeshing at spacing " + fmt(L) +
                                     " left fewer than 4 triangles; use a smaller spacing");
   PolygonMesh tri = toPolygonMesh(remeshed);
   EdgeTopology triTopo = buildEdgeTopology(tri);
