@@ -32,3 +32,32 @@ void requireInputFile(const std::string& path) {
 }
 
 }  // namespace weft::app
+
+namespace weft::app {
+
+LengthArg parseLength(const std::string& flag, const std::string& text) {
+  LengthArg a;
+  if (text.empty()) return a;
+  a.given = true;
+  size_t pos = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &pos);
+  } catch (const std::exception&) {
+    throw InputError(flag + ": expected a length such as 0.12 (model units) or 12mm, got '" + text + "'");
+  }
+  std::string unit = text.substr(pos);
+  double scale = 0;
+  if (unit.empty()) scale = 0;
+  else if (unit == "mm") scale = 1;
+  else if (unit == "cm") scale = 10;
+  else if (unit == "m") scale = 1000;
+  else if (unit == "in") scale = 25.4;
+  else throw InputError(flag + ": unknown unit '" + unit + "' (use mm, cm, m, in, or none for model units)");
+  if (!std::isfinite(v) || !(v > 0)) throw InputError(flag + ": must be a positive length, got '" + text + "'");
+  a.physical = scale > 0;
+  a.value = a.physical ? v * scale : v;
+  return a;
+}
+
+}  // namespace weft::app

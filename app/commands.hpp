@@ -26,3 +26,14 @@ void parseSize2(const std::string& flag, const std::string& text, double& w, dou
 void requireInputFile(const std::string& path);
 
 }  // namespace weft::app
+
+namespace weft::app {
+// A length flag: bare numbers are model units, a unit suffix (mm, cm, m, in) makes it physical.
+struct LengthArg {
+  bool given = false;
+  bool physical = false;
+  double value = 0;  // model units, or millimetres if physical
+};
+// Parses "0.118", "12mm", "1.5cm", "0.25m", "2in"; throws InputError naming the flag.
+LengthArg parseLength(const std::string& flag, const std::string& text);
+}  // namespace weft::app

@@ -1,6 +1,7 @@
 # weft_render: off-screen GL (OSMesa), ribbon meshes, images, step-by-step weaving guide.
 file(GLOB_RECURSE WEFT_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/src/*.c)
+weft_dev_exclude(WEFT_RENDER_SOURCES)
 add_library(weft_render STATIC ${WEFT_RENDER_SOURCES})
 target_include_directories(weft_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                        PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

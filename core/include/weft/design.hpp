@@ -21,6 +21,7 @@
 #pragma once
 #include <Eigen/Core>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -73,6 +74,7 @@ struct Design {
   std::vector<DesignCrossing> crossings;
   std::vector<double> p, x;  // design and simulation variables (empty if not optimised)
   std::map<std::string, double> metrics;  // sim_fit, mean_fit, ... as last computed
+  nlohmann::json parameters = nlohmann::json::object();  // every option the run used
   std::string stage = "topology";         // last stage that produced this design
 };
 

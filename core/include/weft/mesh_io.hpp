@@ -3,6 +3,7 @@
 // Units: model units, as stored in the file.
 #pragma once
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <array>
 #include <string>
 #include <vector>

@@ -1,0 +1,81 @@
+// `weft design`: stages I-III and flipping from a target and a graph (DESIGN.md §5).
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include "commands.hpp"
+#include "weft/design_pipeline.hpp"
+#include "weft/errors.hpp"
+
+namespace weft::app {
+namespace {
+
+struct DesignCli {
+  DesignOptions opts;
+  std::string width, thickness, size, stages = "all", out;
+};
+
+std::set<std::string> parseStages(const std::string& text) {
+  std::set<std::string> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    if (item == "all") { out.insert({"1", "2", "3", "flip"}); continue; }
+    if (item == "I") item = "1";
+    if (item == "II") item = "2";
+    if (item == "III") item = "3";
+    if (item != "1" && item != "2" && item != "3" && item != "flip" && item != "none")
+      throw InputError("--stages: unknown stage '" + item + "' (use 1,2,3,flip, all or none)");
+    out.insert(item);
+  }
+  if (out.empty()) throw InputError("--stages: empty list");
+  return out;
+}
+
+class ConsoleProgress : public Progress {
+ public:
+  void report(const std::string& phase, double fraction, const std::string& message) override {
+    if (fraction >= 0)
+      std::fprintf(stderr, "[%s] %3.0f%% %s\n", phase.c_str(), 100 * fraction, message.c_str());
+    else
+      std::fprintf(stderr, "[%s] %s\n", phase.c_str(), message.c_str());
+  }
+};
+
+int runDesignCommand(DesignCli& c) {
+  LengthArg w = parseLength("--width", c.width), t = parseLength("--thickness", c.thickness),
+            s = parseLength("--size", c.size);
+  if (s.given && !s.physical) throw InputError("--size: give a physical size with a unit, e.g. 250mm");
+  if (w.given) (w.physical ? c.opts.widthMm : c.opts.width) = w.value;
+  if (t.given) (t.physical ? c.opts.thicknessMm : c.opts.thickness) = t.value;
+  if (s.given) c.opts.sizeMm = s.value;
+  if (t.physical && !w.physical && !s.given && !w.given)
+    ;  // scale from the default: thickness mm is converted with the size-derived scale
+  c.opts.stages = parseStages(c.stages);
+  ConsoleProgress progress;
+  DesignRun run = runDesign(c.opts, &progress);
+  writeDesignOutputs(run, c.out);
+  std::printf("design: %zu ribbons, %zu crossings, sim_fit %.4f, %.1f s -> %s/design.json\n",
+              run.design.ribbons.size(), run.design.crossings.size(), run.design.metrics["sim_fit"],
+              run.totalSeconds, c.out.c_str());
+  return 0;
+}
+
+}  // namespace
+
+void addDesignCommand(CLI::App& app, CommandRunner& run) {
+  auto c = std::make_shared<DesignCli>();
+  auto* sub = app.add_subcommand("design", "Inverse design: ribbon rest shapes whose woven equilibrium fits the target");
+  sub->add_option("--target", c->opts.targetPath, "Target surface (OBJ triangle mesh)")->required();
+  sub->add_option("--graph", c->opts.graphPath, "Weaving topology graph (OBJ v/l)")->required();
+  sub->add_option("--out", c->out, "Output folder (design.json, report.json, convergence.csv, weave.obj)")->required();
+  sub->add_option("--resolution", c->opts.resolution, "Rod edges per segment (>= 5)")->capture_default_str();
+  sub->add_option("--width", c->width, "Ribbon width: model units (0.118) or physical (12mm); default a third of the median graph edge");
+  sub->add_option("--thickness", c->thickness, "Ribbon thickness: model units or physical (0.8mm); default 0.07 x width");
+  sub->add_option("--size", c->size, "Physical size of the target's largest extent (e.g. 250mm); default from --width in mm, else 250mm");
+  sub->add_option("--stages", c->stages, "Stages to run: comma list of 1,2,3,flip, or all, or none (topology design only)")->capture_default_str();
+  sub->add_option("--threads", c->opts.threads, "Worker threads (0 = all cores)")->capture_default_str();
+  sub->callback([c, &run] { run = [c] { return runDesignCommand(*c); }; });
+}
+
+}  // namespace weft::app

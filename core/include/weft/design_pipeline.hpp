@@ -1,0 +1,72 @@
+// The design pipeline behind `weft design` and the UI's "Run design": inputs -> ribbon network ->
+// topology design -> stages I-III and flipping -> metrics -> design.json, report.json,
+// convergence.csv, weave.obj. One options struct, filled by the CLI and edited by the UI.
+#pragma once
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "weft/design.hpp"
+#include "weft/mesh_io.hpp"
+#include "weft/progress.hpp"
+#include "weft/ribbon_network.hpp"
+
+namespace weft {
+
+struct DesignOptions {
+  std::string targetPath;      // target surface OBJ
+  std::string graphPath;       // topology graph OBJ
+  int resolution = 20;         // rod edges per segment (>= 5)
+  double width = 0;            // model units; 0 = default (a third of the median graph edge)
+  double thickness = 0;        // model units; 0 = 0.07 x width
+  double widthMm = 0;          // physical ribbon width (mm); sets the scale when sizeMm = 0
+  double thicknessMm = 0;      // physical thickness (mm)
+  double sizeMm = 0;           // physical size of the target's largest extent; 0 = from widthMm, else 250
+  std::set<std::string> stages{"1", "2", "3", "flip"};  // which stages to run ("none" = topology only)
+  int threads = 0;             // 0 = all cores
+  std::string initDesign;      // --init: warm-start from an earlier design on the same graph
+};
+
+struct StageReport {
+  bool ran = false;
+  double seconds = 0;
+  int iterations = 0;
+  double objective = 0;
+  double simFit = 0;
+  bool converged = false;
+  std::string status;  // short human-readable outcome
+};
+
+// One row of convergence.csv.
+struct ConvergenceRow {
+  std::string stage, phase;
+  double seconds = 0, objective = 0, elastic = 0, target = 0, regularization = 0, smoothing = 0,
+         contact = 0, simFit = 0, gradientNorm = 0;
+};
+
+struct DesignRun {
+  Design design;
+  std::shared_ptr<RibbonNetwork> network;
+  std::shared_ptr<TriangleMesh> target;
+  StageReport stage1, stage2, stage3, flip;
+  std::vector<ConvergenceRow> convergence;
+  double totalSeconds = 0;
+  int threads = 1;
+};
+
+// Runs the pipeline; throws InputError on bad inputs or options. Progress may be null.
+DesignRun runDesign(const DesignOptions& options, Progress* progress);
+
+// report.json content (DESIGN.md §5 contract fields and more).
+nlohmann::json designReportJson(const DesignRun& run);
+
+// Writes design.json, report.json, convergence.csv and weave.obj into `dir` (created if needed).
+void writeDesignOutputs(const DesignRun& run, const std::string& dir);
+
+// Surface corners of every rod edge (x +- w/2 d1 +- t/2 d2 at both ends), the point set of the
+// sim_fit metric (reference-notes.md §10).
+std::vector<Eigen::Vector3d> ribbonSurfaceCorners(const Design& design);
+
+}  // namespace weft
