@@ -1,0 +1,146 @@
+// weft fabrication: from a Design (planar ribbon rest shapes + crossings) to cut pieces nested on
+// laser-cutter sheets, and the files that go with them (sheet-NN.svg, cutplan.pdf, paper
+// templates, fab_report.json).
+//
+// Pipeline (all in millimetres; design lengths times mmPerUnit):
+//   1. planar centerline of each ribbon (reference-notes §9.2) and crossing positions on it;
+//   2. splitting into pieces: a piece is an arclength interval of a ribbon plus an overlap tab
+//      past its end (closed ribbons always get one to reconnect); it must have a simple outline,
+//      a simple spacing-inflated nesting shape, and fit the bed minus the margin at some
+//      rotation. Splits go between crossings; greedy farthest cuts give the fewest pieces;
+//   3. marks: crossing holes/dots and ids, ribbon label, direction arrow, join marks on both sides
+//      of every split (scored/engraved, never cut except pin holes);
+//   4. true-shape nesting: no-fit polygons (CGAL Minkowski sums) of the spacing-inflated shapes,
+//      decreasing-area first fit over sheets, stepped (or free) rotations, a placement score,
+//      a time budget; every placement is verified exactly (distance >= spacing, inside margin);
+//   5. writing (separate step): cairo SVG/PDF at 1:1 mm, paper templates, JSON report.
+//
+// Usable from the GUI: runFab(design, options) returns a FabResult; writeFabOutputs writes it.
+// FabOptions::progress is called between steps and pieces; returning false cancels.
+#pragma once
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "weft/design.hpp"
+#include "weft/fab/geometry.hpp"
+
+namespace weft::fab {
+
+enum class MarkStyle { Holes, Dots };
+enum class MarkKind { Cut, Score, Engrave };  // red cut, blue scored line, black engraved fill
+
+struct Mark {
+  enum class Shape { Path, Circle, Text } shape = Shape::Path;
+  MarkKind kind = MarkKind::Score;
+  std::vector<Vec2> points;  // Path
+  bool closed = false;       // Path
+  Vec2 center;               // Circle centre / Text centre
+  double radius = 0;         // Circle
+  bool filled = false;       // Circle (engraved dot)
+  std::string text;          // Text
+  double angle = 0;          // Text baseline direction (radians)
+  double height = 3;         // Text cap height (mm)
+};
+
+struct FabOptions {
+  double bedWidth = 1000, bedHeight = 610;  // mm (Trotec Speedy 400 bed)
+  double margin = 10;                       // mm kept free along the sheet edges
+  double spacing = 3;                       // mm between parts (covers the kerf)
+  double mmPerUnit = 0;                     // 0: the design's own scale
+  double sizeMm = 0;                        // > 0: rescale so the woven model's largest extent is this
+  MarkStyle marks = MarkStyle::Holes;
+  double holeDiameter = 1.1;       // mm, pin holes at crossings
+  double tabLength = 0;            // mm overlap tab; 0: max(20 mm, 2 ribbon widths)
+  int rotations = 4;               // stepped rotations tried per piece (multiples of 360/n)
+  bool freeRotation = false;       // also try orientations aligned with the piece's hull edges
+  double budgetSeconds = 60;       // nesting time budget; past it, remaining pieces are shelf packed
+  double simplifyTolerance = 0.4;  // mm, nesting shapes simplify the centerline this much
+  std::string paper = "a4";        // a4 | letter
+  double paperOverlap = 10;        // mm shared by neighbouring template pages
+  // Progress hook: fraction in [0,1] and the current step; return false to cancel.
+  std::function<bool(double, const std::string&)> progress;
+};
+
+struct Piece {
+  int ribbon = -1;         // index in Design::ribbons
+  std::string label;       // DesignRibbon::label ("R3")
+  int part = 1, parts = 1; // 1-based part index along the ribbon, and count
+  double s0 = 0, s1 = 0;   // rest arclength interval on the ribbon (mm, s1 includes the tab)
+  double tab = 0;          // overlap tab length at the end of the piece (mm)
+  Polyline centerline;     // piece frame
+  std::vector<double> halfWidths;  // per centerline edge
+  Polygon outline;         // cut line, simple, counter-clockwise (piece frame)
+  Polygon nestShape;       // outline grown by >= spacing/2, simplified (piece frame)
+  std::vector<Mark> marks; // piece frame
+  std::vector<int> crossings;  // crossing ids marked on this piece
+  double length = 0;       // centerline length including the tab (mm)
+  double area = 0;         // outline area (mm^2)
+  double fitAngle = 0;     // a rotation at which the piece fits the bed
+  // Placement (filled by nesting).
+  int sheet = -1;
+  Rigid2 place;            // piece frame -> sheet (mm, origin at the sheet's lower-left corner)
+  Polygon placedOutline;
+};
+
+struct SplitInfo {
+  int ribbon = -1;
+  std::string label;     // ribbon label
+  std::string join;      // join label printed on both sides ("J4")
+  double arclength = 0;  // mm along the ribbon where the next piece starts
+  std::string reason;    // "self-intersection", "bed", "closed-loop"
+};
+
+struct SheetInfo {
+  int index = 0;  // 0-based; files are numbered from 1
+  std::vector<int> pieces;
+  double usedArea = 0;  // outline area on the sheet
+  double utilisation = 0;
+};
+
+struct FabResult {
+  std::string status = "ok";  // ok | cancelled | failed
+  std::string message;
+  double mmPerUnit = 1;
+  double bedWidth = 0, bedHeight = 0, margin = 0, spacing = 0;
+  std::vector<Piece> pieces;
+  std::vector<SheetInfo> sheets;
+  std::vector<SplitInfo> splits;
+  double totalOutlineArea = 0;
+  double utilisation = 0;          // outline area / (sheets x sheet area)
+  double utilisationUsed = 0;      // outline area / union of the used part of every sheet (bbox)
+  double totalRibbonLength = 0;    // mm, sum of ribbon rest lengths
+  bool budgetExceeded = false;
+  int overlapsFound = 0, offSheetFound = 0, nonSimpleFound = 0;  // exact verification counts
+  double secondsSplit = 0, secondsNest = 0, secondsVerify = 0;
+  std::vector<std::string> warnings;
+};
+
+// Runs steps 1-4. Throws InputError for a design that cannot be fabricated as asked (bad scale,
+// a ribbon wider than the bed); other problems are reported in FabResult::status/warnings.
+FabResult runFab(const Design& design, const FabOptions& options);
+
+// Step 5: writes sheet-NN.svg, cutplan.pdf, templates-<paper>.pdf and fab_report.json into dir
+// (created if needed; every file written atomically). Returns the written paths.
+std::vector<std::string> writeFabOutputs(const FabResult& result, const Design& design, const FabOptions& options,
+                                         const std::string& dir);
+
+// --- building blocks (exposed for tests and the GUI) ---
+
+// Planar centerline of a ribbon in mm (first vertex at the origin, heading 0). For a closed
+// ribbon the edge list is repeated `repeatClosed` times so intervals may wrap around.
+struct PlanarRibbon {
+  Polyline points;                 // vertices
+  std::vector<double> cum;         // arclength at each vertex
+  std::vector<double> halfWidths;  // per edge
+  double length = 0;               // one pass over the ribbon
+  bool closed = false;
+};
+PlanarRibbon planarRibbon(const DesignRibbon& ribbon, double mmPerUnit, int repeatClosed = 3);
+// Sub-chain of a planar ribbon between arclengths s0 < s1 (interpolated end points).
+void extractInterval(const PlanarRibbon& r, double s0, double s1, Polyline& points, std::vector<double>& halfWidths);
+
+// Writes the report JSON text (used by writeFabOutputs).
+std::string fabReportJson(const FabResult& result, const Design& design, const FabOptions& options);
+
+}  // namespace weft::fab

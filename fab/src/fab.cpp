@@ -1,0 +1,178 @@
+// runFab: the fabrication pipeline driver (planar ribbons -> pieces -> marks -> nesting -> exact
+// verification) and the fab_report.json writer. Millimetres; see weft/fab/fab.hpp.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "fab_internal.hpp"
+#include "weft/errors.hpp"
+
+namespace weft::fab {
+
+namespace {
+double secondsSince(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+double physicalScale(const Design& d, const FabOptions& o) {
+  if (o.sizeMm > 0) {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY), hi = -lo;
+    for (const DesignRibbon& r : d.ribbons)
+      for (const auto& p : r.points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+    double extent = (hi - lo).maxCoeff();
+    if (!(extent > 0) || !std::isfinite(extent))
+      throw InputError("--size: the design has no woven geometry to measure (no ribbon points)");
+    return o.sizeMm / extent;
+  }
+  double s = o.mmPerUnit > 0 ? o.mmPerUnit : d.mmPerUnit;
+  if (!(s > 0) || !std::isfinite(s)) throw InputError("design: mmPerUnit must be positive (use --size)");
+  return s;
+}
+}  // namespace
+
+FabResult runFab(const Design& design, const FabOptions& o) {
+  const auto start = std::chrono::steady_clock::now();
+  if (!(o.bedWidth > 0) || !(o.bedHeight > 0) || !std::isfinite(o.bedWidth) || !std::isfinite(o.bedHeight))
+    throw InputError("--bed: sizes must be positive");
+  if (!(o.margin >= 0) || 2 * o.margin >= std::min(o.bedWidth, o.bedHeight))
+    throw InputError("--margin: must be >= 0 and leave room on the bed");
+  if (!(o.spacing >= 0) || !std::isfinite(o.spacing)) throw InputError("--spacing: must be >= 0");
+  if (!(o.budgetSeconds > 0)) throw InputError("--budget: must be positive");
+  if (design.ribbons.empty()) throw InputError("design: no ribbons to fabricate");
+
+  FabResult res;
+  res.bedWidth = o.bedWidth;
+  res.bedHeight = o.bedHeight;
+  res.margin = o.margin;
+  res.spacing = o.spacing;
+  res.mmPerUnit = physicalScale(design, o);
+  const double mm = res.mmPerUnit;
+
+  std::vector<detail::RibbonPlan> plans(design.ribbons.size());
+  for (size_t i = 0; i < design.ribbons.size(); ++i) {
+    const DesignRibbon& rib = design.ribbons[i];
+    detail::RibbonPlan& pl = plans[i];
+    double wmax = 0, len = 0;
+    for (double w : rib.widths) wmax = std::max(wmax, w * mm);
+    for (double l : rib.restLengths) len += l * mm;
+    pl.width = wmax;
+    pl.tab = o.tabLength > 0 ? o.tabLength : std::max(20.0, 2 * wmax);
+    int reps = rib.closed ? 3 + (int)std::ceil(pl.tab / std::max(len, 1e-9)) : 1;
+    pl.planar = planarRibbon(rib, mm, reps);
+    std::vector<std::pair<double, int>> cs;
+    for (const RibbonCrossingRef& c : rib.crossings) {
+      double s = c.arclength * mm;
+      if (rib.closed) s = std::fmod(std::fmod(s, pl.planar.length) + pl.planar.length, pl.planar.length);
+      cs.push_back({s, c.crossing});
+    }
+    std::sort(cs.begin(), cs.end());
+    for (auto& c : cs) {
+      pl.crossingS.push_back(c.first);
+      pl.crossingIds.push_back(c.second);
+    }
+    res.totalRibbonLength += pl.planar.length;
+  }
+
+  int joinCounter = 0;
+  std::vector<detail::JoinAtPiece> joins;
+  for (size_t i = 0; i < design.ribbons.size(); ++i) {
+    if (o.progress && !o.progress(0.3 * i / design.ribbons.size(), "splitting")) {
+      res.status = "cancelled";
+      return res;
+    }
+    detail::splitRibbon(design, (int)i, plans[i], o, res, joinCounter, joins);
+  }
+  detail::addMarks(design, plans, o, res, joins);
+  res.secondsSplit = secondsSince(start);
+
+  const auto tn = std::chrono::steady_clock::now();
+  detail::nestPieces(o, res, start);
+  res.secondsNest = secondsSince(tn);
+  if (res.status == "cancelled") return res;
+
+  const auto tv = std::chrono::steady_clock::now();
+  detail::verifyLayout(res);
+  res.secondsVerify = secondsSince(tv);
+  if (res.overlapsFound || res.offSheetFound || res.nonSimpleFound) {
+    res.status = "failed";
+    res.message = "exact verification found " + std::to_string(res.overlapsFound) + " overlaps, " +
+                  std::to_string(res.offSheetFound) + " pieces off the sheet, " +
+                  std::to_string(res.nonSimpleFound) + " non-simple outlines";
+  }
+  if (o.progress) o.progress(1.0, "done");
+  return res;
+}
+
+std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions& o) {
+  nlohmann::json j;
+  j["schema"] = "weft.fab/1";
+  j["status"] = r.status;
+  if (!r.message.empty()) j["message"] = r.message;
+  j["design_stage"] = d.stage;
+  j["mm_per_unit"] = r.mmPerUnit;
+  j["bed"] = {{"width_mm", r.bedWidth}, {"height_mm", r.bedHeight}};
+  j["margin_mm"] = r.margin;
+  j["spacing_mm"] = r.spacing;
+  j["marks"] = o.marks == MarkStyle::Holes ? "holes" : "dots";
+  j["paper"] = o.paper;
+  j["rotations"] = o.rotations;
+  j["free_rotation"] = o.freeRotation;
+  nlohmann::json pieces = nlohmann::json::array();
+  for (size_t i = 0; i < r.pieces.size(); ++i) {
+    const Piece& p = r.pieces[i];
+    pieces.push_back({{"index", i},
+                      {"ribbon", d.ribbons[p.ribbon].id},
+                      {"label", p.label},
+                      {"part", p.part},
+                      {"parts", p.parts},
+                      {"length_mm", p.length},
+                      {"tab_mm", p.tab},
+                      {"area_mm2", p.area},
+                      {"start_mm", p.s0},
+                      {"end_mm", p.s1},
+                      {"crossings", p.crossings},
+                      {"sheet", p.sheet + 1},
+                      {"x_mm", p.place.t.x},
+                      {"y_mm", p.place.t.y},
+                      {"angle_deg", p.place.angle * 180 / M_PI}});
+  }
+  j["pieces"] = pieces;
+  nlohmann::json sheets = nlohmann::json::array();
+  char name[64];
+  for (const SheetInfo& s : r.sheets) {
+    std::snprintf(name, sizeof name, "sheet-%02d.svg", s.index + 1);
+    sheets.push_back({{"index", s.index + 1},
+                      {"file", name},
+                      {"pieces", s.pieces},
+                      {"outline_area_mm2", s.usedArea},
+                      {"utilisation", s.utilisation}});
+  }
+  j["sheets"] = sheets;
+  j["sheet_count"] = r.sheets.size();
+  j["piece_count"] = r.pieces.size();
+  j["utilisation"] = r.utilisation;
+  j["utilisation_used_area"] = r.utilisationUsed;
+  j["total_outline_area_mm2"] = r.totalOutlineArea;
+  j["total_ribbon_length_mm"] = r.totalRibbonLength;
+  nlohmann::json splits = nlohmann::json::array();
+  int nSelf = 0, nBed = 0, nLoop = 0;
+  for (const SplitInfo& s : r.splits) {
+    splits.push_back({{"ribbon", d.ribbons[s.ribbon].id}, {"label", s.label}, {"join", s.join},
+                      {"arclength_mm", s.arclength}, {"reason", s.reason}});
+    (s.reason == "bed" ? nBed : s.reason == "closed-loop" ? nLoop : nSelf)++;
+  }
+  j["splits"] = splits;
+  j["split_counts"] = {{"self-intersection", nSelf}, {"bed", nBed}, {"closed-loop", nLoop}};
+  j["verification"] = {{"exact", true},
+                       {"overlaps", r.overlapsFound},
+                       {"off_sheet", r.offSheetFound},
+                       {"non_simple", r.nonSimpleFound}};
+  j["budget_s"] = o.budgetSeconds;
+  j["budget_exceeded"] = r.budgetExceeded;
+  j["seconds"] = {{"split", r.secondsSplit}, {"nest", r.secondsNest}, {"verify", r.secondsVerify}};
+  j["warnings"] = r.warnings;
+  return j.dump(1);
+}
+
+}  // namespace weft::fab

@@ -1,0 +1,342 @@
+// Cut plans and paper templates with cairo, at 1:1 in millimetres.
+//
+// Sheets: sheet-NN.svg (SVG document unit mm: width="1000mm", viewBox in mm) and cutplan.pdf (one
+// page per sheet, points = mm * 72/25.4). Cut lines pure red #ff0000, 0.0254 mm, unfilled;
+// scored marks blue #0000ff hairlines; engraved marks black fills. Sheet coordinates are y-up
+// (the planar rest shape as seen from the ribbon normal d2); they are flipped to cairo's y-down
+// when drawn, so pieces are not mirrored and the printed face is the +d2 face.
+// Templates: templates-<paper>.pdf, the sheets tiled over A4/letter pages with an overlap, page
+// labels, alignment crosses shared by neighbouring pages, and a 5 cm test square.
+#include <cairo-pdf.h>
+#include <cairo-svg.h>
+#include <cairo.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "fab_internal.hpp"
+#include "weft/errors.hpp"
+
+namespace weft::fab {
+
+namespace {
+
+constexpr double kPtPerMm = 72.0 / 25.4;
+constexpr double kHairline = 0.0254;
+
+enum class Medium { Laser, Paper };
+
+struct Painter {
+  cairo_t* cr;
+  double sheetH;  // for the y flip
+  Medium medium;
+  Vec2 toC(const Vec2& p) const { return {p.x, sheetH - p.y}; }
+
+  void strokeStyle(MarkKind k) {
+    if (medium == Medium::Laser) {
+      cairo_set_line_width(cr, kHairline);
+      cairo_set_dash(cr, nullptr, 0, 0);
+      if (k == MarkKind::Cut) cairo_set_source_rgb(cr, 1, 0, 0);
+      else if (k == MarkKind::Score) cairo_set_source_rgb(cr, 0, 0, 1);
+      else cairo_set_source_rgb(cr, 0, 0, 0);
+    } else {
+      if (k == MarkKind::Cut) {
+        cairo_set_line_width(cr, 0.3);
+        cairo_set_dash(cr, nullptr, 0, 0);
+        cairo_set_source_rgb(cr, 0, 0, 0);
+      } else {
+        const double dash[2] = {1.5, 1.0};
+        cairo_set_line_width(cr, 0.2);
+        cairo_set_dash(cr, dash, 2, 0);
+        cairo_set_source_rgb(cr, 0, 0, 0.8);
+      }
+    }
+  }
+  void polyline(const std::vector<Vec2>& pts, bool closed, MarkKind k) {
+    if (pts.size() < 2) return;
+    cairo_new_path(cr);
+    Vec2 p = toC(pts[0]);
+    cairo_move_to(cr, p.x, p.y);
+    for (size_t i = 1; i < pts.size(); ++i) {
+      p = toC(pts[i]);
+      cairo_line_to(cr, p.x, p.y);
+    }
+    if (closed) cairo_close_path(cr);
+    strokeStyle(k);
+    cairo_stroke(cr);
+  }
+  void circle(const Vec2& c, double r, MarkKind k, bool filled) {
+    Vec2 p = toC(c);
+    cairo_new_path(cr);
+    cairo_arc(cr, p.x, p.y, r, 0, 2 * M_PI);
+    cairo_close_path(cr);
+    if (filled) {
+      if (medium == Medium::Laser) cairo_set_source_rgb(cr, 0, 0, 0);
+      else cairo_set_source_rgb(cr, 0.3, 0.3, 0.3);
+      cairo_fill(cr);
+    } else {
+      strokeStyle(k);
+      cairo_stroke(cr);
+    }
+  }
+  // Text centred at c (sheet frame), baseline along `angle`, kept upright for reading.
+  void text(const std::string& s, const Vec2& c, double angle, double size) {
+    double a = -angle;  // y flip
+    while (a > M_PI) a -= 2 * M_PI;
+    while (a < -M_PI) a += 2 * M_PI;
+    if (a > M_PI / 2 || a < -M_PI / 2) a += M_PI;
+    Vec2 p = toC(c);
+    cairo_save(cr);
+    cairo_translate(cr, p.x, p.y);
+    cairo_rotate(cr, a);
+    cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    cairo_set_font_size(cr, size);
+    cairo_text_extents_t e;
+    cairo_text_extents(cr, s.c_str(), &e);
+    cairo_new_path(cr);
+    cairo_move_to(cr, -0.5 * e.width - e.x_bearing, -0.5 * e.height - e.y_bearing);
+    cairo_text_path(cr, s.c_str());
+    if (medium == Medium::Laser) cairo_set_source_rgb(cr, 0, 0, 0);
+    else cairo_set_source_rgb(cr, 0.25, 0.25, 0.25);
+    cairo_fill(cr);
+    cairo_restore(cr);
+  }
+};
+
+void drawPiece(Painter& P, const Piece& p) {
+  // Engraved first, then scored, then cut (inner cuts before outer ones, as cutters expect).
+  for (int pass = 0; pass < 3; ++pass)
+    for (const Mark& m : p.marks) {
+      MarkKind want = pass == 0 ? MarkKind::Engrave : pass == 1 ? MarkKind::Score : MarkKind::Cut;
+      if (m.kind != want) continue;
+      if (m.shape == Mark::Shape::Text) {
+        P.text(m.text, p.place.apply(m.center), p.place.applyAngle(m.angle), m.height);
+      } else if (m.shape == Mark::Shape::Circle) {
+        P.circle(p.place.apply(m.center), m.radius, m.kind, m.filled);
+      } else {
+        std::vector<Vec2> pts;
+        for (const Vec2& v : m.points) pts.push_back(p.place.apply(v));
+        P.polyline(pts, m.closed, m.kind);
+      }
+    }
+  P.polyline(p.placedOutline, true, MarkKind::Cut);
+}
+
+std::string sheetTitle(const FabResult& r, int s) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "weft  sheet %d/%zu  %gx%g mm  %zu pieces", s + 1, r.sheets.size(), r.bedWidth,
+                r.bedHeight, r.sheets[s].pieces.size());
+  return buf;
+}
+
+void drawSheet(Painter& P, const FabResult& r, int s) {
+  for (int pi : r.sheets[s].pieces) drawPiece(P, r.pieces[pi]);
+  // Sheet label, engraved in the margin band along the bottom edge.
+  double size = std::clamp(0.5 * r.margin, 1.5, 4.0);
+  std::string t = sheetTitle(r, s);
+  double w = detail::textWidth(t, size);
+  P.text(t, {r.margin + 0.5 * w, std::max(0.5 * r.margin, 0.6 * size)}, 0, size);
+}
+
+std::filesystem::path tmpPath(const std::filesystem::path& final) {
+  return final.parent_path() / ("." + final.filename().string() + ".tmp");
+}
+
+void commit(const std::filesystem::path& tmp, const std::filesystem::path& final) {
+  std::error_code ec;
+  std::filesystem::rename(tmp, final, ec);
+  if (ec) throw InputError(final.string(), 0, "cannot write: " + ec.message());
+}
+
+void checkSurface(cairo_surface_t* s, const std::filesystem::path& f) {
+  if (cairo_surface_status(s) != CAIRO_STATUS_SUCCESS)
+    throw InputError(f.string(), 0, std::string("cannot write: ") + cairo_status_to_string(cairo_surface_status(s)));
+}
+
+void writeSheetSvg(const FabResult& r, int s, const std::filesystem::path& file) {
+  auto tmp = tmpPath(file);
+  cairo_surface_t* surf = cairo_svg_surface_create(tmp.c_str(), r.bedWidth, r.bedHeight);
+  checkSurface(surf, file);
+  cairo_svg_surface_set_document_unit(surf, CAIRO_SVG_UNIT_MM);  // user unit = 1 mm
+  cairo_t* cr = cairo_create(surf);
+  Painter P{cr, r.bedHeight, Medium::Laser};
+  drawSheet(P, r, s);
+  cairo_destroy(cr);
+  cairo_surface_finish(surf);
+  checkSurface(surf, file);
+  cairo_surface_destroy(surf);
+  commit(tmp, file);
+}
+
+void writeCutplanPdf(const FabResult& r, const std::filesystem::path& file) {
+  auto tmp = tmpPath(file);
+  cairo_surface_t* surf = cairo_pdf_surface_create(tmp.c_str(), r.bedWidth * kPtPerMm, r.bedHeight * kPtPerMm);
+  checkSurface(surf, file);
+  cairo_t* cr = cairo_create(surf);
+  for (size_t s = 0; s < r.sheets.size(); ++s) {
+    cairo_save(cr);
+    cairo_scale(cr, kPtPerMm, kPtPerMm);
+    Painter P{cr, r.bedHeight, Medium::Laser};
+    drawSheet(P, r, (int)s);
+    cairo_restore(cr);
+    cairo_show_page(cr);
+  }
+  cairo_destroy(cr);
+  cairo_surface_finish(surf);
+  checkSurface(surf, file);
+  cairo_surface_destroy(surf);
+  commit(tmp, file);
+}
+
+void pageText(cairo_t* cr, const std::string& s, double x, double y, double size) {
+  cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_font_size(cr, size);
+  cairo_set_source_rgb(cr, 0, 0, 0);
+  cairo_move_to(cr, x, y);
+  cairo_show_text(cr, s.c_str());
+}
+
+void testSquare(cairo_t* cr, double x, double y) {
+  cairo_set_source_rgb(cr, 0, 0, 0);
+  cairo_set_line_width(cr, 0.3);
+  cairo_set_dash(cr, nullptr, 0, 0);
+  cairo_rectangle(cr, x, y, 50, 50);
+  cairo_stroke(cr);
+  pageText(cr, "5 cm test square: must measure 50 mm", x, y + 55, 3.5);
+}
+
+void cross(cairo_t* cr, double x, double y) {
+  cairo_set_source_rgb(cr, 0, 0, 0);
+  cairo_set_line_width(cr, 0.15);
+  cairo_set_dash(cr, nullptr, 0, 0);
+  cairo_move_to(cr, x - 4, y);
+  cairo_line_to(cr, x + 4, y);
+  cairo_move_to(cr, x, y - 4);
+  cairo_line_to(cr, x, y + 4);
+  cairo_stroke(cr);
+  cairo_arc(cr, x, y, 2, 0, 2 * M_PI);
+  cairo_stroke(cr);
+}
+
+void writeTemplates(const FabResult& r, const FabOptions& o, const std::filesystem::path& file) {
+  const bool letter = o.paper == "letter";
+  const double PW = letter ? 215.9 : 210.0, PH = letter ? 279.4 : 297.0;
+  const double pm = 8, band = 10, ov = std::max(2.0, o.paperOverlap);
+  const double cw = PW - 2 * pm, ch = PH - 2 * pm - band;  // content area per page
+  const double sx = cw - ov, sy = ch - ov;
+  auto tmp = tmpPath(file);
+  cairo_surface_t* surf = cairo_pdf_surface_create(tmp.c_str(), PW * kPtPerMm, PH * kPtPerMm);
+  checkSurface(surf, file);
+  cairo_t* cr = cairo_create(surf);
+  cairo_scale(cr, kPtPerMm, kPtPerMm);
+
+  // Page 1: how to use, and the scale check.
+  pageText(cr, "weft paper templates (print at 100% / actual size, no scaling)", pm, pm + 6, 5);
+  pageText(cr, "Check the square below first. Pages overlap by " + std::to_string((int)ov) +
+                   " mm: align the crosses of neighbouring pages, tape, cut along the solid lines.",
+           pm, pm + 14, 3);
+  pageText(cr, "Dashed blue: fold/score and join lines. Labels R<n> = ribbon, J<k> = join, numbers = crossings.",
+           pm, pm + 20, 3);
+  testSquare(cr, pm, pm + 30);
+  int total = 0;
+  struct Tile {
+    int sheet, row, col, rows, cols;
+  };
+  std::vector<Tile> tiles;
+  for (size_t s = 0; s < r.sheets.size(); ++s) {
+    int cols = std::max(1, (int)std::ceil((r.bedWidth - ov) / sx));
+    int rows = std::max(1, (int)std::ceil((r.bedHeight - ov) / sy));
+    for (int row = 0; row < rows; ++row)
+      for (int col = 0; col < cols; ++col) {
+        // Tile in sheet coordinates (y-down from the sheet's top edge, as drawn).
+        double x0 = col * sx, y0 = row * sy;
+        bool used = false;
+        for (int pi : r.sheets[s].pieces) {
+          Box b = boundingBox(r.pieces[pi].placedOutline);
+          double top = r.bedHeight - b.ymax, bottom = r.bedHeight - b.ymin;
+          if (b.xmax >= x0 && b.xmin <= x0 + cw && bottom >= y0 && top <= y0 + ch) used = true;
+        }
+        if (used) tiles.push_back({(int)s, row, col, rows, cols});
+      }
+  }
+  total = (int)tiles.size() + 1;
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "page 1/%d   %zu sheets, %zu pieces", total, r.sheets.size(), r.pieces.size());
+  pageText(cr, buf, pm, PH - pm, 3);
+  cairo_show_page(cr);
+
+  int page = 1;
+  for (const Tile& t : tiles) {
+    ++page;
+    const double x0 = t.col * sx, y0 = t.row * sy;
+    cairo_save(cr);
+    cairo_rectangle(cr, pm, pm + band, cw, ch);
+    cairo_clip(cr);
+    cairo_translate(cr, pm - x0, pm + band - y0);
+    Painter P{cr, r.bedHeight, Medium::Paper};
+    for (int pi : r.sheets[t.sheet].pieces) drawPiece(P, r.pieces[pi]);
+    // Alignment crosses on a global grid that falls in the overlap strips of both neighbours.
+    for (int i = t.col; i <= t.col + 1; ++i)
+      for (int j = t.row; j <= t.row + 1; ++j) cross(cr, i * sx + 0.5 * ov, j * sy + 0.5 * ov);
+    cairo_restore(cr);
+    // Overlap boundary (light) and labels.
+    cairo_set_source_rgb(cr, 0.6, 0.6, 0.6);
+    cairo_set_line_width(cr, 0.1);
+    cairo_rectangle(cr, pm, pm + band, cw, ch);
+    cairo_stroke(cr);
+    std::snprintf(buf, sizeof buf, "sheet %d  row %d/%d  column %d/%d   page %d/%d", t.sheet + 1, t.row + 1, t.rows,
+                  t.col + 1, t.cols, page, total);
+    pageText(cr, buf, pm, pm + 6, 4);
+    // A 10 mm scale bar on every page.
+    cairo_set_source_rgb(cr, 0, 0, 0);
+    cairo_set_line_width(cr, 0.3);
+    cairo_move_to(cr, PW - pm - 10, pm + 5);
+    cairo_line_to(cr, PW - pm, pm + 5);
+    cairo_stroke(cr);
+    pageText(cr, "10 mm", PW - pm - 10, pm + 3.5, 2.5);
+    cairo_show_page(cr);
+  }
+  cairo_destroy(cr);
+  cairo_surface_finish(surf);
+  checkSurface(surf, file);
+  cairo_surface_destroy(surf);
+  commit(tmp, file);
+}
+
+}  // namespace
+
+std::vector<std::string> writeFabOutputs(const FabResult& r, const Design& d, const FabOptions& o,
+                                         const std::string& dirName) {
+  namespace fs = std::filesystem;
+  fs::path dir(dirName);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw InputError(dirName, 0, "cannot create output folder: " + ec.message());
+  std::vector<std::string> written;
+  char name[64];
+  for (size_t s = 0; s < r.sheets.size(); ++s) {
+    std::snprintf(name, sizeof name, "sheet-%02zu.svg", s + 1);
+    writeSheetSvg(r, (int)s, dir / name);
+    written.push_back((dir / name).string());
+  }
+  writeCutplanPdf(r, dir / "cutplan.pdf");
+  written.push_back((dir / "cutplan.pdf").string());
+  const std::string tpl = std::string("templates-") + (o.paper == "letter" ? "letter" : "a4") + ".pdf";
+  writeTemplates(r, o, dir / tpl);
+  written.push_back((dir / tpl).string());
+  {
+    fs::path f = dir / "fab_report.json", tmp = tmpPath(f);
+    std::ofstream out(tmp);
+    out << fabReportJson(r, d, o) << "\n";
+    out.close();
+    if (!out) throw InputError(f.string(), 0, "cannot write");
+    commit(tmp, f);
+    written.push_back(f.string());
+  }
+  return written;
+}
+
+}  // namespace weft::fab

@@ -1,0 +1,374 @@
+// Fab pipeline tests (issue 5, item 7): simple pieces, pieces inside the sheet minus the margin,
+// pieces at least `spacing` apart (exact), centerline length preserved by splitting up to the
+// tabs, SVG/PDF page sizes equal to the bed in mm, circle round trip, no under-width outlines,
+// split reasons, marks and joins, cancellation.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include "fab_designs.hpp"
+#include "test_support.hpp"
+#include "weft/fab/exact.hpp"
+#include "weft/errors.hpp"
+#include "weft/fab/fab.hpp"
+
+using weft::Design;
+using weft::DesignRibbon;
+using weft::InputError;
+using weft::RibbonCrossingRef;
+namespace test = weft::test;
+using weft::fab::Vec2;
+using weft::fab::Polygon;
+using weft::fab::Polyline;
+using weft::fab::Box;
+using weft::fab::FabOptions;
+using weft::fab::FabResult;
+using weft::fab::Piece;
+using weft::fab::Mark;
+using weft::fab::MarkKind;
+using weft::fab::MarkStyle;
+using weft::fab::SheetInfo;
+using weft::fab::SplitInfo;
+using weft::fab::PlanarRibbon;
+using weft::fab::PolygonWithHoles;
+using weft::fab::isSimplePolygon;
+using weft::fab::separatedAtLeast;
+using weft::fab::noFitPolygon;
+using weft::fab::signedArea;
+using weft::fab::boundingBox;
+using weft::fab::pointSegmentDistance;
+using weft::fab::pointInPolygon;
+using weft::fab::offsetStrip;
+using weft::fab::cumulativeLengths;
+using weft::fab::pointAtArclength;
+using weft::fab::planarRibbon;
+using weft::fab::runFab;
+using weft::fab::writeFabOutputs;
+using weft::fab::cross;
+
+namespace {
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Independent double-precision simplicity check (brute force, proper crossings and touching).
+bool bruteSimple(const Polygon& P) {
+  const size_t n = P.size();
+  auto orient = [](const Vec2& a, const Vec2& b, const Vec2& c) { return cross(b - a, c - a); };
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = i + 1; j < n; ++j) {
+      if (j == i + 1 || (i == 0 && j == n - 1)) continue;
+      const Vec2 &a = P[i], &b = P[(i + 1) % n], &c = P[j], &d = P[(j + 1) % n];
+      double o1 = orient(a, b, c), o2 = orient(a, b, d), o3 = orient(c, d, a), o4 = orient(c, d, b);
+      if (((o1 > 0 && o2 < 0) || (o1 < 0 && o2 > 0)) && ((o3 > 0 && o4 < 0) || (o3 < 0 && o4 > 0))) return false;
+    }
+  return true;
+}
+
+double minBoundaryDistance(const Polygon& a, const Polygon& b) {
+  double best = INFINITY;
+  for (const Vec2& p : a)
+    for (size_t j = 0; j < b.size(); ++j) best = std::min(best, pointSegmentDistance(p, b[j], b[(j + 1) % b.size()]));
+  for (const Vec2& p : b)
+    for (size_t j = 0; j < a.size(); ++j) best = std::min(best, pointSegmentDistance(p, a[j], a[(j + 1) % a.size()]));
+  return best;
+}
+
+void checkLayout(const Design& d, const FabOptions& o, const FabResult& r) {
+  REQUIRE(r.status == "ok");
+  REQUIRE(!r.pieces.empty());
+  REQUIRE(!r.sheets.empty());
+  CHECK(r.overlapsFound == 0);
+  CHECK(r.offSheetFound == 0);
+  CHECK(r.nonSimpleFound == 0);
+  std::set<int> seen;
+  for (const SheetInfo& s : r.sheets)
+    for (int p : s.pieces) CHECK(seen.insert(p).second);
+  CHECK(seen.size() == r.pieces.size());
+  for (const Piece& p : r.pieces) {
+    REQUIRE(p.sheet >= 0);
+    CHECK(isSimplePolygon(p.placedOutline));
+    CHECK(bruteSimple(p.placedOutline));
+    CHECK(signedArea(p.outline) > 0);
+    for (const Vec2& v : p.placedOutline) {  // exact: plain double comparisons
+      REQUIRE(v.x >= o.margin);
+      REQUIRE(v.x <= o.bedWidth - o.margin);
+      REQUIRE(v.y >= o.margin);
+      REQUIRE(v.y <= o.bedHeight - o.margin);
+    }
+  }
+  for (const SheetInfo& s : r.sheets)
+    for (size_t i = 0; i < s.pieces.size(); ++i)
+      for (size_t j = i + 1; j < s.pieces.size(); ++j) {
+        const Polygon &a = r.pieces[s.pieces[i]].placedOutline, &b = r.pieces[s.pieces[j]].placedOutline;
+        REQUIRE(separatedAtLeast(a, b, o.spacing));  // exact rational verdict
+        CHECK(minBoundaryDistance(a, b) >= o.spacing - 1e-9);
+      }
+  // Centerline length preserved by splitting, up to the overlap tabs.
+  for (size_t ri = 0; ri < d.ribbons.size(); ++ri) {
+    double want = 0, got = 0;
+    for (double l : d.ribbons[ri].restLengths) want += l * r.mmPerUnit;
+    for (const Piece& p : r.pieces)
+      if (p.ribbon == (int)ri) got += p.length - p.tab;
+    CHECK(got == Approx(want).epsilon(1e-9));
+  }
+  CHECK(r.utilisation > 0);
+  CHECK(r.utilisation <= 1);
+}
+
+}  // namespace
+
+TEST_CASE("circle ribbon round trip gives a circle of the right radius", "[fab]") {
+  const double R = 80;
+  const int n = 120;
+  Design d = test::circleDesign(R, n, 10);
+  PlanarRibbon pr = planarRibbon(d.ribbons[0], 1.0, 1);
+  REQUIRE(pr.points.size() == (size_t)n + 1);
+  CHECK((pr.points.back() - pr.points.front()).norm() < 1e-9);  // closes after one pass
+  Vec2 c;
+  for (int k = 0; k < n; ++k) c += pr.points[k];
+  c = c / n;
+  const double l = 2 * M_PI * R / n, rv = l / (2 * std::sin(M_PI / n));
+  for (int k = 0; k < n; ++k) CHECK((pr.points[k] - c).norm() == Approx(rv).epsilon(1e-10));
+  CHECK(rv == Approx(R).epsilon(1e-3));
+  CHECK(pr.length == Approx(2 * M_PI * R).epsilon(1e-12));
+  // Scaled: mm per unit doubles the radius.
+  PlanarRibbon p2 = planarRibbon(d.ribbons[0], 2.0, 1);
+  CHECK((p2.points[n / 2] - p2.points[0]).norm() == Approx(2 * 2 * rv).epsilon(1e-9));
+}
+
+TEST_CASE("outline is never narrower than the half-width, also at strong turns", "[fab]") {
+  // A polyline with a gentle turn, a 150 degree turn, a 90 degree turn and a varying width.
+  Polyline c{{0, 0}, {40, 0}, {80, 5}, {50, 25}, {50, 70}, {90, 70}};
+  std::vector<double> hw{4, 4, 5, 3, 4};
+  for (int variant = 0; variant < 2; ++variant) {
+    if (variant == 1)
+      for (auto& p : c) p.y = -p.y;  // mirror: the other side becomes the outer one
+    Polygon out = offsetStrip(c, hw);
+    REQUIRE(out.size() >= 10);
+    CHECK(isSimplePolygon(out));
+    CHECK(signedArea(out) > 0);
+    auto cum = cumulativeLengths(c);
+    // Away from the flat end caps (points there are closer to the cap than a half-width).
+    for (double s = 5.01; s < cum.back() - 5.01; s += 0.25) {
+      Vec2 p = pointAtArclength(c, cum, s);
+      size_t k = std::upper_bound(cum.begin(), cum.end(), s) - cum.begin() - 1;
+      double need = hw[std::min(k, hw.size() - 1)];
+      // Near a vertex the smaller neighbouring width applies.
+      if (s - cum[k] < need || cum[k + 1] - s < need) need = std::min(need, k > 0 ? hw[k - 1] : need);
+      if (cum[k + 1] - s < need && k + 1 < hw.size()) need = std::min(need, hw[k + 1]);
+      CHECK(pointInPolygon(p, out));
+      double dist = INFINITY;
+      for (size_t i = 0; i < out.size(); ++i) dist = std::min(dist, pointSegmentDistance(p, out[i], out[(i + 1) % out.size()]));
+      CHECK(dist >= need - 1e-9);
+    }
+  }
+}
+
+TEST_CASE("no-fit polygon of two squares is the square of the summed sizes", "[fab]") {
+  Polygon a{{0, 0}, {10, 0}, {10, 10}, {0, 10}}, b{{0, 0}, {4, 0}, {4, 4}, {0, 4}};
+  PolygonWithHoles n = noFitPolygon(a, b);
+  CHECK(n.holes.empty());
+  CHECK(signedArea(n.outer) == Approx(14 * 14));
+  Box bb = boundingBox(n.outer);
+  CHECK(bb.xmin == Approx(-4));
+  CHECK(bb.xmax == Approx(10));
+  // A U shape has a pocket: the NFP of a small square inside it has a hole.
+  Polygon u{{0, 0}, {30, 0}, {30, 30}, {20, 30}, {20, 10}, {10, 10}, {10, 30}, {0, 30}};
+  Polygon s{{0, 0}, {5, 0}, {5, 5}, {0, 5}};
+  PolygonWithHoles nu = noFitPolygon(u, s);
+  CHECK(signedArea(nu.outer) > 0);
+}
+
+TEST_CASE("exact separation test is sharp at the spacing", "[fab]") {
+  Polygon a{{0, 0}, {10, 0}, {10, 10}, {0, 10}};
+  Polygon b{{13, 0}, {20, 0}, {20, 10}, {13, 10}};  // gap exactly 3
+  CHECK(separatedAtLeast(a, b, 3.0));
+  CHECK_FALSE(separatedAtLeast(a, b, std::nextafter(3.0, 4.0)));
+  Polygon inner{{2, 2}, {4, 2}, {4, 4}, {2, 4}};
+  CHECK_FALSE(separatedAtLeast(a, inner, 0.1));  // containment is not separation
+  CHECK_FALSE(isSimplePolygon({{0, 0}, {10, 10}, {10, 0}, {0, 10}}));  // bow tie
+  CHECK(isSimplePolygon(a));
+}
+
+TEST_CASE("closed ribbons reconnect with an overlap tab", "[fab]") {
+  SECTION("a straight closed ribbon (a great circle) is one piece with the join on both ends") {
+    Design d;
+    d.ribbons.push_back(test::arcRibbon(1, 100, 6.0, 0.0, 10, true));
+    FabOptions o;
+    FabResult r = runFab(d, o);
+    checkLayout(d, o, r);
+    REQUIRE(r.pieces.size() == 1);
+    CHECK(r.pieces[0].tab > 0);
+    CHECK(r.pieces[0].length == Approx(600 + r.pieces[0].tab));
+    REQUIRE(r.splits.size() == 1);
+    CHECK(r.splits[0].reason == "closed-loop");
+    int joinTexts = 0;
+    for (const Mark& m : r.pieces[0].marks)
+      if (m.shape == Mark::Shape::Text && m.text == r.splits[0].join) ++joinTexts;
+    CHECK(joinTexts == 2);
+  }
+  SECTION("a planar circle cannot carry its own tab: two pieces") {
+    Design d = test::circleDesign(60, 120, 10);
+    FabOptions o;
+    FabResult r = runFab(d, o);
+    checkLayout(d, o, r);
+    CHECK(r.pieces.size() == 2);
+    int loops = 0, self = 0;
+    for (const SplitInfo& s : r.splits) (s.reason == "closed-loop" ? loops : self) += 1;
+    CHECK(loops == 1);
+    CHECK(self == 1);
+  }
+}
+
+TEST_CASE("S-curve stays one piece and carries label and arrow", "[fab]") {
+  Design d = test::sCurveDesign();
+  FabOptions o;
+  FabResult r = runFab(d, o);
+  checkLayout(d, o, r);
+  REQUIRE(r.pieces.size() == 1);
+  CHECK(r.splits.empty());
+  bool label = false;
+  int scored = 0;
+  for (const Mark& m : r.pieces[0].marks) {
+    if (m.shape == Mark::Shape::Text && m.text == "R1") label = true;
+    if (m.shape == Mark::Shape::Path && m.kind == MarkKind::Score) ++scored;
+  }
+  CHECK(label);
+  CHECK(scored >= 2);  // arrow shaft and head
+}
+
+TEST_CASE("self-overlapping spiral is split where it meets itself", "[fab]") {
+  Design d = test::spiralDesign();
+  FabOptions o;
+  FabResult r = runFab(d, o);
+  checkLayout(d, o, r);
+  CHECK(r.pieces.size() == 2);
+  REQUIRE(!r.splits.empty());
+  CHECK(r.splits[0].reason == "self-intersection");
+  // Join marks on both sides of the split.
+  for (const SplitInfo& s : r.splits) {
+    int pieces = 0;
+    for (const Piece& p : r.pieces)
+      for (const Mark& m : p.marks)
+        if (m.shape == Mark::Shape::Text && m.text == s.join) {
+          ++pieces;
+          break;
+        }
+    CHECK(pieces == 2);
+  }
+}
+
+TEST_CASE("ribbon longer than the bed is split into the fewest pieces", "[fab]") {
+  Design d = test::longStraightDesign(2500, 10);
+  FabOptions o;
+  o.bedWidth = 600;
+  o.bedHeight = 400;
+  FabResult r = runFab(d, o);
+  checkLayout(d, o, r);
+  // Usable diagonal ~ 680 mm; tabs of 20 mm: 2500 mm needs 4 pieces, never more than 5.
+  CHECK(r.pieces.size() >= 4);
+  CHECK(r.pieces.size() <= 5);
+  for (const SplitInfo& s : r.splits) CHECK(s.reason == "bed");
+}
+
+TEST_CASE("woven grid: crossings marked with their ids, dense nesting on small beds", "[fab]") {
+  Design d = test::gridDesign(6, 420, 60, 10);
+  for (auto bed : {std::pair<double, double>{1000, 610}, {300, 200}}) {
+    FabOptions o;
+    o.bedWidth = bed.first;
+    o.bedHeight = bed.second;
+    o.marks = bed.first > 500 ? MarkStyle::Holes : MarkStyle::Dots;
+    FabResult r = runFab(d, o);
+    checkLayout(d, o, r);
+    std::set<int> marked;
+    for (const Piece& p : r.pieces)
+      for (int c : p.crossings) CHECK(marked.insert(c).second);  // each crossing on exactly one piece
+    for (const DesignRibbon& rib : d.ribbons)
+      for (const RibbonCrossingRef& c : rib.crossings) CHECK(marked.count(c.crossing) == 1);
+    if (bed.first > 500) {
+      CHECK(r.sheets.size() == 1);
+      int holes = 0;
+      for (const Piece& p : r.pieces)
+        for (const Mark& m : p.marks)
+          if (m.shape == Mark::Shape::Circle && m.kind == MarkKind::Cut) ++holes;
+      CHECK(holes == (int)marked.size());
+    }
+  }
+}
+
+TEST_CASE("SVG and PDF pages are the bed size in mm; report lists pieces and sheets", "[fab]") {
+  Design d = test::gridDesign(4, 300, 60, 8);
+  FabOptions o;
+  o.bedWidth = 400;
+  o.bedHeight = 250;
+  FabResult r = runFab(d, o);
+  checkLayout(d, o, r);
+  auto dir = test::tempDir("fab-out");
+  auto files = writeFabOutputs(r, d, o, dir.string());
+  REQUIRE(files.size() == r.sheets.size() + 3);
+  for (size_t s = 0; s < r.sheets.size(); ++s) {
+    char name[32];
+    std::snprintf(name, sizeof name, "sheet-%02zu.svg", s + 1);
+    std::string svg = slurp(dir / name);
+    std::smatch m;
+    REQUIRE(std::regex_search(svg, m, std::regex("<svg[^>]*width=\"([0-9.]+)mm\" height=\"([0-9.]+)mm\" viewBox=\"0 0 ([0-9.]+) ([0-9.]+)\"")));
+    CHECK(std::stod(m[1]) == Approx(400));
+    CHECK(std::stod(m[2]) == Approx(250));
+    CHECK(std::stod(m[3]) == Approx(400));
+    CHECK(std::stod(m[4]) == Approx(250));
+    CHECK(svg.find("stroke-width:0.0254;") != std::string::npos);
+    CHECK(svg.find("stroke:rgb(100%,0%,0%)") != std::string::npos);
+    CHECK(svg.find("fill:none;stroke-width:0.0254") != std::string::npos);
+  }
+  std::string pdf = slurp(dir / "cutplan.pdf");
+  std::regex box("/MediaBox \\[ *0 0 ([0-9.]+) ([0-9.]+) *\\]");
+  int pages = 0;
+  for (auto it = std::sregex_iterator(pdf.begin(), pdf.end(), box); it != std::sregex_iterator(); ++it) {
+    ++pages;
+    CHECK(std::stod((*it)[1]) * 25.4 / 72 == Approx(400).epsilon(1e-5));
+    CHECK(std::stod((*it)[2]) * 25.4 / 72 == Approx(250).epsilon(1e-5));
+  }
+  CHECK(pages >= (int)r.sheets.size());
+  std::string tpl = slurp(dir / "templates-a4.pdf");
+  std::smatch tm;
+  REQUIRE(std::regex_search(tpl, tm, box));
+  CHECK(std::stod(tm[1]) * 25.4 / 72 == Approx(210).epsilon(1e-5));
+  CHECK(std::stod(tm[2]) * 25.4 / 72 == Approx(297).epsilon(1e-5));
+  std::string rep = slurp(dir / "fab_report.json");
+  CHECK(rep.find("\"utilisation\"") != std::string::npos);
+  CHECK(rep.find("\"pieces\"") != std::string::npos);
+  CHECK(rep.find("\"splits\"") != std::string::npos);
+}
+
+TEST_CASE("progress hook can cancel", "[fab]") {
+  Design d = test::gridDesign(3, 200, 50, 8);
+  FabOptions o;
+  int calls = 0;
+  o.progress = [&](double, const std::string&) { return ++calls < 2; };
+  FabResult r = runFab(d, o);
+  CHECK(r.status == "cancelled");
+}
+
+TEST_CASE("bad options and designs are input errors", "[fab]") {
+  Design d = test::sCurveDesign();
+  FabOptions o;
+  o.margin = 400;
+  CHECK_THROWS_AS(runFab(d, o), InputError);
+  Design wide = test::longStraightDesign(300, 500);
+  FabOptions small;
+  small.bedWidth = 300;
+  small.bedHeight = 200;
+  CHECK_THROWS_AS(runFab(wide, small), InputError);
+  Design bad = test::sCurveDesign();
+  bad.ribbons[0].restLengths[3] = -1;
+  CHECK_THROWS_AS(runFab(bad, FabOptions{}), InputError);
+}
