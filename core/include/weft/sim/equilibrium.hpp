@@ -1,0 +1,77 @@
+// Newton equilibrium solver for a WeaveModel (reference-notes §5): exact Hessian, modified by a
+// multiple of the lumped mass metric when it is not positive definite (Nocedal & Wright's
+// "Cholesky with added multiple", scaled by ||H||/||M||), a backtracking Armijo line search with
+// projection onto bound constraints (terminal-edge lengths >= factor x initial minimum edge rest
+// length), fixed variables, and a per-iteration convergence report. The sparse factorisation is
+// CHOLMOD (supernodal) or Eigen's SimplicialLDLT behind one small class; the symbolic analysis
+// runs once per solve (the Hessian pattern is fixed per topology; fixed/active variables keep the
+// pattern by becoming identity rows). A solve that does not converge says so; x is never NaN.
+#pragma once
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "weft/sim/weave_model.hpp"
+
+namespace weft::sim {
+
+enum class LinearSolverKind { Auto, Cholmod, SimplicialLDLT };
+
+struct EquilibriumIteration {
+  int iteration = 0;
+  double energy = 0;
+  double gradientNorm = 0;  // of the free variables, before the step
+  double stepLength = 0;    // line-search alpha accepted (0 if none)
+  double seconds = 0;       // since the start of the solve
+  double shift = 0;         // tau used (0 = Hessian was positive definite)
+};
+
+struct EquilibriumOptions {
+  double gradientTolerance = 1e-8;  // on ||g_free||_2 (the authors' standalone setting)
+  int maxIterations = 200;
+  double beta = 1e-8;               // initial relative shift for indefinite Hessians
+  double armijo = 1e-2;             // c1
+  int maxBacktracks = 25;
+  int gradientFallbackSteps = 3;
+  bool boundTerminalLengths = true;
+  double lengthBoundFactor = 0.01;  // lenA/lenB >= factor * model.initialMinRestLength()
+  std::vector<int> fixedVariables;  // x indices held at their current values
+  LinearSolverKind solver = LinearSolverKind::Auto;
+  int autoCholmodMinSize = 3000;    // Auto: CHOLMOD at or above this many DoFs, else LDLT
+  std::function<void(const EquilibriumIteration&)> callback;  // optional, per iteration
+};
+
+struct EquilibriumResult {
+  bool converged = false;
+  std::string status;  // "converged", "iteration limit", "line search failed", ...
+  int iterations = 0;
+  double energy = 0, gradientNorm = 0, seconds = 0;
+  std::string solver;  // "cholmod" or "simplicial_ldlt"
+  double factorSeconds = 0, assemblySeconds = 0;
+  std::vector<EquilibriumIteration> history;
+};
+
+// Sparse symmetric factorisation behind one interface (no header mentions CHOLMOD).
+class SymmetricSolver {
+ public:
+  explicit SymmetricSolver(LinearSolverKind kind);
+  ~SymmetricSolver();
+  // H: upper triangle. The first call analyses the pattern; later calls must keep it.
+  // Returns false if H is not (numerically) positive definite.
+  bool factorize(const Eigen::SparseMatrix<double>& H);
+  Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
+  LinearSolverKind kind() const { return m_kind; }
+
+ private:
+  struct Impl;
+  LinearSolverKind m_kind;
+  std::unique_ptr<Impl> m_impl;
+};
+
+// Minimises model.energy() over x from the current state; leaves the model at the result.
+EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& options = {});
+
+}  // namespace weft::sim

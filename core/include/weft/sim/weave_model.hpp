@@ -1,0 +1,226 @@
+// WeaveModel: the elastic simulation of a woven ribbon network (Ren, Panetta et al. 2021, after the
+// X-shell linkage of Panetta et al. 2019): one discrete elastic rod per network segment, joined at
+// every crossing by a 9-DoF joint, plus a weak attraction to the target surface.
+//
+// Variables
+//   x (simulation, numSimDofs() = RibbonNetwork::simDofs(n)): all segments first, each as its free
+//     vertex positions then its free edge angles theta (vertices/edges on a terminal edge at a
+//     crossing belong to the crossing), then 9 per crossing [pos(3), omega(3), alpha, lenA, lenB].
+//     pos is the common midpoint of the two ribbons' terminal edges before the +-thickness/2
+//     offset along the crossing normal; omega is a rotation vector re-centred to 0 by
+//     updateSourceFrames(); alpha the opening angle; lenX the deformed terminal-edge lengths.
+//   p (design, numDesignDofs() = n per segment): [rest curvatures kappaBar_0 (n-1 per segment, rod
+//     vertices 1..n-1, integrated 2 tan(phi/2)) for all segments, one rest length per segment L_s
+//     (joint centre to joint centre)]. Per-edge rest lengths follow by the fixed linear map of
+//     reference-notes §2.3 (controller segments chosen once at construction).
+// Energy E(x, p) = elastic(x, p) + weight / l0^2 * 1/2 [ sum_J W_J |pos_J - xhat_J|^2 +
+//     sum_i Ws |x_i - P_i|^2 ]  (xhat_J = graph node, x_i = free centreline vertices, P_i their
+//     closest target points). l0 = bounding-box diagonal of all rod vertices of the initial
+//     straight state (the authors' choice; about 2% below the target's diagonal on the sphere).
+// Derivatives are exact for the current source frames; call updateSourceFrames() (as the Newton
+// solver does every iteration) to keep the time-parallel frames close to the current state.
+// Units: model units; E, nu as given. Thread-safe for concurrent const calls only.
+#pragma once
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <array>
+#include <memory>
+#include <vector>
+
+#include "weft/design.hpp"
+#include "weft/mesh_io.hpp"
+#include "weft/ribbon_network.hpp"
+#include "weft/sim/rod_stencils.hpp"
+
+namespace weft {
+class SurfaceQuery;
+}
+
+namespace weft::sim {
+
+struct WeaveMaterial {
+  double youngModulus = 2000;  // E (models.json units)
+  double poisson = 0.3;        // nu
+  double width = 0;            // ribbon width (model units), default for every edge
+  double thickness = 0;        // ribbon thickness (model units), also the crossing offset
+};
+
+struct AttractionSettings {
+  double weight = 100;              // beta_T (the pipeline's equilibrium value; paper uses 1e-5 later)
+  double jointWeight = 0.01;        // share of the crossing-to-node term (surface gets 1 - this)
+  bool holdClosestPointsFixed = true;  // true: P_i frozen at setTarget (authors' pipeline)
+  double featureMultiplier = 1;     // weight multiplier of feature crossings (valence-2 + list)
+  std::vector<int> featureCrossings;
+};
+
+// Sparse symmetric Hessian blocks (upper triangles for the square ones; Hxp full).
+struct HessianBlocks {
+  Eigen::SparseMatrix<double> xx, xp, pp;
+};
+
+class WeaveModel {
+ public:
+  // Builds rods and joints in the straight-ribbon initial state (reference-notes §1.2):
+  // rest lengths from the node distances, zero rest curvature. resolution >= 5.
+  WeaveModel(const RibbonNetwork& network, int resolution, const WeaveMaterial& material);
+  ~WeaveModel();
+  WeaveModel(const WeaveModel&);
+  WeaveModel& operator=(const WeaveModel&);
+
+  const RibbonNetwork& network() const { return m_network; }
+  int resolution() const { return m_n; }
+  const WeaveMaterial& material() const { return m_material; }
+  int numSimDofs() const { return m_nx; }
+  int numDesignDofs() const { return m_np; }
+  int numSegments() const { return int(m_segs.size()); }
+  int numCrossings() const { return int(m_joints.size()); }
+  int crossingDofOffset(int crossing) const { return m_jointOffset + 9 * crossing; }
+  // Indices of the lenA/lenB DoFs (for bounds).
+  std::vector<int> terminalLengthDofs() const;
+  double initialMinRestLength() const { return m_initMinRestLen; }
+  // x index of rod vertex v (first of 3) / of the theta of edge j of segment s; -1 where the
+  // crossing joint drives it (terminal edges).
+  int vertexDof(int s, int v) const { return m_segs[s].vdof[v]; }
+  int thetaDof(int s, int j) const { return m_segs[s].tdof[j]; }
+  // Design indices: rest curvature at rod vertex i (1..n-1) of segment s, and L_s.
+  int restKappaIndex(int s, int i) const { return (m_n - 1) * s + (i - 1); }
+  int restLengthIndex(int s) const { return (m_n - 1) * numSegments() + s; }
+
+  // Per-edge widths of one segment (resolution values); recomputes stiffnesses.
+  void setEdgeWidths(int segment, const std::vector<double>& widths);
+  std::vector<double> edgeWidths(int segment) const;
+
+  // --- target attraction
+  void setTarget(std::shared_ptr<const SurfaceQuery> surface, const AttractionSettings& settings);
+  // Crossings only (no surface): the joint term with the given weights.
+  void setAttraction(const AttractionSettings& settings);
+  const AttractionSettings& attraction() const { return m_att; }
+  void setAttractionWeight(double w) { m_att.weight = w; }
+  double attractionLength() const { return m_l0; }
+  void setCrossingTargets(const std::vector<Eigen::Vector3d>& targets);
+  // Re-projects the free centreline vertices onto the target (also done by setTarget).
+  void updateClosestPoints();
+
+  // --- state
+  const Eigen::VectorXd& getDoFs() const { return m_x; }
+  void setDoFs(const Eigen::VectorXd& x);
+  const Eigen::VectorXd& getDesign() const { return m_p; }
+  void setDesign(const Eigen::VectorXd& p);
+  // Moves the time-parallel source frames to the current state and re-centres the joint rotations
+  // (omega -> 0; getDoFs() changes but the configuration and the energy do not).
+  void updateSourceFrames();
+
+  // --- energies (at the current x, p)
+  double energy() const;            // elastic + attraction
+  double elasticEnergy() const;
+  double attractionEnergy() const;
+  double stretchingEnergy() const;  // parts of the elastic energy
+  double bendingEnergy() const;
+  double twistingEnergy() const;
+  double energy(const Eigen::VectorXd& x, const Eigen::VectorXd& p);  // sets x, p
+  // Gradient w.r.t. x (size numSimDofs) and, if gp != null, w.r.t. p.
+  void gradient(Eigen::VectorXd& gx, Eigen::VectorXd* gp = nullptr) const;
+  Eigen::VectorXd gradientX() const;
+  Eigen::VectorXd gradientP() const;
+  // Upper triangle of d2E/dx2 with a pattern fixed per topology (the same object can be reused:
+  // values are overwritten in place once the pattern exists).
+  void hessianXX(Eigen::SparseMatrix<double>& H) const;
+  // Gradient and Hessian w.r.t. x in one assembly pass (what the Newton solver calls).
+  void derivativesXX(Eigen::VectorXd& gx, Eigen::SparseMatrix<double>& H) const;
+  // All blocks (xx upper, xp full, pp upper).
+  void hessian(HessianBlocks& blocks) const;
+  // Lumped mass diagonal in x (rod masses rho A lbar/2 per vertex, rho lbar (I1+I2) per theta,
+  // pushed through the joint maps; rho = 1): the metric of the Hessian modification.
+  Eigen::VectorXd lumpedMassDiagonal() const;
+  void setThreads(int threads) { m_threads = threads; }
+  int threads() const { return m_threads; }
+
+  // --- geometry
+  // Rod vertices (resolution + 1) and thetas (resolution) of a segment in the current state.
+  const std::vector<Eigen::Vector3d>& segmentPoints(int s) const { return m_segs[s].pos; }
+  std::vector<Eigen::Vector3d> segmentNormals(int s) const;  // per edge d2
+  std::vector<double> segmentRestLengths(int s) const { return m_segs[s].restLen; }
+  std::vector<double> segmentRestKappas(int s) const;  // n-1 values, vertices 1..n-1
+  // Per ribbon: rest shape (restLengths, turningAngles = 2 atan(kappaBar/2), widths) and the
+  // deformed centreline/normals, crossings with edge indices and rest arclengths; labels "R1"...
+  std::vector<DesignRibbon> extractRibbons() const;
+  // Crossing positions (pos DoFs) and normals n = R(omega) n_s.
+  Eigen::Vector3d crossingPosition(int c) const;
+  Eigen::Vector3d crossingNormal(int c) const;
+
+  // Internal, public for tests: joint map outputs of segment s end e (0 start, 1 end):
+  // [x_a (3), x_b (3), theta] as a function of the 9 joint DoFs, with Jacobian (7x9) and
+  // Hessians (7 of 9x9).
+  struct JointMapDerivs {
+    Eigen::Matrix<double, 7, 1> y;
+    Eigen::Matrix<double, 7, 9> J;
+    std::array<Eigen::Matrix<double, 9, 9>, 7> H;
+  };
+  bool segmentEndIsJoint(int s, int end) const { return m_segs[s].end[end].crossing >= 0; }
+  JointMapDerivs jointMap(int s, int end) const;
+
+ private:
+  struct SegEnd {
+    int crossing = -1, label = -1;
+    int edge = -1;           // terminal edge (0 or n-1)
+    double offset = 0;       // c = offsetSign * thickness / 2
+    double normalSign = 1;   // d2 = normalSign * n
+    double sourceTheta = 0;  // branch reference of the terminal theta
+  };
+  struct Segment {
+    std::vector<Eigen::Vector3d> pos;  // n+1
+    std::vector<double> theta;         // n
+    std::vector<Eigen::Vector3d> srcT, srcR;  // per edge source tangent / director
+    std::vector<double> srcTwist;      // per vertex
+    std::vector<double> restLen;       // per edge
+    std::vector<double> restKappa;     // per vertex (0, n: unused)
+    std::vector<double> width;         // per edge
+    std::vector<RibbonStiffness> stiff;  // per edge
+    std::vector<double> rho;           // per edge (0.5 on a shared terminal edge)
+    std::vector<int> vdof;             // per vertex: first x index or -1
+    std::vector<int> tdof;             // per edge: x index or -1
+    std::array<SegEnd, 2> end;
+    // rest-length map: per edge, (segment, coefficient) pairs on L
+    std::vector<std::vector<std::pair<int, double>>> restLenMap;
+    double initialL = 0;
+  };
+  struct Joint {
+    Eigen::Vector3d bs, ns;  // source bisector and normal (unit, perpendicular)
+    Eigen::Vector3d target;  // xhat
+    double weight = 0;       // W_J per component
+  };
+  struct Stencil;
+  struct Assembly;
+
+  void buildInitialState();
+  void buildRestLengthMap();
+  void applyDesign();
+  void applyJoints();
+  void updateStiffness(int s);
+  VertexFrames vertexFrames(const Segment& sg, int i) const;
+  VertexStiffness vertexStiffness(const Segment& sg, int i) const;
+  double segmentEnergy(int s, int which) const;  // which: 0 all, 1 stretch, 2 bend, 3 twist
+  void buildAssembly(bool withDesign) const;
+  void assemble(bool withDesign, Eigen::VectorXd* g, Eigen::SparseMatrix<double>* H) const;
+  void computeSampleWeights();
+
+  RibbonNetwork m_network;
+  WeaveMaterial m_material;
+  int m_n = 20;
+  int m_nx = 0, m_np = 0, m_jointOffset = 0;
+  std::vector<Segment> m_segs;
+  std::vector<Joint> m_joints;
+  Eigen::VectorXd m_x, m_p;
+  double m_initMinRestLen = 0;
+  double m_l0 = 1;
+  AttractionSettings m_att;
+  std::shared_ptr<const SurfaceQuery> m_surface;
+  std::vector<std::pair<int, int>> m_samples;  // (segment, vertex) free centreline vertices
+  std::vector<Eigen::Vector3d> m_closest;      // P_i
+  std::vector<std::pair<int, Eigen::Vector3d>> m_closestInfo;  // feature dim and direction of P_i
+  double m_sampleWeight = 0;                   // Ws per component
+  int m_threads = 0;
+  mutable std::shared_ptr<Assembly> m_asmX, m_asmFull;
+};
+
+}  // namespace weft::sim

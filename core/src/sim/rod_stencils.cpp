@@ -1,0 +1,234 @@
+// Per-stencil discrete elastic rod energies with exact gradients and Hessians.
+//
+// The vertex stencil is differentiated in stages to keep the forward-mode cost low:
+//   1. the five geometric quantities q = (kappa^0_0, kappa^0_1, kappa^1_0, kappa^1_1, m) as
+//      functions of (t_{i-1}, t_i, theta_{i-1}, theta_i) with Dual2<8> (t treated as free 3-vectors);
+//   2. the quadratic form F(q, lbar_{i-1}, lbar_i, kappaBar) with Dual2<8>;
+//   3. chain rule F o q, then t = e/|e| (analytic normalisation derivatives), then e = x' - x.
+// See docs/sim.md for the formulas.
+#include "weft/sim/rod_stencils.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "sim/dual2.hpp"
+
+namespace weft::sim {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+template <class T>
+void vertexQuantities(const V3<T>& t0, const V3<T>& t1, const T& th0, const T& th1,
+                      const VertexFrames& fr, T q[5]) {
+  using std::atan2;
+  using std::cos;
+  using std::sin;
+  const V3<double> ts0(fr.ts0), rs0(fr.rs0), ts1(fr.ts1), rs1(fr.rs1);
+  const auto r10 = parallelTransport(ts0, t0, rs0);
+  const auto r20 = cross(t0, r10);
+  const auto r11 = parallelTransport(ts1, t1, rs1);
+  const auto r21 = cross(t1, r11);
+  const T c0 = cos(th0), s0 = sin(th0), c1 = cos(th1), s1 = sin(th1);
+  const auto kbs = cross(t0, t1);
+  const T f = 2.0 / (1.0 + dot(t0, t1));
+  // d1 = c r1 + s r2, d2 = -s r1 + c r2
+  const T kr10 = dot(kbs, r10), kr20 = dot(kbs, r20), kr11 = dot(kbs, r11), kr21 = dot(kbs, r21);
+  q[0] = f * (kr20 * c0 - kr10 * s0);
+  q[1] = -(f * (kr10 * c0 + kr20 * s0));
+  q[2] = f * (kr21 * c1 - kr11 * s1);
+  q[3] = -(f * (kr11 * c1 + kr21 * s1));
+  const auto u = parallelTransport(t0, t1, r10);
+  T ang = atan2(dot(cross(u, r11), t1), dot(u, r11));
+  const double k = std::round((fr.sourceTwist - value(ang)) / (2 * kPi));
+  ang = ang + 2 * kPi * k;
+  q[4] = th1 - th0 + ang;
+}
+
+template <class T>
+T vertexForm(const T q[5], const T& lb0, const T& lb1, const T& kbar, const VertexStiffness& k) {
+  const T L = lb0 + lb1;
+  const T iL2 = 1.0 / (L * L);
+  const T a = q[0] - kbar, b = q[2] - kbar;
+  T e = lb0 * iL2 * (k.B1 * (a * a) + k.B2 * (q[1] * q[1])) +
+        lb1 * iL2 * (k.B1 * (b * b) + k.B2 * (q[3] * q[3]));
+  if (k.beta != 0) e = e + k.beta * (q[4] * q[4]) / L;
+  return e;
+}
+
+VertexStiffness selectTerms(const VertexStiffness& k, VertexTerms terms) {
+  VertexStiffness s = k;
+  if (terms == VertexTerms::Bend) s.beta = 0;
+  if (terms == VertexTerms::Twist) s.B1 = s.B2 = 0;
+  return s;
+}
+
+}  // namespace
+
+double rectangleTorsionConstant(double width, double thickness) {
+  const double a = std::max(width, thickness), b = std::min(width, thickness);
+  if (b <= 0) return 0;
+  double sum = 0;
+  for (int n = 1; n < 200; n += 2) {
+    const double term = std::tanh(n * kPi * a / (2 * b)) / std::pow(double(n), 5);
+    sum += term;
+    if (term < 1e-18 * sum) break;
+  }
+  return a * b * b * b / 3.0 * (1.0 - 192.0 / std::pow(kPi, 5) * (b / a) * sum);
+}
+
+RibbonStiffness ribbonStiffness(double E, double nu, double w, double t) {
+  RibbonStiffness s;
+  s.area = w * t;
+  s.stretch = E * s.area;
+  s.bendInPlane = E * t * w * w * w / 12.0;
+  s.bendOutOfPlane = E * w * t * t * t / 12.0;
+  s.twist = E / (2 * (1 + nu)) * rectangleTorsionConstant(w, t);
+  s.inertiaSum = (t * w * w * w + w * t * t * t) / 12.0;
+  return s;
+}
+
+Eigen::Vector3d parallelTransport(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                  const Eigen::Vector3d& u) {
+  if (1.0 + a.dot(b) < 1e-14) return u;  // antiparallel: undefined, identity (authors' guard)
+  return sim::parallelTransport(V3<double>(a), V3<double>(b), V3<double>(u)).val();
+}
+
+Eigen::Vector3d transportedDirector(const Eigen::Vector3d& ts, const Eigen::Vector3d& rs,
+                                    const Eigen::Vector3d& t) {
+  return parallelTransport(ts, t, rs);
+}
+
+double referenceTwist(const Eigen::Vector3d& t0, const Eigen::Vector3d& t1, const VertexFrames& fr) {
+  double q[5];
+  vertexQuantities(V3<double>(t0), V3<double>(t1), 0.0, 0.0, fr, q);
+  return q[4];
+}
+
+double stretchEnergy(const Vec7& v, double ks, double rho) {
+  const double lb = v[6];
+  if (!(lb > 0)) return std::numeric_limits<double>::infinity();
+  const double l = (v.segment<3>(3) - v.segment<3>(0)).norm();
+  const double d = l - lb;
+  return 0.5 * rho * ks * d * d / lb;
+}
+
+double stretchEnergy(const Vec7& v, double ks, double rho, Vec7& grad, Mat7& hess) {
+  grad.setZero();
+  hess.setZero();
+  const double lb = v[6];
+  if (!(lb > 0)) return std::numeric_limits<double>::infinity();
+  const Eigen::Vector3d e = v.segment<3>(3) - v.segment<3>(0);
+  const double l = e.norm();
+  const Eigen::Vector3d t = e / l;
+  const double c = rho * ks;
+  const double d = l - lb;
+  const double E = 0.5 * c * d * d / lb;
+  // derivatives in (e, lb): dE/dl = c d/lb; dE/dlb = -c d/lb - c d^2/(2 lb^2) = c/2 (1 - l^2/lb^2)
+  const double El = c * d / lb;
+  const double Eb = 0.5 * c * (1.0 - l * l / (lb * lb));
+  const double Ell = c / lb, Elb = -c * l / (lb * lb), Ebb = c * l * l / (lb * lb * lb);
+  const Eigen::Matrix3d Hee = Ell * t * t.transpose() + El / l * (Eigen::Matrix3d::Identity() - t * t.transpose());
+  const Eigen::Vector3d Heb = Elb * t;
+  const Eigen::Vector3d ge = El * t;
+  grad.segment<3>(0) = -ge;
+  grad.segment<3>(3) = ge;
+  grad[6] = Eb;
+  hess.block<3, 3>(0, 0) = Hee;
+  hess.block<3, 3>(3, 3) = Hee;
+  hess.block<3, 3>(0, 3) = -Hee;
+  hess.block<3, 3>(3, 0) = -Hee;
+  hess.block<3, 1>(0, 6) = -Heb;
+  hess.block<3, 1>(3, 6) = Heb;
+  hess.block<1, 3>(6, 0) = -Heb.transpose();
+  hess.block<1, 3>(6, 3) = Heb.transpose();
+  hess(6, 6) = Ebb;
+  return E;
+}
+
+double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffness& kIn,
+                    VertexTerms terms) {
+  const VertexStiffness k = selectTerms(kIn, terms);
+  if (!(v[11] > 0) || !(v[12] > 0)) return std::numeric_limits<double>::infinity();
+  const Eigen::Vector3d e0 = v.segment<3>(3) - v.segment<3>(0), e1 = v.segment<3>(6) - v.segment<3>(3);
+  double q[5];
+  vertexQuantities(V3<double>(e0.normalized()), V3<double>(e1.normalized()), v[9], v[10], fr, q);
+  return vertexForm(q, v[11], v[12], v[13], k);
+}
+
+double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffness& kIn, Vec14& grad,
+                    Mat14& hess, VertexTerms terms) {
+  using D8 = Dual2<8>;
+  const VertexStiffness k = selectTerms(kIn, terms);
+  grad.setZero();
+  hess.setZero();
+  if (!(v[11] > 0) || !(v[12] > 0)) return std::numeric_limits<double>::infinity();
+  const Eigen::Vector3d e0 = v.segment<3>(3) - v.segment<3>(0), e1 = v.segment<3>(6) - v.segment<3>(3);
+  const double r0 = e0.norm(), r1 = e1.norm();
+  const Eigen::Vector3d t0 = e0 / r0, t1 = e1 / r1;
+
+  // Stage 1: q(t0, t1, th0, th1)
+  V3<D8> T0(D8::variable(t0[0], 0), D8::variable(t0[1], 1), D8::variable(t0[2], 2));
+  V3<D8> T1(D8::variable(t1[0], 3), D8::variable(t1[1], 4), D8::variable(t1[2], 5));
+  D8 q[5];
+  vertexQuantities(T0, T1, D8::variable(v[9], 6), D8::variable(v[10], 7), fr, q);
+  // Stage 2: F(q, lb0, lb1, kbar)
+  D8 Q[5];
+  for (int i = 0; i < 5; ++i) Q[i] = D8::variable(q[i].v, i);
+  const D8 F = vertexForm(Q, D8::variable(v[11], 5), D8::variable(v[12], 6), D8::variable(v[13], 7), k);
+
+  Eigen::Matrix<double, 5, 8> Jq;
+  for (int i = 0; i < 5; ++i)
+    for (int a = 0; a < 8; ++a) Jq(i, a) = q[i].g[a];
+  Eigen::Matrix<double, 8, 1> Fg;
+  Eigen::Matrix<double, 8, 8> FH;
+  for (int a = 0; a < 8; ++a) {
+    Fg[a] = F.g[a];
+    for (int b = 0; b < 8; ++b) FH(a, b) = F.hess(a, b);
+  }
+  // y = [t0, t1, th0, th1, lb0, lb1, kbar]
+  Eigen::Matrix<double, 11, 1> gy;
+  Eigen::Matrix<double, 11, 11> Hy;
+  gy.head<8>() = Jq.transpose() * Fg.head<5>();
+  gy.tail<3>() = Fg.tail<3>();
+  Eigen::Matrix<double, 8, 8> Htt = Jq.transpose() * FH.topLeftCorner<5, 5>() * Jq;
+  for (int i = 0; i < 5; ++i) {
+    const double w = Fg[i];
+    if (w == 0) continue;
+    for (int a = 0; a < 8; ++a)
+      for (int b = 0; b < 8; ++b) Htt(a, b) += w * q[i].hess(a, b);
+  }
+  Hy.topLeftCorner<8, 8>() = Htt;
+  Hy.topRightCorner<8, 3>() = Jq.transpose() * FH.topRightCorner<5, 3>();
+  Hy.bottomLeftCorner<3, 8>() = Hy.topRightCorner<8, 3>().transpose();
+  Hy.bottomRightCorner<3, 3>() = FH.bottomRightCorner<3, 3>();
+
+  // Stage 3: t_j = e_j / r_j. z = [e0, e1, th0, th1, lb0, lb1, kbar]
+  Eigen::Matrix<double, 11, 11> J = Eigen::Matrix<double, 11, 11>::Identity();
+  const Eigen::Matrix3d I3 = Eigen::Matrix3d::Identity();
+  J.block<3, 3>(0, 0) = (I3 - t0 * t0.transpose()) / r0;
+  J.block<3, 3>(3, 3) = (I3 - t1 * t1.transpose()) / r1;
+  Eigen::Matrix<double, 11, 1> gz = J.transpose() * gy;
+  Eigen::Matrix<double, 11, 11> Hz = J.transpose() * Hy * J;
+  for (int j = 0; j < 2; ++j) {
+    const Eigen::Vector3d g = gy.segment<3>(3 * j);
+    const Eigen::Vector3d t = j == 0 ? t0 : t1;
+    const double r = j == 0 ? r0 : r1;
+    const double gt = g.dot(t);
+    const Eigen::Matrix3d S =
+        (3 * gt * t * t.transpose() - g * t.transpose() - t * g.transpose() - gt * I3) / (r * r);
+    Hz.block<3, 3>(3 * j, 3 * j) += S;
+  }
+  // Stage 4: e0 = x1 - x0, e1 = x2 - x1
+  Eigen::Matrix<double, 11, 14> D = Eigen::Matrix<double, 11, 14>::Zero();
+  D.block<3, 3>(0, 0) = -I3;
+  D.block<3, 3>(0, 3) = I3;
+  D.block<3, 3>(3, 3) = -I3;
+  D.block<3, 3>(3, 6) = I3;
+  for (int i = 0; i < 5; ++i) D(6 + i, 9 + i) = 1;
+  grad = D.transpose() * gz;
+  hess = D.transpose() * Hz * D;
+  return F.v;
+}
+
+}  // namespace weft::sim

@@ -1,0 +1,296 @@
+// Tests of the whole-weave model (weft/sim/weave_model.hpp) and the Newton solver: DoF counts,
+// central-difference gradients and Hessian blocks (x, p and mixed) at random states of small
+// in-code networks (a biaxial grid with valence 2/3/4 crossings, a closed torus grid of rings)
+// and of sphere_1 at resolution 5, rigid-motion invariance, and equilibrium solves.
+#include <catch2/catch.hpp>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <memory>
+#include <random>
+
+#include "core/test_sim_fd.hpp"
+#include "test_support.hpp"
+#include "weft/mesh_io.hpp"
+#include "weft/ribbon_network.hpp"
+#include "weft/sim/equilibrium.hpp"
+#include "weft/sim/weave_model.hpp"
+#include "weft/surface_query.hpp"
+
+using weft::test::fdCheck;
+using weft::test::scalarVec;
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+weft::WeaveGraph gridGraph(int nx, int ny) {
+  weft::WeaveGraph g;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i)
+      g.nodes.emplace_back(0.3 * i, 0.3 * j, 0.05 * std::sin(1.3 * i) * std::cos(0.7 * j));
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      if (i + 1 < nx) g.edges.push_back({{j * nx + i, j * nx + i + 1}});
+      if (j + 1 < ny) g.edges.push_back({{j * nx + i, (j + 1) * nx + i}});
+    }
+  weft::validateAndMergeGraph(g, "grid");
+  return g;
+}
+
+// A periodic m x k grid on a torus: every crossing has valence 4, every ribbon is a closed ring.
+weft::WeaveGraph torusGraph(int m, int k) {
+  weft::WeaveGraph g;
+  const double R = 1.0, r = 0.45;
+  for (int j = 0; j < k; ++j)
+    for (int i = 0; i < m; ++i) {
+      const double u = 2 * kPi * i / m, v = 2 * kPi * j / k;
+      g.nodes.emplace_back((R + r * std::cos(v)) * std::cos(u), (R + r * std::cos(v)) * std::sin(u), r * std::sin(v));
+    }
+  for (int j = 0; j < k; ++j)
+    for (int i = 0; i < m; ++i) {
+      g.edges.push_back({{j * m + i, j * m + (i + 1) % m}});
+      g.edges.push_back({{j * m + i, ((j + 1) % k) * m + i}});
+    }
+  weft::validateAndMergeGraph(g, "torus");
+  return g;
+}
+
+weft::sim::WeaveMaterial material(double width) {
+  weft::sim::WeaveMaterial m;
+  m.width = width;
+  m.thickness = 0.07 * width;
+  return m;
+}
+
+void perturb(weft::sim::WeaveModel& model, std::mt19937& rng, double amp) {
+  std::uniform_real_distribution<double> U(-1, 1);
+  Eigen::VectorXd x = model.getDoFs();
+  for (int i = 0; i < x.size(); ++i) x[i] += amp * U(rng);
+  for (int c = 0; c < model.numCrossings(); ++c) {
+    const int o = model.crossingDofOffset(c);
+    for (int d = 3; d < 6; ++d) x[o + d] += 2 * amp * U(rng);  // omega != 0
+    x[o + 7] = model.getDoFs()[o + 7] * (1 + 0.2 * U(rng));
+    x[o + 8] = model.getDoFs()[o + 8] * (1 + 0.2 * U(rng));
+  }
+  model.setDoFs(x);
+  Eigen::VectorXd p = model.getDesign();
+  for (int s = 0; s < model.numSegments(); ++s) {
+    for (int i = 1; i < model.resolution(); ++i) p[model.restKappaIndex(s, i)] += 0.1 * U(rng);
+    p[model.restLengthIndex(s)] *= 1 + 0.05 * U(rng);
+  }
+  model.setDesign(p);
+}
+
+Eigen::VectorXd randomVec(int n, std::mt19937& rng) {
+  std::normal_distribution<double> N(0, 1);
+  Eigen::VectorXd v(n);
+  for (int i = 0; i < n; ++i) v[i] = N(rng);
+  return v;
+}
+
+// Checks every derivative of the model at its current state along random directions.
+void checkModelDerivatives(weft::sim::WeaveModel& model, std::mt19937& rng, double hx = 1e-3) {
+  const Eigen::VectorXd x0 = model.getDoFs(), p0 = model.getDesign();
+  Eigen::VectorXd gx, gp;
+  model.gradient(gx, &gp);
+  REQUIRE(gx.norm() > 1e-8);
+  REQUIRE(gp.norm() > 1e-8);
+  Eigen::VectorXd gx2;
+  model.gradient(gx2);
+  CHECK((gx2 - gx).norm() <= 1e-12 * gx.norm());
+  weft::sim::HessianBlocks B;
+  model.hessian(B);
+  Eigen::SparseMatrix<double> Hxx;
+  model.hessianXX(Hxx);
+  CHECK((Eigen::MatrixXd(Hxx) - Eigen::MatrixXd(B.xx)).norm() <= 1e-12 * Eigen::MatrixXd(B.xx).norm());
+  const Eigen::VectorXd ux = randomVec(model.numSimDofs(), rng), up = randomVec(model.numDesignDofs(), rng);
+  auto atX = [&](double h) {
+    model.setDoFs(x0 + h * ux);
+    model.setDesign(p0);
+  };
+  auto atP = [&](double h) {
+    model.setDoFs(x0);
+    model.setDesign(p0 + h * up);
+  };
+  auto energyX = [&](double h) {
+    atX(h);
+    return scalarVec(model.energy());
+  };
+  auto energyP = [&](double h) {
+    atP(h);
+    return scalarVec(model.energy());
+  };
+  auto gradXalongX = [&](double h) {
+    atX(h);
+    return model.gradientX();
+  };
+  auto gradPalongX = [&](double h) {
+    atX(h);
+    return model.gradientP();
+  };
+  auto gradXalongP = [&](double h) {
+    atP(h);
+    return model.gradientX();
+  };
+  auto gradPalongP = [&](double h) {
+    atP(h);
+    return model.gradientP();
+  };
+  const Eigen::VectorXd Hxx_u = B.xx.selfadjointView<Eigen::Upper>() * ux;
+  const Eigen::VectorXd Hpp_u = B.pp.selfadjointView<Eigen::Upper>() * up;
+  const Eigen::VectorXd Hxp_u = B.xp * up;
+  const Eigen::VectorXd Hpx_u = B.xp.transpose() * ux;
+  struct Case {
+    const char* name;
+    std::function<Eigen::VectorXd(double)> f;
+    Eigen::VectorXd analytic;
+    double h0;
+  };
+  std::vector<Case> cases{{"dE/dx", energyX, scalarVec(gx.dot(ux)), hx},
+                          {"dE/dp", energyP, scalarVec(gp.dot(up)), 1e-3},
+                          {"Hxx", gradXalongX, Hxx_u, hx},
+                          {"Hpx", gradPalongX, Hpx_u, hx},
+                          {"Hxp", gradXalongP, Hxp_u, 1e-3},
+                          {"Hpp", gradPalongP, Hpp_u, 1e-3}};
+  for (auto& c : cases) {
+    REQUIRE(c.analytic.norm() > 0);
+    const auto r = fdCheck(c.f, c.analytic, c.h0);
+    INFO(c.name << ": " << r.describe());
+    CHECK(r.bestError < 1e-6);
+    CHECK(r.secondOrder);
+  }
+  model.setDoFs(x0);
+  model.setDesign(p0);
+}
+}  // namespace
+
+TEST_CASE("weave model DoF counts match the network formulas", "[sim][model]") {
+  const auto net = weft::RibbonNetwork::build(gridGraph(4, 3), "grid");
+  for (int n : {5, 8, 20}) {
+    weft::sim::WeaveModel model(net, n, material(0.08));
+    CHECK(model.numSimDofs() == net.simDofs(n));
+    CHECK(model.numDesignDofs() == net.designDofs(n));
+  }
+}
+
+TEST_CASE("weave model derivatives on a biaxial grid match central differences", "[sim][model]") {
+  const auto net = weft::RibbonNetwork::build(gridGraph(4, 3), "grid");
+  weft::sim::WeaveModel model(net, 6, material(0.08));
+  // a target plane below the grid for the surface term
+  weft::TriangleMesh plane;
+  plane.V.resize(4, 3);
+  plane.V << -1, -1, -0.2, 2, -1, -0.1, 2, 2, -0.2, -1, 2, -0.3;
+  plane.F.resize(2, 3);
+  plane.F << 0, 1, 2, 0, 2, 3;
+  weft::sim::AttractionSettings att;
+  att.weight = 100;
+  model.setTarget(std::make_shared<weft::SurfaceQuery>(plane), att);
+  std::mt19937 rng(3);
+  perturb(model, rng, 0.01);
+  SECTION("away from the source frames") { checkModelDerivatives(model, rng); }
+  SECTION("after a source-frame update") {
+    model.updateSourceFrames();
+    checkModelDerivatives(model, rng);
+  }
+  SECTION("with live closest points") {
+    att.holdClosestPointsFixed = false;
+    model.setTarget(std::make_shared<weft::SurfaceQuery>(plane), att);
+    checkModelDerivatives(model, rng);
+  }
+}
+
+TEST_CASE("weave model derivatives on closed torus rings match central differences", "[sim][model]") {
+  const auto net = weft::RibbonNetwork::build(torusGraph(6, 4), "torus");
+  weft::sim::WeaveModel model(net, 5, material(0.15));
+  weft::sim::AttractionSettings att;
+  att.weight = 10;
+  model.setAttraction(att);
+  std::mt19937 rng(5);
+  perturb(model, rng, 0.01);
+  checkModelDerivatives(model, rng);
+}
+
+TEST_CASE("sphere_1 at resolution 5: derivatives match central differences", "[sim][model][reference]") {
+  WEFT_REQUIRE_REFERENCE(dir);
+  const auto graph = weft::readGraphObj((dir / "sphere_1" / "graph.obj").string());
+  const auto net = weft::RibbonNetwork::build(graph, "sphere_1");
+  weft::sim::WeaveModel big(net, 20, material(0.117801));
+  CHECK(big.numSimDofs() == 13230);
+  CHECK(big.numDesignDofs() == 3600);
+  weft::sim::WeaveModel model(net, 5, material(0.117801));
+  const auto surf = weft::readSurfaceObj((dir / "sphere_1" / "surface.obj").string());
+  weft::sim::AttractionSettings att;
+  model.setTarget(std::make_shared<weft::SurfaceQuery>(surf), att);
+  std::mt19937 rng(9);
+  perturb(model, rng, 0.005);
+  checkModelDerivatives(model, rng);
+}
+
+TEST_CASE("elastic gradient is orthogonal to rigid motions", "[sim][model]") {
+  const auto net = weft::RibbonNetwork::build(gridGraph(4, 4), "grid");
+  weft::sim::WeaveModel model(net, 6, material(0.08));
+  std::mt19937 rng(13);
+  perturb(model, rng, 0.01);
+  model.updateSourceFrames();
+  const Eigen::VectorXd g = model.gradientX();  // no attraction set: elastic only
+  REQUIRE(g.norm() > 1e-6);
+  for (int axis = 0; axis < 6; ++axis) {
+    const Eigen::Vector3d a = Eigen::Vector3d::Unit(axis % 3);
+    const bool rot = axis >= 3;
+    Eigen::VectorXd d = Eigen::VectorXd::Zero(model.numSimDofs());
+    for (int s = 0; s < model.numSegments(); ++s) {
+      const auto& P = model.segmentPoints(s);
+      for (int v = 0; v <= model.resolution(); ++v)
+        if (model.vertexDof(s, v) >= 0) d.segment<3>(model.vertexDof(s, v)) = rot ? Eigen::Vector3d(a.cross(P[v])) : a;
+      for (int j = 0; j < model.resolution(); ++j)
+        if (model.thetaDof(s, j) >= 0 && rot) d[model.thetaDof(s, j)] = a.dot((P[j + 1] - P[j]).normalized());
+    }
+    for (int c = 0; c < model.numCrossings(); ++c) {
+      const int o = model.crossingDofOffset(c);
+      d.segment<3>(o) = rot ? Eigen::Vector3d(a.cross(model.crossingPosition(c))) : a;
+      if (rot) d.segment<3>(o + 3) = a;
+    }
+    INFO("axis " << axis);
+    CHECK(std::abs(g.dot(d)) <= 1e-9 * g.norm() * d.norm());
+  }
+}
+
+TEST_CASE("Newton equilibrium converges on a grid, CHOLMOD and LDLT agree", "[sim][equilibrium]") {
+  const auto net = weft::RibbonNetwork::build(gridGraph(4, 4), "grid");
+  double energies[2];
+  int k = 0;
+  for (auto kind : {weft::sim::LinearSolverKind::Cholmod, weft::sim::LinearSolverKind::SimplicialLDLT}) {
+    weft::sim::WeaveModel model(net, 8, material(0.08));
+    weft::sim::AttractionSettings att;
+    att.weight = 100;
+    model.setAttraction(att);
+    const double E0 = model.energy();
+    weft::sim::EquilibriumOptions opt;
+    opt.solver = kind;
+    const auto res = weft::sim::solveEquilibrium(model, opt);
+    INFO(res.status << " after " << res.iterations << " iterations, |g| = " << res.gradientNorm);
+    CHECK(res.converged);
+    CHECK(res.gradientNorm < 1e-8);
+    CHECK(res.energy < E0);
+    CHECK(model.getDoFs().allFinite());
+    CHECK(model.gradientX().norm() < 1e-7);
+    REQUIRE(!res.history.empty());
+    CHECK(res.history.back().gradientNorm == Approx(res.gradientNorm));
+    energies[k++] = res.energy;
+  }
+  CHECK(energies[0] == Approx(energies[1]).epsilon(1e-8));
+}
+
+TEST_CASE("Newton reports an honest failure when the iteration budget is too small", "[sim][equilibrium]") {
+  const auto net = weft::RibbonNetwork::build(gridGraph(3, 3), "grid");
+  weft::sim::WeaveModel model(net, 8, material(0.08));
+  weft::sim::AttractionSettings att;
+  att.weight = 100;
+  model.setAttraction(att);
+  weft::sim::EquilibriumOptions opt;
+  opt.maxIterations = 1;
+  const auto res = weft::sim::solveEquilibrium(model, opt);
+  CHECK_FALSE(res.converged);
+  CHECK(res.status == "iteration limit");
+  CHECK(model.getDoFs().allFinite());
+}
