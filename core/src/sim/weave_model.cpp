@@ -1138,3 +1138,59 @@ std::vector<DesignRibbon> WeaveModel::extractRibbons() const {
 }
 
 }  // namespace weft::sim
+
+namespace weft::sim {
+
+void applyDensityBasedWidths(WeaveModel& model, double s0, double s1) {
+  const auto& net = model.network();
+  const auto& segs = net.segments();
+  const int C = int(net.crossings().size());
+  const int n = model.resolution();
+  std::vector<double> r(C, 0.0), cnt(C, 0.0);
+  std::vector<std::vector<int>> nbr(C);
+  for (size_t s = 0; s < segs.size(); ++s) {
+    const double L = model.getDesign()[model.restLengthIndex(int(s))];
+    const int a = segs[s].startCrossing, b = segs[s].endCrossing;
+    for (int c : {a, b})
+      if (c >= 0) {
+        r[c] += L;
+        cnt[c] += 1;
+      }
+    if (a >= 0 && b >= 0) {
+      nbr[a].push_back(b);
+      nbr[b].push_back(a);
+    }
+  }
+  for (int c = 0; c < C; ++c) r[c] = cnt[c] > 0 ? r[c] / cnt[c] : 0.0;
+  for (int it = 0; it < 10; ++it) {
+    std::vector<double> q = r;
+    for (int c = 0; c < C; ++c) {
+      if (nbr[c].empty()) continue;
+      double m = 0;
+      for (int o : nbr[c]) m += r[o];
+      q[c] = 0.75 * r[c] + 0.25 * m / double(nbr[c].size());
+    }
+    r = q;
+  }
+  const double lo = C ? *std::min_element(r.begin(), r.end()) : 0.0;
+  const double hi = C ? *std::max_element(r.begin(), r.end()) : 1.0;
+  auto scaleAt = [&](int c) {
+    const double t = hi > lo ? (r[c] - lo) / (hi - lo) : 0.5;
+    return s0 + (s1 - s0) * t;
+  };
+  const double w = model.material().width;
+  for (size_t s = 0; s < segs.size(); ++s) {
+    const int a = segs[s].startCrossing, b = segs[s].endCrossing;
+    const double sa = a >= 0 ? scaleAt(a) : (b >= 0 ? scaleAt(b) : 1.0);
+    const double sb = b >= 0 ? scaleAt(b) : sa;
+    std::vector<double> widths(n);
+    for (int j = 0; j < n; ++j) {
+      // edge midpoint parameter between the two crossing centres (edge 0 and n-1 are on them)
+      const double t = std::clamp(double(j) / double(n - 1), 0.0, 1.0);
+      widths[j] = w * (sa + (sb - sa) * t);
+    }
+    model.setEdgeWidths(int(s), widths);
+  }
+}
+
+}  // namespace weft::sim

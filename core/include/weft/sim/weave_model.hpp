@@ -223,4 +223,12 @@ class WeaveModel {
   mutable std::shared_ptr<Assembly> m_asmX, m_asmFull;
 };
 
+// Variable ribbon widths from the crossing density (reference-notes §3.2, after the authors'
+// cross_section_scaling): crossing "radius" = mean initial rest length of its segments, smoothed 10
+// times (r <- 0.75 r + 0.25 mean of the neighbours), mapped linearly to [0, 1], then each edge gets
+// width = material width * lerp(scale0, scale1, t) with t interpolated along the segment between
+// its two crossings. Stiffnesses are recomputed (the exact rectangle formulas, not the authors'
+// spline fit of sampled materials).
+void applyDensityBasedWidths(WeaveModel& model, double scale0, double scale1);
+
 }  // namespace weft::sim

@@ -1,0 +1,203 @@
+// `weft bench <suite>`: reproducible benchmarks on the reference models, written as JSON plus a
+// printed table. Suites are dispatched by name from the table in addBenchCommand; add a suite by
+// writing a `int runX(const BenchOptions&)` and one line in kSuites.
+//   equilibrium: Newton equilibrium of each model from the straight-ribbon state (paper widths and
+//     thicknesses from models.json, E = 2000, nu = 0.3, attraction weight 100 with the crossings'
+//     share 0.01 and closest points held fixed, gradient tolerance 1e-8), as in the authors'
+//     pipeline (reference-notes §4.2, §5).
+#include <sys/resource.h>
+
+#include <tbb/global_control.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "commands.hpp"
+#include "weft/errors.hpp"
+#include "weft/file_util.hpp"
+#include "weft/mesh_io.hpp"
+#include "weft/ribbon_network.hpp"
+#include "weft/sim/equilibrium.hpp"
+#include "weft/sim/weave_model.hpp"
+#include "weft/surface_query.hpp"
+
+namespace weft::app {
+
+namespace {
+
+struct BenchOptions {
+  std::string suite;
+  std::string data;
+  std::string models;  // comma-separated; empty = all in models.json
+  int resolution = 20;
+  int threads = 0;
+  int maxIterations = 200;
+  std::string solver = "auto";
+  std::string out;
+};
+
+double peakRssMb() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_maxrss / 1024.0;  // kB on Linux
+}
+
+std::vector<std::string> splitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    const auto b = item.find_first_not_of(" \t"), e = item.find_last_not_of(" \t");
+    if (b != std::string::npos) out.push_back(item.substr(b, e - b + 1));
+  }
+  return out;
+}
+
+nlohmann::json readModelsJson(const std::string& dir) {
+  const std::string path = (std::filesystem::path(dir) / "models.json").string();
+  std::ifstream in(path);
+  if (!in) throw InputError(path, 0, "cannot read models.json (--data must hold it)");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const std::exception& e) {
+    throw InputError(path, 0, std::string("not valid JSON: ") + e.what());
+  }
+  if (!j.contains("models") || !j["models"].is_array()) throw InputError(path, 0, "no \"models\" array");
+  return j;
+}
+
+// "a, m, i1, i2, ..." (joint weight, feature multiplier, feature crossings) or "-1".
+void parseFeatureWeights(const std::string& text, sim::AttractionSettings& att) {
+  const auto parts = splitList(text);
+  if (parts.empty() || parts[0] == "-1") return;
+  att.jointWeight = std::stod(parts[0]);
+  if (parts.size() > 1) att.featureMultiplier = std::stod(parts[1]);
+  for (size_t i = 2; i < parts.size(); ++i) att.featureCrossings.push_back(std::stoi(parts[i]));
+}
+
+int runEquilibrium(const BenchOptions& o) {
+  if (o.resolution < 5) throw InputError("--resolution: must be at least 5 edges per segment");
+  const nlohmann::json models = readModelsJson(o.data);
+  std::vector<std::string> names = splitList(o.models);
+  if (names.empty())
+    for (const auto& m : models["models"]) names.push_back(m.value("name", ""));
+  sim::LinearSolverKind kind = sim::LinearSolverKind::Auto;
+  if (o.solver == "cholmod") kind = sim::LinearSolverKind::Cholmod;
+  else if (o.solver == "ldlt") kind = sim::LinearSolverKind::SimplicialLDLT;
+  else if (o.solver != "auto") throw InputError("--solver: expected auto, cholmod or ldlt");
+
+  nlohmann::json out;
+  out["suite"] = "equilibrium";
+  out["resolution"] = o.resolution;
+  out["threads"] = o.threads;
+  out["settings"] = {{"young_modulus", 2000}, {"poisson", 0.3}, {"attraction_weight", 100},
+                     {"joint_weight", 0.01}, {"closest_points", "fixed"}, {"gradient_tolerance", 1e-8},
+                     {"max_iterations", o.maxIterations}};
+  out["models"] = nlohmann::json::array();
+  std::printf("%-26s %8s %6s %9s %9s %13s %10s %5s %8s\n", "model", "sim_dofs", "iters", "seconds", "setup_s",
+              "energy", "|grad|", "conv", "rss_mb");
+  for (const auto& name : names) {
+    const nlohmann::json* entry = nullptr;
+    for (const auto& m : models["models"])
+      if (m.value("name", "") == name) entry = &m;
+    if (!entry) throw InputError("--models: \"" + name + "\" is not in " + o.data + "/models.json");
+    const auto dir = std::filesystem::path(o.data) / name;
+    const auto t0 = std::chrono::steady_clock::now();
+    const WeaveGraph graph = readGraphObj((dir / "graph.obj").string());
+    const TriangleMesh surface = readSurfaceObj((dir / "surface.obj").string());
+    const RibbonNetwork net = RibbonNetwork::build(graph, (dir / "graph.obj").string());
+    sim::WeaveMaterial mat;
+    mat.width = entry->value("ribbon_width", 0.0);
+    mat.thickness = entry->value("ribbon_thickness", 0.0);
+    if (!(mat.width > 0) || !(mat.thickness > 0))
+      throw InputError(o.data + "/models.json", 0, name + ": ribbon_width/ribbon_thickness missing");
+    sim::WeaveModel model(net, o.resolution, mat);
+    model.setThreads(o.threads);
+    if (entry->value("variable_width", false)) {
+      const auto range = entry->value("width_scale_range", std::vector<double>{1.0, 1.0});
+      if (range.size() == 2) sim::applyDensityBasedWidths(model, range[0], range[1]);
+    }
+    sim::AttractionSettings att;
+    att.weight = 100;
+    att.jointWeight = 0.01;
+    att.holdClosestPointsFixed = true;
+    parseFeatureWeights(entry->value("feature_weights", std::string("-1")), att);
+    model.setTarget(std::make_shared<SurfaceQuery>(surface), att);
+    sim::EquilibriumOptions eo;
+    eo.gradientTolerance = 1e-8;
+    eo.maxIterations = o.maxIterations;
+    eo.solver = kind;
+    if (entry->value("fix_boundary", false))
+      for (int c = 0; c < model.numCrossings(); ++c)
+        if (net.crossings()[c].valence < 4)
+          for (int d = 0; d < 3; ++d) eo.fixedVariables.push_back(model.crossingDofOffset(c) + d);
+    const double setup = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const sim::EquilibriumResult r = sim::solveEquilibrium(model, eo);
+    nlohmann::json row;
+    row["name"] = name;
+    row["sim_dofs"] = model.numSimDofs();
+    row["newton_iterations"] = r.iterations;
+    row["seconds"] = r.seconds;
+    row["setup_seconds"] = setup;
+    row["assembly_seconds"] = r.assemblySeconds;
+    row["factor_seconds"] = r.factorSeconds;
+    row["energy"] = r.energy;
+    row["gradient_norm"] = r.gradientNorm;
+    row["converged"] = r.converged;
+    row["status"] = r.status;
+    row["solver"] = r.solver;
+    row["peak_rss_mb"] = peakRssMb();
+    nlohmann::json hist = nlohmann::json::array();
+    for (const auto& h : r.history)
+      hist.push_back({{"iteration", h.iteration}, {"energy", h.energy}, {"gradient_norm", h.gradientNorm},
+                      {"step", h.stepLength}, {"seconds", h.seconds}, {"shift", h.shift}});
+    row["history"] = hist;
+    out["models"].push_back(row);
+    std::printf("%-26s %8d %6d %9.3f %9.3f %13.6e %10.2e %5s %8.0f\n", name.c_str(), model.numSimDofs(),
+                r.iterations, r.seconds, setup, r.energy, r.gradientNorm, r.converged ? "yes" : "no", peakRssMb());
+    std::fflush(stdout);
+  }
+  if (!o.out.empty()) writeFileAtomically(o.out, out.dump(1) + "\n");
+  return 0;
+}
+
+}  // namespace
+
+void addBenchCommand(CLI::App& app, CommandRunner& run) {
+  // The suites: name -> runner. Add new suites (design, tradeoff, ...) here.
+  static const std::map<std::string, std::function<int(const BenchOptions&)>> kSuites{
+      {"equilibrium", runEquilibrium}};
+  auto opts = std::make_shared<BenchOptions>();
+  auto* sub = app.add_subcommand("bench", "Benchmarks on the reference models (suites: equilibrium)");
+  std::string names;
+  for (const auto& [k, v] : kSuites) names += (names.empty() ? "" : ", ") + k;
+  sub->add_option("suite", opts->suite, "Benchmark suite: " + names)->required();
+  sub->add_option("--data", opts->data, "Folder with models.json and <model>/{graph,surface}.obj")->required();
+  sub->add_option("--models", opts->models, "Comma-separated model names (default: all)");
+  sub->add_option("--resolution", opts->resolution, "Rod edges per segment (>= 5)")->capture_default_str();
+  sub->add_option("--threads", opts->threads, "Worker threads (0 = all cores)")->capture_default_str();
+  sub->add_option("--max-iterations", opts->maxIterations, "Newton iteration limit")->capture_default_str();
+  sub->add_option("--solver", opts->solver, "Sparse solver: auto, cholmod, ldlt")->capture_default_str();
+  sub->add_option("--out", opts->out, "Write results as JSON here");
+  sub->callback([opts, &run] {
+    run = [opts] {
+      const auto it = kSuites.find(opts->suite);
+      if (it == kSuites.end()) throw InputError("bench: unknown suite \"" + opts->suite + "\"");
+      std::unique_ptr<tbb::global_control> limit;
+      if (opts->threads > 0)
+        limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                      size_t(opts->threads));
+      return it->second(*opts);
+    };
+  });
+}
+
+}  // namespace weft::app
