@@ -57,13 +57,10 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     for (double w : rib.widths) wmax = std::max(wmax, w * mm);
     for (double l : rib.restLengths) len += l * mm;
     pl.width = wmax;
-    pl.tab = o.tabLength > 0 ? o.tabLength : std::max(20.0, 2 * wmax);
-    int reps = rib.closed ? 3 + (int)std::ceil(pl.tab / std::max(len, 1e-9)) : 1;
-    pl.planar = planarRibbon(rib, mm, reps);
     std::vector<std::pair<double, int>> cs;
     for (const RibbonCrossingRef& c : rib.crossings) {
       double s = c.arclength * mm;
-      if (rib.closed) s = std::fmod(std::fmod(s, pl.planar.length) + pl.planar.length, pl.planar.length);
+      if (rib.closed) s = std::fmod(std::fmod(s, len) + len, len);
       cs.push_back({s, c.crossing});
     }
     std::sort(cs.begin(), cs.end());
@@ -71,6 +68,24 @@ FabResult runFab(const Design& design, const FabOptions& o) {
       pl.crossingS.push_back(c.first);
       pl.crossingIds.push_back(c.second);
     }
+    // Default tab: 2 widths (at least 20 mm), shortened to fit between crossings (the median
+    // gap less the clearances on both sides), but never below 1.5 widths / 8 mm.
+    if (o.tabLength > 0) {
+      pl.tab = o.tabLength;
+    } else {
+      std::vector<double> gaps;
+      for (size_t k = 1; k < cs.size(); ++k) gaps.push_back(cs[k].first - cs[k - 1].first);
+      if (rib.closed && !cs.empty()) gaps.push_back(cs.front().first + len - cs.back().first);
+      double tab = std::max(20.0, 2 * wmax);
+      if (!gaps.empty()) {
+        std::nth_element(gaps.begin(), gaps.begin() + gaps.size() / 2, gaps.end());
+        double fitGap = gaps[gaps.size() / 2] - 2 * detail::crossingClearance(wmax) - 1.0;
+        tab = std::min(tab, std::max(fitGap, std::max(8.0, 1.5 * wmax)));
+      }
+      pl.tab = tab;
+    }
+    int reps = rib.closed ? 3 + (int)std::ceil(pl.tab / std::max(len, 1e-9)) : 1;
+    pl.planar = planarRibbon(rib, mm, reps);
     res.totalRibbonLength += pl.planar.length;
   }
 

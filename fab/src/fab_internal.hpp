@@ -49,6 +49,9 @@ void nestPieces(const FabOptions& o, FabResult& result, std::chrono::steady_cloc
 // Exact verification of a finished layout (fills the *Found counters).
 void verifyLayout(FabResult& result);
 
+// Distance kept between a crossing centre and a split/tab (half the crossing ribbon + 1 mm).
+inline double crossingClearance(double width) { return 0.5 * width + 1.0; }
+
 // Text width estimate used to lay out labels (cairo's sans at font size h).
 inline double textWidth(const std::string& s, double h) { return 0.62 * h * (double)s.size(); }
 

@@ -149,7 +149,7 @@ void splitRibbon(const Design& d, int ribbonIndex, const RibbonPlan& plan, const
   const PlanarRibbon& pr = plan.planar;
   const double L = pr.length, T = plan.tab;
   const bool closed = pr.closed;
-  const double clr = 0.6 * plan.width + 1.0;
+  const double clr = crossingClearance(plan.width);
   const double step = std::max(1.0, std::min(5.0, L / 400));
 
   // Crossing positions (repeated around a closed ribbon).

@@ -1,0 +1,91 @@
+// `weft fab DESIGN.json --out DIR`: ribbons -> pieces -> sheets (DESIGN.md §5). Writes
+// DIR/sheet-NN.svg, DIR/cutplan.pdf, DIR/templates-<paper>.pdf and DIR/fab_report.json.
+// Lengths on this command are millimetres when bare (fab works in mm) or carry a unit.
+#include <chrono>
+#include <cstdio>
+
+#include "commands.hpp"
+#include "weft/design.hpp"
+#include "weft/errors.hpp"
+#include "weft/fab/fab.hpp"
+
+namespace weft::app {
+namespace {
+
+struct FabCli {
+  std::string design, out, bed = "1000x610", margin = "10mm", spacing = "3mm", size, tab, paper = "a4",
+                          marks = "holes";
+  weft::fab::FabOptions opts;
+};
+
+double mmOption(const std::string& flag, const std::string& text) {
+  LengthArg a = parseLength(flag, text);
+  if (!a.given) throw InputError(flag + ": empty value");
+  if (!(a.value >= 0)) throw InputError(flag + ": must not be negative");
+  return a.value;  // a bare number is already mm here
+}
+
+int runFabCommand(FabCli& c) {
+  requireInputFile(c.design);
+  parseSize2("--bed", c.bed, c.opts.bedWidth, c.opts.bedHeight);
+  c.opts.margin = mmOption("--margin", c.margin);
+  c.opts.spacing = mmOption("--spacing", c.spacing);
+  if (!c.size.empty()) {
+    c.opts.sizeMm = mmOption("--size", c.size);
+    if (!(c.opts.sizeMm > 0)) throw InputError("--size: must be positive");
+  }
+  if (!c.tab.empty()) c.opts.tabLength = mmOption("--tab", c.tab);
+  if (c.paper != "a4" && c.paper != "letter") throw InputError("--paper: use a4 or letter, got '" + c.paper + "'");
+  c.opts.paper = c.paper;
+  if (c.marks == "holes") c.opts.marks = weft::fab::MarkStyle::Holes;
+  else if (c.marks == "dots") c.opts.marks = weft::fab::MarkStyle::Dots;
+  else throw InputError("--marks: use holes or dots, got '" + c.marks + "'");
+  if (c.opts.rotations < 1 || c.opts.rotations > 72) throw InputError("--rotations: between 1 and 72");
+
+  const auto t0 = std::chrono::steady_clock::now();
+  Design d = loadDesign(c.design);
+  weft::fab::FabResult r = weft::fab::runFab(d, c.opts);
+  auto files = weft::fab::writeFabOutputs(r, d, c.opts, c.out);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  int splitSelf = 0, splitBed = 0;
+  for (const auto& s : r.splits) {
+    if (s.reason == "bed") ++splitBed;
+    else if (s.reason == "self-intersection") ++splitSelf;
+  }
+  std::printf("fab: %zu ribbons -> %zu pieces (%d bed splits, %d self-intersection splits) on %zu sheets of %gx%g mm\n",
+              d.ribbons.size(), r.pieces.size(), splitBed, splitSelf, r.sheets.size(), r.bedWidth, r.bedHeight);
+  std::printf("fab: utilisation %.1f%% of all sheets, %.1f%% of the used area; %.1f s%s\n", 100 * r.utilisation,
+              100 * r.utilisationUsed, secs, r.budgetExceeded ? " (budget exceeded: rest shelf packed)" : "");
+  for (const auto& w : r.warnings) std::fprintf(stderr, "fab: warning: %s\n", w.c_str());
+  std::printf("fab: wrote %zu files to %s (cutplan.pdf, %s, fab_report.json)\n", files.size(), c.out.c_str(),
+              (std::string("templates-") + c.opts.paper + ".pdf").c_str());
+  if (r.status != "ok") {
+    std::fprintf(stderr, "fab: %s: %s\n", r.status.c_str(), r.message.c_str());
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace
+
+void addFabCommand(CLI::App& app, CommandRunner& run) {
+  auto c = std::make_shared<FabCli>();
+  auto* sub = app.add_subcommand("fab", "Laser-cutter sheets and paper templates from a design (split, mark, nest)");
+  sub->add_option("design", c->design, "design.json from `weft design`")->required();
+  sub->add_option("--out", c->out, "Output folder (sheet-NN.svg, cutplan.pdf, templates-*.pdf, fab_report.json)")
+      ->required();
+  sub->add_option("--bed", c->bed, "Cutter bed WIDTHxHEIGHT in mm (Trotec Speedy 400: 1000x610)")->capture_default_str();
+  sub->add_option("--margin", c->margin, "Free band along the sheet edges (mm, or with a unit)")->capture_default_str();
+  sub->add_option("--spacing", c->spacing, "Minimum gap between parts, covers the kerf (mm)")->capture_default_str();
+  sub->add_option("--size", c->size, "Rescale: physical size of the woven model's largest extent (e.g. 250mm)");
+  sub->add_option("--tab", c->tab, "Overlap tab length at splits and loop joins (mm; default max(20, 2 widths))");
+  sub->add_option("--paper", c->paper, "Paper for the printable templates: a4 or letter")->capture_default_str();
+  sub->add_option("--marks", c->marks, "Crossing marks: holes (cut pin holes) or dots (engraved)")->capture_default_str();
+  sub->add_option("--budget", c->opts.budgetSeconds, "Nesting time budget in seconds")->capture_default_str();
+  sub->add_option("--rotations", c->opts.rotations, "Stepped rotations tried per piece (360/N degrees apart)")
+      ->capture_default_str();
+  sub->add_flag("--free-rotation", c->opts.freeRotation, "Also try orientations aligned with each piece's hull");
+  sub->callback([c, &run] { run = [c] { return runFabCommand(*c); }; });
+}
+
+}  // namespace weft::app
