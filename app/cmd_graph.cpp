@@ -99,6 +99,9 @@ int runGraph(const GraphCommandOptions& o) {
               s.baseVertices, s.baseFaces, opt.pattern == WeavePattern::Biaxial ? "quads" : "triangles",
               s.eulerCharacteristic, s.boundaryLoops, s.singularities);
   if (opt.pattern == WeavePattern::Biaxial) std::printf(", %d unpaired triangles", s.unpairedTriangles);
+  if (s.distortedCrossings > 0)
+    std::printf("\nwarning: %d crossing(s) have their edges far from the surface plane; a smaller --spacing resolves the surface better",
+                s.distortedCrossings);
   std::printf("\ntime %.2f s (remeshing %.2f s)\n", s.seconds, s.remeshSeconds);
   return 0;
 }

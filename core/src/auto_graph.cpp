@@ -11,6 +11,7 @@
 // All geometry in model units; every output node is a closest point on the target.
 #include "weft/auto_graph.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
@@ -85,6 +86,16 @@ double triangleArea(const TriangleMesh& m) {
   return area;
 }
 
+// Area-weighted normal of a polygon (Newell), not normalised.
+Vec3 newellNormal(const PolygonMesh& mesh, const std::vector<int>& face) {
+  Vec3 n = Vec3::Zero();
+  for (size_t i = 0; i < face.size(); ++i) {
+    Vec3 a = mesh.V.row(face[i]), b = mesh.V.row(face[(i + 1) % face.size()]);
+    n += a.cross(b);
+  }
+  return 0.5 * n;
+}
+
 PolygonMesh toPolygonMesh(const TriangleMesh& m) {
   PolygonMesh p;
   p.V = m.V;
@@ -112,6 +123,10 @@ void requireSingleManifoldComponent(const PolygonMesh& mesh, const EdgeTopology&
 // ---------------------------------------------------------------------------------------------
 // Biaxial: rhombus pairing, quad split, square relaxation.
 
+// Pairing limits (degrees), chosen on the reference surfaces: stricter dihedral limits leave
+// many more unpaired triangles (singularities) without fewer distorted crossings.
+constexpr double kMaxPairDihedral = 60.0;
+constexpr double kMaxPairAngle = 170.0;
 // Returns, for each triangle, its partner across a shared edge or -1 (left over).
 std::vector<int> pairTriangles(const PolygonMesh& mesh, const EdgeTopology& topo) {
   const int nf = static_cast<int>(mesh.faces.size());
@@ -141,6 +156,24 @@ std::vector<int> pairTriangles(const PolygonMesh& mesh, const EdgeTopology& topo
   // two quads share two consecutive edges (their medial edges would coincide).
   std::vector<int> valence(static_cast<size_t>(mesh.V.rows()), 0);
   for (const auto& e : topo.edges) ++valence[e[0]], ++valence[e[1]];
+  // A pair must make a convex, nearly planar quad: both triangles' normals within 60 degrees and
+  // the quad's angles at the removed edge's ends below 170 degrees. Folded or re-entrant rhombi
+  // give crossings whose four edges do not lie near one plane, which breaks the tracing and the
+  // over/under alternation there.
+  auto cornerAngle = [&](int f, int v) {
+    const auto& t = mesh.faces[f];
+    int i = t[0] == v ? 0 : (t[1] == v ? 1 : 2);
+    Vec3 p = mesh.V.row(v), a = mesh.V.row(t[(i + 1) % 3]), b = mesh.V.row(t[(i + 2) % 3]);
+    Vec3 u = a - p, w = b - p;
+    return std::atan2(u.cross(w).norm(), u.dot(w));
+  };
+  auto goodQuad = [&](int e, int f, int g) {
+    if (normal[f].dot(normal[g]) < std::cos(kMaxPairDihedral * M_PI / 180.0)) return false;
+    const double maxAngle = kMaxPairAngle * M_PI / 180.0;
+    for (int v : topo.edges[e])
+      if (cornerAngle(f, v) + cornerAngle(g, v) > maxAngle) return false;
+    return true;
+  };
   auto removable = [&](int e) { return valence[topo.edges[e][0]] > 3 && valence[topo.edges[e][1]] > 3; };
   auto makePair = [&](int f, int e) {
     int g = other(e, f);
@@ -156,7 +189,7 @@ std::vector<int> pairTriangles(const PolygonMesh& mesh, const EdgeTopology& topo
     double bestScore = -1;
     for (int e : topo.faceEdges[g]) {
       int h = other(e, g);
-      if (h < 0 || partner[h] >= 0 || !removable(e)) continue;
+      if (h < 0 || partner[h] >= 0 || !removable(e) || !goodQuad(e, g, h)) continue;
       double score;
       if (dir) {
         Vec3 d = *dir - dir->dot(normal[g]) * normal[g];
@@ -225,23 +258,28 @@ PolygonMesh mergePairs(const PolygonMesh& tri, const EdgeTopology& topo,
 
 // One Catmull-Clark-style split: every n-gon becomes n quads (corner, edge point, face point,
 // previous edge point). New points are projected onto the target.
-PolygonMesh quadSplit(const PolygonMesh& mesh, const auto_graph_detail::SurfaceProjector& proj) {
+PolygonMesh quadSplit(const PolygonMesh& mesh, const auto_graph_detail::SurfaceProjector& proj,
+                      double radius) {
   EdgeTopology topo = buildEdgeTopology(mesh);
   const int nv = static_cast<int>(mesh.V.rows());
   const int ne = static_cast<int>(topo.edges.size());
   const int nf = static_cast<int>(mesh.faces.size());
+  std::vector<Vec3> faceNormal(nf);
+  for (int f = 0; f < nf; ++f) faceNormal[f] = newellNormal(mesh, mesh.faces[f]).normalized();
   PolygonMesh out;
   out.V.resize(nv + ne + nf, 3);
   out.V.topRows(nv) = mesh.V;
   for (int e = 0; e < ne; ++e) {
     Vec3 m = 0.5 * (Vec3(mesh.V.row(topo.edges[e][0])) + Vec3(mesh.V.row(topo.edges[e][1])));
-    out.V.row(nv + e) = proj.closestPoint(m);
+    Vec3 n = Vec3::Zero();
+    for (int f : topo.edgeFaces[e]) n += faceNormal[f];
+    out.V.row(nv + e) = proj.closestPointFacing(m, n, radius);
   }
   for (int f = 0; f < nf; ++f) {
     Vec3 c = Vec3::Zero();
     for (int v : mesh.faces[f]) c += mesh.V.row(v);
     c /= static_cast<double>(mesh.faces[f].size());
-    out.V.row(nv + ne + f) = proj.closestPoint(c);
+    out.V.row(nv + ne + f) = proj.closestPointFacing(c, faceNormal[f], radius);
   }
   for (int f = 0; f < nf; ++f) {
     const auto& face = mesh.faces[f];
@@ -275,7 +313,7 @@ struct BoundaryPolyline {
 
 // Moves quad vertices towards per-quad best-fit squares (shape matching with scale).
 void relaxQuadsTowardSquares(PolygonMesh& mesh, int iterations,
-                             const auto_graph_detail::SurfaceProjector& proj) {
+                             const auto_graph_detail::SurfaceProjector& proj, double radius) {
   if (iterations <= 0) return;
   EdgeTopology topo = buildEdgeTopology(mesh);
   const int nv = static_cast<int>(mesh.V.rows());
@@ -301,11 +339,16 @@ void relaxQuadsTowardSquares(PolygonMesh& mesh, int iterations,
     if (d0.dot(d1) < std::cos(30.0 * M_PI / 180.0)) fixed[v] = true;  // a corner of the boundary
   }
   const std::complex<double> rot[4] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}};
-  Eigen::MatrixX3d sum(nv, 3);
+  Eigen::MatrixX3d sum(nv, 3), vertexNormal(nv, 3);
   std::vector<int> count(nv);
   for (int it = 0; it < iterations; ++it) {
     sum.setZero();
+    vertexNormal.setZero();
     std::fill(count.begin(), count.end(), 0);
+    for (const auto& q : mesh.faces) {
+      Vec3 n = newellNormal(mesh, q);
+      for (int v : q) vertexNormal.row(v) += n.transpose();
+    }
     for (const auto& q : mesh.faces) {
       if (q.size() != 4) continue;
       Vec3 p[4];
@@ -333,7 +376,8 @@ void relaxQuadsTowardSquares(PolygonMesh& mesh, int iterations,
       Vec3 target = sum.row(v) / count[v];
       Vec3 p = mesh.V.row(v);
       p += 0.7 * (target - p);
-      mesh.V.row(v) = boundary[v] ? polyline.closest(p) : proj.closestPoint(p);
+      mesh.V.row(v) = boundary[v] ? polyline.closest(p)
+                                  : proj.closestPointFacing(p, vertexNormal.row(v).transpose(), radius);
     }
   }
 }
@@ -373,6 +417,40 @@ void fillBaseStats(const PolygonMesh& mesh, const EdgeTopology& topo, int regula
   std::unordered_set<int> loops;
   for (int v : bverts) loops.insert(uf.find(v));
   s.boundaryLoops = static_cast<int>(loops.size());
+}
+
+// Valence-4 medial nodes whose four edges' best-fit plane (the plane RibbonNetwork orders them in)
+// is tilted by more than 45 degrees from the base mesh there. Node i belongs to topology edge i.
+int countDistortedCrossings(const PolygonMesh& base, const WeaveGraph& medial) {
+  EdgeTopology topo = buildEdgeTopology(base);
+  std::vector<Vec3> faceNormal(base.faces.size());
+  for (size_t f = 0; f < base.faces.size(); ++f) {
+    const auto& face = base.faces[f];
+    Vec3 c = Vec3::Zero(), n = Vec3::Zero();
+    for (int v : face) c += base.V.row(v);
+    c /= static_cast<double>(face.size());
+    for (size_t i = 0; i < face.size(); ++i)
+      n += (Vec3(base.V.row(face[i])) - c).cross(Vec3(base.V.row(face[(i + 1) % face.size()])) - c);
+    faceNormal[f] = n.norm() > 0 ? Vec3(n.normalized()) : Vec3::Zero();
+  }
+  std::vector<std::vector<int>> nbrs(medial.nodes.size());
+  for (const auto& e : medial.edges) nbrs[e[0]].push_back(e[1]), nbrs[e[1]].push_back(e[0]);
+  int count = 0;
+  for (size_t i = 0; i < medial.nodes.size() && i < topo.edges.size(); ++i) {
+    if (nbrs[i].size() != 4) continue;
+    Vec3 u[4], mean = Vec3::Zero();
+    for (int k = 0; k < 4; ++k) {
+      u[k] = (medial.nodes[nbrs[i][k]] - medial.nodes[i]).normalized();
+      mean += 0.25 * u[k];
+    }
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (const auto& x : u) C += (x - mean) * (x - mean).transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+    Vec3 fit = es.eigenvectors().col(0), surf = Vec3::Zero();
+    for (int f : topo.edgeFaces[i]) surf += faceNormal[f];
+    if (surf.norm() == 0 || std::abs(fit.dot(surf.normalized())) < std::cos(45.0 * M_PI / 180.0)) ++count;
+  }
+  return count;
 }
 
 std::string fmt(double x) {
@@ -462,8 +540,9 @@ AutoGraphResult generateWeaveGraph(const TriangleMesh& target, const AutoGraphOp
   AutoGraphResult result;
   AutoGraphStats& stats = result.stats;
   const auto tr = Clock::now();
-  TriangleMesh remeshed =
-      auto_graph_detail::remeshIsotropic(target, remeshLength, std::max(1, options.remeshIterations), source);
+  TriangleMesh oriented;
+  TriangleMesh remeshed = auto_graph_detail::remeshIsotropic(
+      target, remeshLength, std::max(1, options.remeshIterations), source, &oriented);
   stats.remeshSeconds = std::chrono::duration<double>(Clock::now() - tr).count();
   stats.remeshedVertices = static_cast<int>(remeshed.V.rows());
   stats.remeshedFaces = static_cast<int>(remeshed.F.rows());
@@ -474,24 +553,34 @@ AutoGraphResult generateWeaveGraph(const TriangleMesh& target, const AutoGraphOp
   EdgeTopology triTopo = buildEdgeTopology(tri);
   requireSingleManifoldComponent(tri, triTopo, source);
 
-  auto_graph_detail::SurfaceProjector projector(target);
+  auto_graph_detail::SurfaceProjector projector(oriented);
   if (!biaxial) {
     result.base = std::move(tri);
     fillBaseStats(result.base, triTopo, 6, 4, stats);
   } else {
     std::vector<int> partner = pairTriangles(tri, triTopo);
     PolygonMesh quadDominant = mergePairs(tri, triTopo, partner, stats.unpairedTriangles);
-    result.base = quadSplit(quadDominant, projector);
-    relaxQuadsTowardSquares(result.base, options.quadRelaxIterations, projector);
+    result.base = quadSplit(quadDominant, projector, remeshLength);
+    relaxQuadsTowardSquares(result.base, options.quadRelaxIterations, projector, remeshLength);
     fillBaseStats(result.base, buildEdgeTopology(result.base), 4, 3, stats);
   }
 
   WeaveGraph graph = medialGraph(result.base);
-  for (auto& p : graph.nodes) {
-    Vec3 q = projector.closestPoint(p);
-    stats.maxProjectionDistance = std::max(stats.maxProjectionDistance, (q - p).norm());
-    p = q;
+  {
+    EdgeTopology baseTopo = buildEdgeTopology(result.base);  // node i <-> edge i (medialGraph)
+    std::vector<Vec3> faceNormal(result.base.faces.size());
+    for (size_t f = 0; f < faceNormal.size(); ++f)
+      faceNormal[f] = newellNormal(result.base, result.base.faces[f]).normalized();
+    for (size_t i = 0; i < graph.nodes.size(); ++i) {
+      Vec3 n = Vec3::Zero();
+      for (int f : baseTopo.edgeFaces[i]) n += faceNormal[f];
+      Vec3& p = graph.nodes[i];
+      Vec3 q = projector.closestPointFacing(p, n, remeshLength);
+      stats.maxProjectionDistance = std::max(stats.maxProjectionDistance, (q - p).norm());
+      p = q;
+    }
   }
+  stats.distortedCrossings = countDistortedCrossings(result.base, graph);
   const std::string graphName = source + " (generated " + weavePatternName(options.pattern) + " graph)";
   validateAndMergeGraph(graph, graphName);
   std::vector<int> valence(graph.nodes.size(), 0);

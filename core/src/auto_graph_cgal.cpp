@@ -15,6 +15,7 @@
 
 #include <array>
 #include <exception>
+#include <limits>
 #include <vector>
 
 #include "auto_graph_detail.hpp"
@@ -59,30 +60,7 @@ Mesh toSurfaceMesh(const TriangleMesh& target, const std::string& sourceName) {
   return mesh;
 }
 
-}  // namespace
-
-TriangleMesh remeshIsotropic(const TriangleMesh& target, double edgeLength, int iterations,
-                             const std::string& sourceName) {
-  Mesh mesh = toSurfaceMesh(target, sourceName);
-  try {
-    // Long boundary edges first: the remesher only splits constrained (border) edges gradually.
-    std::vector<Mesh::Edge_index> border;
-    std::vector<Mesh::Halfedge_index> borderHalfedges;
-    PMP::border_halfedges(faces(mesh), mesh, std::back_inserter(borderHalfedges));
-    for (auto h : borderHalfedges) border.push_back(mesh.edge(h));
-    if (!border.empty()) PMP::split_long_edges(border, edgeLength, mesh);
-    PMP::isotropic_remeshing(faces(mesh), edgeLength, mesh,
-                             CGAL::parameters::number_of_iterations(static_cast<unsigned>(iterations))
-                                 .protect_constraints(false)
-                                 .collapse_constraints(true)
-                                 .relax_constraints(true)
-                                 .number_of_relaxation_steps(2));
-  } catch (const InputError&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw InputError(sourceName, 0, std::string("isotropic remeshing failed: ") + e.what());
-  }
-  mesh.collect_garbage();
+TriangleMesh toTriangleMesh(const Mesh& mesh, const std::string& sourceName) {
   TriangleMesh out;
   out.V.resize(static_cast<Eigen::Index>(mesh.number_of_vertices()), 3);
   for (auto v : mesh.vertices()) {
@@ -103,10 +81,39 @@ TriangleMesh remeshIsotropic(const TriangleMesh& target, double edgeLength, int 
   return out;
 }
 
+}  // namespace
+
+TriangleMesh remeshIsotropic(const TriangleMesh& target, double edgeLength, int iterations,
+                             const std::string& sourceName, TriangleMesh* oriented) {
+  Mesh mesh = toSurfaceMesh(target, sourceName);
+  if (oriented) *oriented = toTriangleMesh(mesh, sourceName);
+  try {
+    // Long boundary edges first: the remesher only splits constrained (border) edges gradually.
+    std::vector<Mesh::Edge_index> border;
+    std::vector<Mesh::Halfedge_index> borderHalfedges;
+    PMP::border_halfedges(faces(mesh), mesh, std::back_inserter(borderHalfedges));
+    for (auto h : borderHalfedges) border.push_back(mesh.edge(h));
+    if (!border.empty()) PMP::split_long_edges(border, edgeLength, mesh);
+    PMP::isotropic_remeshing(faces(mesh), edgeLength, mesh,
+                             CGAL::parameters::number_of_iterations(static_cast<unsigned>(iterations))
+                                 .protect_constraints(false)
+                                 .collapse_constraints(true)
+                                 .relax_constraints(true)
+                                 .number_of_relaxation_steps(2));
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw InputError(sourceName, 0, std::string("isotropic remeshing failed: ") + e.what());
+  }
+  mesh.collect_garbage();
+  return toTriangleMesh(mesh, sourceName);
+}
+
 struct SurfaceProjector::Impl {
   using Primitive = CGAL::AABB_triangle_primitive<Kernel, std::vector<Triangle>::const_iterator>;
   using Tree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;
   std::vector<Triangle> triangles;
+  std::vector<Eigen::Vector3d> normals;  // unit, per triangle
   Tree tree;
 };
 
@@ -114,7 +121,11 @@ SurfaceProjector::SurfaceProjector(const TriangleMesh& target) : m_impl(std::mak
   auto point = [&](int v) { return Point(target.V(v, 0), target.V(v, 1), target.V(v, 2)); };
   for (Eigen::Index f = 0; f < target.F.rows(); ++f) {
     Triangle t(point(target.F(f, 0)), point(target.F(f, 1)), point(target.F(f, 2)));
-    if (!t.is_degenerate()) m_impl->triangles.push_back(t);
+    if (t.is_degenerate()) continue;
+    m_impl->triangles.push_back(t);
+    Eigen::Vector3d a = target.V.row(target.F(f, 0)), b = target.V.row(target.F(f, 1)),
+                    c = target.V.row(target.F(f, 2));
+    m_impl->normals.push_back((b - a).cross(c - a).normalized());
   }
   if (m_impl->triangles.empty()) throw InputError("target", 0, "no non-degenerate triangles");
   m_impl->tree.insert(m_impl->triangles.cbegin(), m_impl->triangles.cend());
@@ -127,6 +138,28 @@ SurfaceProjector::~SurfaceProjector() = default;
 Eigen::Vector3d SurfaceProjector::closestPoint(const Eigen::Vector3d& p) const {
   Point q = m_impl->tree.closest_point(Point(p.x(), p.y(), p.z()));
   return {q.x(), q.y(), q.z()};
+}
+
+Eigen::Vector3d SurfaceProjector::closestPointFacing(const Eigen::Vector3d& p, const Eigen::Vector3d& normal,
+                                                    double radius) const {
+  if (!(normal.norm() > 0) || !(radius > 0)) return closestPoint(p);
+  CGAL::Bbox_3 box(p.x() - radius, p.y() - radius, p.z() - radius, p.x() + radius, p.y() + radius,
+                   p.z() + radius);
+  std::vector<Impl::Primitive::Id> hits;
+  m_impl->tree.all_intersected_primitives(box, std::back_inserter(hits));
+  const Point query(p.x(), p.y(), p.z());
+  auto project = Kernel().construct_projected_point_3_object();
+  double best = std::numeric_limits<double>::infinity();
+  Eigen::Vector3d result = p;
+  bool found = false;
+  for (auto it : hits) {
+    size_t i = static_cast<size_t>(it - m_impl->triangles.cbegin());
+    if (m_impl->normals[i].dot(normal) <= 0) continue;
+    Point q = project(*it, query);
+    double d = CGAL::to_double(CGAL::squared_distance(q, query));
+    if (d < best) best = d, result = {q.x(), q.y(), q.z()}, found = true;
+  }
+  return found ? result : closestPoint(p);
 }
 
 }  // namespace weft::auto_graph_detail

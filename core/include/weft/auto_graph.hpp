@@ -58,6 +58,9 @@ struct AutoGraphStats {
   int unpairedTriangles = 0;   // biaxial: triangles left over by the rhombus pairing
   // The graph traced by RibbonNetwork::build (done here as a check).
   int crossings = 0, ribbons = 0, closedRibbons = 0, openRibbons = 0, overUnderConflicts = 0;
+  // Crossings whose four edges are far from one plane (> 45 degrees from the surface normal);
+  // tracing and over/under alternation are unreliable there. 0 on well-resolved surfaces.
+  int distortedCrossings = 0;
   double medianGraphEdge = 0.0;
   double maxProjectionDistance = 0.0;  // largest node displacement by the projection
   double seconds = 0.0, remeshSeconds = 0.0;
