@@ -1,4 +1,6 @@
 // `weft design`: stages I-III and flipping from a target and a graph (DESIGN.md §5).
+#include <unistd.h>
+
 #include <cstdio>
 #include <iostream>
 #include <sstream>
@@ -34,12 +36,17 @@ std::set<std::string> parseStages(const std::string& text) {
 
 class ConsoleProgress : public Progress {
  public:
+  // Progress goes to a terminal only: logs and scripts get just the result line.
   void report(const std::string& phase, double fraction, const std::string& message) override {
+    if (!m_tty) return;
     if (fraction >= 0)
       std::fprintf(stderr, "[%s] %3.0f%% %s\n", phase.c_str(), 100 * fraction, message.c_str());
     else
       std::fprintf(stderr, "[%s] %s\n", phase.c_str(), message.c_str());
   }
+
+ private:
+  bool m_tty = ::isatty(2) != 0;
 };
 
 int runDesignCommand(DesignCli& c) {

@@ -1,0 +1,87 @@
+// `weft demo`: the newcomer's first run. Built-in target (no input files) -> automatic triaxial
+// graph -> design -> cut plan -> render -> weaving guide, all under --out. It runs every stage of
+// the pipeline this build has and says where its files are.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+#include "commands.hpp"
+#include "demo_steps.hpp"
+#include "weft/auto_graph.hpp"
+#include "weft/builtin_targets.hpp"
+#include "weft/design_pipeline.hpp"
+#include "weft/errors.hpp"
+#include "weft/file_util.hpp"
+
+namespace weft::app {
+namespace {
+
+struct DemoOptions {
+  std::string out = "weft-demo";
+  std::string target = "ellipsoid";
+  std::string pattern = "triaxial";
+  double spacing = 0.5;
+  int resolution = 10;
+  std::string stages = "all";
+  int threads = 0;
+};
+
+double seconds() {
+  using namespace std::chrono;
+  return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+int runDemo(const DemoOptions& o) {
+  const double t0 = seconds();
+  ensureOutputDir(o.out);
+  std::string dir = std::filesystem::absolute(o.out).string();
+  std::printf("weft demo -> %s\n", dir.c_str());
+
+  TriangleMesh target = makeBuiltinTarget(o.target);
+  std::string targetPath = dir + "/target.obj";
+  writeSurfaceObj(target, targetPath);
+  std::printf("  target   built-in '%s': %lld triangles -> target.obj\n", o.target.c_str(), (long long)target.F.rows());
+
+  AutoGraphOptions go;
+  go.pattern = parseWeavePattern(o.pattern);
+  go.spacing = o.spacing;
+  go.sourceName = "built-in " + o.target;
+  AutoGraphResult g = generateWeaveGraph(target, go);
+  std::string graphPath = dir + "/graph.obj";
+  writeGraphObj(g.graph, graphPath);
+  std::printf("  graph    %s, spacing %.3g: %d crossings, %d ribbons, %d singularities -> graph.obj\n",
+              o.pattern.c_str(), o.spacing, g.stats.crossings, g.stats.ribbons, g.stats.singularities);
+
+  DesignOptions dopt;
+  dopt.targetPath = targetPath;
+  dopt.graphPath = graphPath;
+  dopt.resolution = o.resolution;
+  dopt.threads = o.threads;
+  dopt.stages = availableDesignStages(o.stages);
+  DesignRun run = runDesign(dopt, nullptr);
+  std::string designDir = dir + "/design";
+  writeDesignOutputs(run, designDir);
+  std::printf("  design   stages [%s]: sim_fit %.4f in %.1f s -> design/design.json, report.json, weave.obj\n",
+              describeStages(dopt.stages).c_str(), run.design.metrics["sim_fit"], run.totalSeconds);
+
+  runDemoDownstream(designDir + "/design.json", dir);
+  std::printf("done in %.1f s. Open %s/ to see the files.\n", seconds() - t0, dir.c_str());
+  return 0;
+}
+
+}  // namespace
+
+void addDemoCommand(CLI::App& app, CommandRunner& run) {
+  auto o = std::make_shared<DemoOptions>();
+  auto* sub = app.add_subcommand("demo", "Run the whole pipeline on a built-in target (no input files needed)");
+  sub->add_option("--out", o->out, "Output folder")->capture_default_str();
+  sub->add_option("--target", o->target, "Built-in target: ellipsoid or sphere")->capture_default_str();
+  sub->add_option("--pattern", o->pattern, "Weave pattern: triaxial or biaxial")->capture_default_str();
+  sub->add_option("--spacing", o->spacing, "Remeshing edge length for the graph (model units)")->capture_default_str();
+  sub->add_option("--resolution", o->resolution, "Rod edges per segment (>= 5)")->capture_default_str();
+  sub->add_option("--stages", o->stages, "Design stages to run (1,2,3,flip, all, none)")->capture_default_str();
+  sub->add_option("--threads", o->threads, "Worker threads (0 = all cores)")->capture_default_str();
+  sub->callback([o, &run] { run = [o] { return runDemo(*o); }; });
+}
+
+}  // namespace weft::app
