@@ -143,11 +143,15 @@ Eigen::Vector3d SurfaceProjector::closestPoint(const Eigen::Vector3d& p) const {
 Eigen::Vector3d SurfaceProjector::closestPointFacing(const Eigen::Vector3d& p, const Eigen::Vector3d& normal,
                                                     double radius) const {
   if (!(normal.norm() > 0) || !(radius > 0)) return closestPoint(p);
+  const Point query(p.x(), p.y(), p.z());
+  // Fast path: the global closest point already lies on a same-facing triangle.
+  auto closest = m_impl->tree.closest_point_and_primitive(query);
+  size_t ci = static_cast<size_t>(closest.second - m_impl->triangles.cbegin());
+  if (m_impl->normals[ci].dot(normal) > 0) return {closest.first.x(), closest.first.y(), closest.first.z()};
   CGAL::Bbox_3 box(p.x() - radius, p.y() - radius, p.z() - radius, p.x() + radius, p.y() + radius,
                    p.z() + radius);
   std::vector<Impl::Primitive::Id> hits;
   m_impl->tree.all_intersected_primitives(box, std::back_inserter(hits));
-  const Point query(p.x(), p.y(), p.z());
   auto project = Kernel().construct_projected_point_3_object();
   double best = std::numeric_limits<double>::infinity();
   Eigen::Vector3d result = p;
@@ -159,7 +163,7 @@ Eigen::Vector3d SurfaceProjector::closestPointFacing(const Eigen::Vector3d& p, c
     double d = CGAL::to_double(CGAL::squared_distance(q, query));
     if (d < best) best = d, result = {q.x(), q.y(), q.z()}, found = true;
   }
-  return found ? result : closestPoint(p);
+  return found ? result : Eigen::Vector3d(closest.first.x(), closest.first.y(), closest.first.z());
 }
 
 }  // namespace weft::auto_graph_detail
