@@ -98,6 +98,7 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
   std::vector<int> diagSlot;
   double betaShift = opt.beta, normH = 0, traceH = 0, normM = 0;
   bool lastIndefinite = false;
+  Eigen::VectorXd M;
 
   for (int it = 0;; ++it) {
     model.updateSourceFrames();
@@ -154,7 +155,7 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
         const int r = H.innerIndexPtr()[k];
         if (frozen[r] || frozen[c]) H.valuePtr()[k] = (r == c) ? 1.0 : 0.0;
       }
-    const Eigen::VectorXd M = model.lumpedMassDiagonal();
+    if (M.size() == 0) M = model.lumpedMassDiagonal();  // the metric, once per solve
     const double tr = H.diagonal().sum();
     if (normH == 0 || std::abs(tr - traceH) > 0.5 * std::abs(traceH)) {
       normH = spectralNormEstimate(H);
@@ -165,9 +166,15 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
     // factorise, shifting by tau * scale * M until positive definite
     const auto tf = Clock::now();
     double tau = 0;
-    bool ok = solver.factorize(H);
     Eigen::VectorXd base(N);
     for (int c = 0; c < N; ++c) base[c] = H.valuePtr()[diagSlot[c]];
+    bool ok = false;
+    if (lastIndefinite && betaShift > opt.skipUnshiftedAbove) {
+      // the previous Hessian needed a sizeable shift: start from it (saves a failing factorisation)
+      tau = betaShift;
+      for (int c = 0; c < N; ++c) H.valuePtr()[diagSlot[c]] = base[c] + (frozen[c] ? 0.0 : tau * scale * M[c]);
+    }
+    ok = solver.factorize(H);
     while (!ok) {
       tau = std::max(4 * tau, betaShift);
       if (tau > 1e80) break;

@@ -45,6 +45,29 @@ void vertexQuantities(const V3<T>& t0, const V3<T>& t1, const T& th0, const T& t
   q[4] = th1 - th0 + ang;
 }
 
+// Theta-free part of the vertex quantities: with f = 2/(1 + t0.t1), kb = f t0 x t1,
+// P_j = kb . r1_j, Q_j = kb . r2_j, and the reference twist psi, one has
+// kappa^j = (Q_j cos th_j - P_j sin th_j, -(P_j cos th_j + Q_j sin th_j)), m = th1 - th0 + psi.
+template <class T>
+void vertexGeometry(const V3<T>& t0, const V3<T>& t1, const VertexFrames& fr, T out[5]) {
+  using std::atan2;
+  const V3<double> ts0(fr.ts0), rs0(fr.rs0), ts1(fr.ts1), rs1(fr.rs1);
+  const auto r10 = parallelTransport(ts0, t0, rs0);
+  const auto r20 = cross(t0, r10);
+  const auto r11 = parallelTransport(ts1, t1, rs1);
+  const auto r21 = cross(t1, r11);
+  const auto kbs = cross(t0, t1);
+  const T f = 2.0 / (1.0 + dot(t0, t1));
+  out[0] = f * dot(kbs, r10);
+  out[1] = f * dot(kbs, r20);
+  out[2] = f * dot(kbs, r11);
+  out[3] = f * dot(kbs, r21);
+  const auto u = parallelTransport(t0, t1, r10);
+  T ang = atan2(dot(cross(u, r11), t1), dot(u, r11));
+  const double k = std::round((fr.sourceTwist - value(ang)) / (2 * kPi));
+  out[4] = ang + 2 * kPi * k;
+}
+
 template <class T>
 T vertexForm(const T q[5], const T& lb0, const T& lb1, const T& kbar, const VertexStiffness& k) {
   const T L = lb0 + lb1;
@@ -167,19 +190,60 @@ double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffnes
   const double r0 = e0.norm(), r1 = e1.norm();
   const Eigen::Vector3d t0 = e0 / r0, t1 = e1 / r1;
 
-  // Stage 1: q(t0, t1, th0, th1)
-  V3<D8> T0(D8::variable(t0[0], 0), D8::variable(t0[1], 1), D8::variable(t0[2], 2));
-  V3<D8> T1(D8::variable(t1[0], 3), D8::variable(t1[1], 4), D8::variable(t1[2], 5));
-  D8 q[5];
-  vertexQuantities(T0, T1, D8::variable(v[9], 6), D8::variable(v[10], 7), fr, q);
+  // Stage 1: q(t0, t1, th0, th1), from the theta-free geometry G(t0, t1) = (P0, Q0, P1, Q1, psi)
+  using D6 = Dual2<6>;
+  V3<D6> T0(D6::variable(t0[0], 0), D6::variable(t0[1], 1), D6::variable(t0[2], 2));
+  V3<D6> T1(D6::variable(t1[0], 3), D6::variable(t1[1], 4), D6::variable(t1[2], 5));
+  D6 G[5];
+  vertexGeometry(T0, T1, fr, G);
+  Eigen::Matrix<double, 5, 8> Jq = Eigen::Matrix<double, 5, 8>::Zero();
+  Eigen::Matrix<double, 8, 8> Hq[5];
+  for (auto& h : Hq) h.setZero();
+  double qv[5];
+  auto grad6 = [](const D6& d) {
+    Eigen::Matrix<double, 6, 1> g;
+    for (int a = 0; a < 6; ++a) g[a] = d.g[a];
+    return g;
+  };
+  auto hess6 = [](const D6& d) {
+    Eigen::Matrix<double, 6, 6> h;
+    for (int a = 0; a < 6; ++a)
+      for (int b = 0; b < 6; ++b) h(a, b) = d.hess(a, b);
+    return h;
+  };
+  for (int j = 0; j < 2; ++j) {
+    const D6& P = G[2 * j];
+    const D6& Q = G[2 * j + 1];
+    const double th = v[9 + j], c = std::cos(th), sn = std::sin(th);
+    const int ia = 2 * j, ib = 2 * j + 1, it = 6 + j;
+    qv[ia] = Q.v * c - P.v * sn;
+    qv[ib] = -(P.v * c + Q.v * sn);
+    const Eigen::Matrix<double, 6, 1> gP = grad6(P), gQ = grad6(Q);
+    const Eigen::Matrix<double, 6, 6> HP = hess6(P), HQ = hess6(Q);
+    const Eigen::Matrix<double, 6, 1> ga = c * gQ - sn * gP, gb = -(c * gP + sn * gQ);
+    Jq.block<1, 6>(ia, 0) = ga.transpose();
+    Jq.block<1, 6>(ib, 0) = gb.transpose();
+    Jq(ia, it) = qv[ib];
+    Jq(ib, it) = -qv[ia];
+    Hq[ia].topLeftCorner<6, 6>() = c * HQ - sn * HP;
+    Hq[ib].topLeftCorner<6, 6>() = -(c * HP + sn * HQ);
+    Hq[ia].block<6, 1>(0, it) = gb;
+    Hq[ia].block<1, 6>(it, 0) = gb.transpose();
+    Hq[ib].block<6, 1>(0, it) = -ga;
+    Hq[ib].block<1, 6>(it, 0) = -ga.transpose();
+    Hq[ia](it, it) = -qv[ia];
+    Hq[ib](it, it) = -qv[ib];
+  }
+  qv[4] = v[10] - v[9] + G[4].v;
+  Jq.block<1, 6>(4, 0) = grad6(G[4]).transpose();
+  Jq(4, 6) = -1;
+  Jq(4, 7) = 1;
+  Hq[4].topLeftCorner<6, 6>() = hess6(G[4]);
   // Stage 2: F(q, lb0, lb1, kbar)
   D8 Q[5];
-  for (int i = 0; i < 5; ++i) Q[i] = D8::variable(q[i].v, i);
+  for (int i = 0; i < 5; ++i) Q[i] = D8::variable(qv[i], i);
   const D8 F = vertexForm(Q, D8::variable(v[11], 5), D8::variable(v[12], 6), D8::variable(v[13], 7), k);
 
-  Eigen::Matrix<double, 5, 8> Jq;
-  for (int i = 0; i < 5; ++i)
-    for (int a = 0; a < 8; ++a) Jq(i, a) = q[i].g[a];
   Eigen::Matrix<double, 8, 1> Fg;
   Eigen::Matrix<double, 8, 8> FH;
   for (int a = 0; a < 8; ++a) {
@@ -191,15 +255,15 @@ double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffnes
   Eigen::Matrix<double, 11, 11> Hy;
   gy.head<8>() = Jq.transpose() * Fg.head<5>();
   gy.tail<3>() = Fg.tail<3>();
-  Eigen::Matrix<double, 8, 8> Htt = Jq.transpose() * FH.topLeftCorner<5, 5>() * Jq;
+  const Eigen::Matrix<double, 8, 5> JtF = Jq.transpose().lazyProduct(FH.topLeftCorner<5, 5>());
+  Eigen::Matrix<double, 8, 8> Htt = JtF.lazyProduct(Jq);
   for (int i = 0; i < 5; ++i) {
     const double w = Fg[i];
     if (w == 0) continue;
-    for (int a = 0; a < 8; ++a)
-      for (int b = 0; b < 8; ++b) Htt(a, b) += w * q[i].hess(a, b);
+    Htt += w * Hq[i];
   }
   Hy.topLeftCorner<8, 8>() = Htt;
-  Hy.topRightCorner<8, 3>() = Jq.transpose() * FH.topRightCorner<5, 3>();
+  Hy.topRightCorner<8, 3>() = Jq.transpose().lazyProduct(FH.topRightCorner<5, 3>());
   Hy.bottomLeftCorner<3, 8>() = Hy.topRightCorner<8, 3>().transpose();
   Hy.bottomRightCorner<3, 3>() = FH.bottomRightCorner<3, 3>();
 
@@ -208,8 +272,9 @@ double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffnes
   const Eigen::Matrix3d I3 = Eigen::Matrix3d::Identity();
   J.block<3, 3>(0, 0) = (I3 - t0 * t0.transpose()) / r0;
   J.block<3, 3>(3, 3) = (I3 - t1 * t1.transpose()) / r1;
-  Eigen::Matrix<double, 11, 1> gz = J.transpose() * gy;
-  Eigen::Matrix<double, 11, 11> Hz = J.transpose() * Hy * J;
+  Eigen::Matrix<double, 11, 1> gz = J.transpose().lazyProduct(gy);
+  const Eigen::Matrix<double, 11, 11> JtH = J.transpose().lazyProduct(Hy);
+  Eigen::Matrix<double, 11, 11> Hz = JtH.lazyProduct(J);
   for (int j = 0; j < 2; ++j) {
     const Eigen::Vector3d g = gy.segment<3>(3 * j);
     const Eigen::Vector3d t = j == 0 ? t0 : t1;
@@ -226,8 +291,9 @@ double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffnes
   D.block<3, 3>(3, 3) = -I3;
   D.block<3, 3>(3, 6) = I3;
   for (int i = 0; i < 5; ++i) D(6 + i, 9 + i) = 1;
-  grad = D.transpose() * gz;
-  hess = D.transpose() * Hz * D;
+  grad = D.transpose().lazyProduct(gz);
+  const Eigen::Matrix<double, 14, 11> DtH = D.transpose().lazyProduct(Hz);
+  hess = DtH.lazyProduct(D);
   return F.v;
 }
 

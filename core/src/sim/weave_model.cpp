@@ -832,7 +832,9 @@ void WeaveModel::buildAssembly(bool withDesign) const {
       const int M = int(st.globals.size());
       st.slots.resize(M * M);
       for (int a = 0; a < M; ++a)
-        for (int b = 0; b < M; ++b) st.slots[a * M + b] = findSlot(as->pattern, st.globals[a], st.globals[b]);
+        for (int b = 0; b < M; ++b)
+          st.slots[a * M + b] =
+              st.globals[a] <= st.globals[b] ? findSlot(as->pattern, st.globals[a], st.globals[b]) : -1;
     }
     for (int e = 0; e < 2; ++e) {
       const SegEnd& se = m_segs[s].end[e];
@@ -890,8 +892,6 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
     tbb::parallel_for(tbb::blocked_range<int>(0, S, 2), [&](const tbb::blocked_range<int>& range) {
       ThreadBuffers& buf = tls.local();
       using MatL = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 14, 14>;
-      using MatT = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 14, 40>;
-      using MatG = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 40, 40>;
       for (int s = range.begin(); s < range.end(); ++s) {
         const Segment& sg = m_segs[s];
         Eigen::Matrix<double, 7, 1> gEnd[2];
@@ -918,28 +918,55 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
             g = gl;
             H = Hl;
           }
-          const int M = int(st.globals.size());
-          MatT T = MatT::Zero(st.nloc, M);
+          // expansion of each local variable into (global-list index, coefficient) pairs
+          int expM[14][9];
+          double expC[14][9];
+          int expN[14];
           for (int a = 0; a < st.nloc; ++a) {
+            expN[a] = 0;
             switch (st.type[a]) {
-              case 0: T(a, st.m[a]) = 1.0; break;
-              case 1:
-                for (int d = 0; d < 9; ++d) T(a, st.m[a] + d) = jm[2 * s + st.end[a]].J(st.k[a], d);
+              case 0:
+                expM[a][0] = st.m[a];
+                expC[a][0] = 1.0;
+                expN[a] = 1;
+                break;
+              case 1: {
+                const auto& J = jm[2 * s + st.end[a]].J;
+                for (int d = 0; d < 9; ++d) {
+                  const double c = J(st.k[a], d);
+                  if (c == 0.0) continue;
+                  expM[a][expN[a]] = st.m[a] + d;
+                  expC[a][expN[a]++] = c;
+                }
                 gEnd[st.end[a]][st.k[a]] += g[a];
                 break;
+              }
               case 2:
-                for (int q = 0; q < st.k[a]; ++q) T(a, st.rlM[st.m[a] + q]) += st.rlC[st.m[a] + q];
+                for (int q = 0; q < st.k[a]; ++q) {
+                  expM[a][expN[a]] = st.rlM[st.m[a] + q];
+                  expC[a][expN[a]++] = st.rlC[st.m[a] + q];
+                }
                 break;
               default: break;
             }
           }
-          const Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 40, 1> gG = T.transpose() * g;
-          for (int m = 0; m < M; ++m) buf.g[st.globals[m]] += gG[m];
+          const int M = int(st.globals.size());
+          for (int a = 0; a < st.nloc; ++a)
+            for (int q = 0; q < expN[a]; ++q) buf.g[st.globals[expM[a][q]]] += expC[a][q] * g[a];
           if (wantH) {
-            const MatG HG = T.transpose() * H * T;
-            for (int a = 0; a < M; ++a)
-              for (int b = 0; b < M; ++b)
-                if (st.globals[a] <= st.globals[b]) buf.h[st.slots[a * M + b]] += HG(a, b);
+            for (int a = 0; a < st.nloc; ++a)
+              for (int b = 0; b < st.nloc; ++b) {
+                const double hab = H(a, b);
+                if (hab == 0.0) continue;
+                for (int qa = 0; qa < expN[a]; ++qa) {
+                  const double ca = expC[a][qa] * hab;
+                  const int* row = &st.slots[expM[a][qa] * M];
+                  for (int qb = 0; qb < expN[b]; ++qb) {
+                    const int slot = row[expM[b][qb]];
+                    if (slot >= 0) buf.h[slot] += ca * expC[b][qb];
+                  }
+                }
+              }
           }
         }
         if (wantH)

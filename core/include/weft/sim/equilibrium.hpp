@@ -33,6 +33,9 @@ struct EquilibriumOptions {
   double gradientTolerance = 1e-8;  // on ||g_free||_2 (the authors' standalone setting)
   int maxIterations = 200;
   double beta = 1e-8;               // initial relative shift for indefinite Hessians
+  // After an indefinite iteration whose halved shift is still above this, the next iteration
+  // starts at that shift instead of first trying the unshifted Hessian (1e300 = always try it).
+  double skipUnshiftedAbove = 1e-3;
   double armijo = 1e-2;             // c1
   int maxBacktracks = 25;
   int gradientFallbackSteps = 3;
