@@ -350,6 +350,28 @@ TEST_CASE("biaxial graph: all-quad base mesh, sphere and square patch", "[auto_g
   }
 }
 
+TEST_CASE("auto graph on a surface thinner than the spacing keeps nodes on their own sheet",
+          "[auto_graph]") {
+  // A flat ellipsoid 2 x 2 x 0.2: its two faces are closer than the spacing, so a plain
+  // closest-point projection of a face centre could land on the opposite face and fold the weave.
+  TriangleMesh s = icosphere(4);
+  for (Eigen::Index i = 0; i < s.V.rows(); ++i) s.V(i, 2) *= 0.1;
+  for (auto pattern : {weft::WeavePattern::Triaxial, weft::WeavePattern::Biaxial}) {
+    weft::AutoGraphOptions opt;
+    opt.pattern = pattern;
+    opt.spacing = 0.3;
+    weft::AutoGraphResult r = weft::generateWeaveGraph(s, opt);
+    INFO(weft::weavePatternName(pattern));
+    checkGraph(r, s, opt.spacing, true);
+    checkValenceDefects(r, pattern == weft::WeavePattern::Biaxial ? 4 : 6,
+                        pattern == weft::WeavePattern::Biaxial ? 3 : 4, 2);
+    CHECK(r.stats.distortedCrossings == 0);
+    // (Over/under conflicts are not asserted here: at the sharp rim neighbouring crossing normals
+    // legitimately differ by more than 90 degrees, which RibbonNetwork's BFS normal consistency
+    // cannot tell from a flip.)
+  }
+}
+
 TEST_CASE("auto graph rejects unusable spacings and targets", "[auto_graph]") {
   TriangleMesh s = icosphere(2);
   weft::AutoGraphOptions opt;
