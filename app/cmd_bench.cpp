@@ -43,6 +43,12 @@ struct BenchOptions {
   std::string out;
 };
 
+double cpuSeconds() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_utime.tv_sec + 1e-6 * ru.ru_utime.tv_usec + ru.ru_stime.tv_sec + 1e-6 * ru.ru_stime.tv_usec;
+}
+
 double peakRssMb() {
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
@@ -140,13 +146,16 @@ int runEquilibrium(const BenchOptions& o) {
         if (net.crossings()[c].valence < 4)
           for (int d = 0; d < 3; ++d) eo.fixedVariables.push_back(model.crossingDofOffset(c) + d);
     const double setup = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double cpu0 = cpuSeconds();
     const sim::EquilibriumResult r = sim::solveEquilibrium(model, eo);
+    const double cpu = cpuSeconds() - cpu0;
     nlohmann::json row;
     row["name"] = name;
     row["sim_dofs"] = model.numSimDofs();
     row["newton_iterations"] = r.iterations;
     row["seconds"] = r.seconds;
     row["setup_seconds"] = setup;
+    row["cpu_seconds"] = cpu;  // process CPU time of the solve (all threads; robust to machine load)
     row["assembly_seconds"] = r.assemblySeconds;
     row["factor_seconds"] = r.factorSeconds;
     row["energy"] = r.energy;

@@ -28,7 +28,7 @@ constexpr int kSeries = 30;
 // derivatives in s, by their Taylor series (exact to rounding for s <= 50, i.e. |omega| <= 7).
 void rotationSeries(double s, double f[3][3]) {
   for (int i = 0; i < 3; ++i) f[i][0] = f[i][1] = f[i][2] = 0;
-  // coefficient of s^k: (-1)^k / (2k + o)!, o = 0, 1, 2
+  // coefficient of s^k: (-1)^k / (2k + o)!, o = 0, 1, 2; stop once the terms are below rounding
   for (int o = 0; o < 3; ++o) {
     double fact = 1;
     for (int m = 2; m <= o; ++m) fact *= m;  // o!
@@ -39,6 +39,7 @@ void rotationSeries(double s, double f[3][3]) {
       f[o][0] += a * sk;
       if (k >= 1) f[o][1] += k * a * skm1;
       if (k >= 2) f[o][2] += k * (k - 1) * a * skm2;
+      if (k >= 3 && std::abs(a) * (k * k + 1.0) * (1.0 + std::abs(s)) * std::abs(skm2) < 1e-18) break;
       skm2 = skm1;
       skm1 = sk;
       sk *= s;
