@@ -11,10 +11,15 @@
 #include "weft/errors.hpp"
 #include "weft/file_util.hpp"
 #include "weft/metrics.hpp"
+#include "weft/inverse/stages.hpp"
+#include "weft/sim/equilibrium.hpp"
+#include "weft/sim/weave_model.hpp"
+#include "weft/surface_query.hpp"
 #include "weft/topology_design.hpp"
 
 namespace weft {
 namespace {
+void runOptimisation(DesignRun& run, const DesignOptions& o, double width, double thickness, Progress* progress);
 
 double now() {
   using namespace std::chrono;
@@ -25,6 +30,108 @@ nlohmann::json stageJson(const StageReport& s) {
   return {{"ran", s.ran},           {"seconds", s.seconds},     {"iterations", s.iterations},
           {"objective", s.objective}, {"sim_fit", s.simFit}, {"converged", s.converged},
           {"status", s.status}};
+}
+
+void recordFit(DesignRun& run, const SurfaceQuery& surface, StageReport& st) {
+  auto corners = ribbonSurfaceCorners(run.design);
+  double m = surface.maxDistance(corners);
+  st.simFit = m / (run.design.bboxDiagonal > 0 ? run.design.bboxDiagonal : 1);
+}
+
+// Copies the model's state into the design (ribbons, crossings, p, x).
+void captureModel(DesignRun& run, const sim::WeaveModel& model, const std::string& stage) {
+  Design& d = run.design;
+  std::vector<DesignRibbon> ribbons = model.extractRibbons();
+  d.ribbons = std::move(ribbons);
+  for (int c = 0; c < model.numCrossings() && c < (int)d.crossings.size(); ++c) {
+    d.crossings[c].position = model.crossingPosition(c);
+    d.crossings[c].normal = model.crossingNormal(c);
+    d.crossings[c].type = static_cast<int>(model.network().crossings()[c].type);
+  }
+  const auto& x = model.getDoFs();
+  const auto& p = model.getDesign();
+  d.x.assign(x.data(), x.data() + x.size());
+  d.p.assign(p.data(), p.data() + p.size());
+  d.stage = stage;
+}
+
+void runOptimisation(DesignRun& run, const DesignOptions& o, double width, double thickness, Progress* progress) {
+  auto surface = std::make_shared<SurfaceQuery>(*run.target);
+  sim::WeaveMaterial mat;
+  mat.youngModulus = o.youngModulus;
+  mat.poisson = o.poisson;
+  mat.width = width;
+  mat.thickness = thickness;
+  sim::WeaveModel model(*run.network, o.resolution, mat);
+  model.setThreads(run.threads);
+  if (o.variableWidth) sim::applyDensityBasedWidths(model, o.widthScale[0], o.widthScale[1]);
+  sim::AttractionSettings att;
+  att.weight = 100;
+  att.jointWeight = o.featureCrossings.empty() ? 0.01 : o.featureJointWeight;
+  att.holdClosestPointsFixed = true;
+  att.featureCrossings = o.featureCrossings;
+  att.featureMultiplier = o.featureCrossings.empty() ? 1.0 : o.featureMultiplier;
+  model.setTarget(surface, att);
+  std::vector<Eigen::Vector3d> targets;
+  for (const auto& c : run.network->crossings()) targets.push_back(run.network->graph().nodes[c.node]);
+  model.setCrossingTargets(targets);
+  if (o.initialDesign == "surface") inverse::initializeDesignFromSurface(model, *surface);
+  model.setAttractionWeight(1e-5);
+
+  std::vector<int> fixedDofs;
+  if (o.fixBoundary)
+    for (int c = 0; c < model.numCrossings(); ++c)
+      if (run.network->crossings()[c].valence < 4)
+        for (int k = 0; k < 3; ++k) fixedDofs.push_back(model.crossingDofOffset(c) + k);
+
+  const double t0 = now();
+  auto record = [&](const inverse::IterationRecord& r) {
+    ConvergenceRow row;
+    row.stage = r.stage; row.phase = r.phase; row.seconds = now() - t0; row.objective = r.objective;
+    row.elastic = r.elastic; row.target = r.target; row.regularization = r.regularization;
+    row.smoothing = r.smoothing; row.contact = r.contact; row.simFit = r.simFit; row.gradientNorm = r.gradientNorm;
+    run.convergence.push_back(row);
+  };
+  sim::EquilibriumOptions eo;
+  eo.fixedVariables = fixedDofs;
+  if (o.stages.count("1")) {
+    inverse::Stage1Options s1;
+    s1.restLengthWeight = o.stage1RestLengthWeight;
+    s1.smoothingWeight = o.stage1SmoothingWeight;
+    s1.extraFixedDofs = fixedDofs;
+    inverse::StageResult r = inverse::runStage1(model, s1, record, progress);
+    // release the pins: the true equilibrium of the stage-I design
+    sim::EquilibriumResult er = sim::solveEquilibrium(model, eo);
+    run.stage1.ran = true;
+    run.stage1.seconds = r.seconds + er.seconds;
+    run.stage1.iterations = r.iterations;
+    run.stage1.objective = r.objective;
+    run.stage1.converged = r.converged && er.converged;
+    run.stage1.status = r.status + (er.converged ? "" : "; equilibrium: " + er.status);
+    captureModel(run, model, "stage1");
+    recordFit(run, *surface, run.stage1);
+  } else {
+    sim::solveEquilibrium(model, eo);
+  }
+  if (o.stages.count("2")) {
+    inverse::Stage2Options s2;
+    s2.fixedDofs = fixedDofs;
+    s2.featureCrossings = o.featureCrossings;
+    s2.featureMultiplier = o.featureCrossings.empty() ? 1.0 : o.featureMultiplier;
+    s2.jointWeight = att.jointWeight;
+    s2.maxIterationsPerPhase = o.stage2MaxIterationsPerPhase;
+    s2.timeBudgetSeconds = o.timeBudgetSeconds;
+    inverse::StageResult r = inverse::runStage2(model, surface, targets, s2, record, progress);
+    run.stage2.ran = true;
+    run.stage2.seconds = r.seconds;
+    run.stage2.iterations = r.iterations;
+    run.stage2.objective = r.objective;
+    run.stage2.converged = r.converged;
+    run.stage2.status = r.status;
+    captureModel(run, model, "stage2");
+    recordFit(run, *surface, run.stage2);
+  }
+  if (!o.stages.count("1") && !o.stages.count("2")) captureModel(run, model, "equilibrium");
 }
 
 }  // namespace
@@ -82,8 +189,9 @@ DesignRun runDesign(const DesignOptions& o, Progress* progress) {
 
   bool wantsOptimisation = false;
   for (auto& s : o.stages) if (s != "none") wantsOptimisation = true;
-  if (wantsOptimisation)
-    throw InputError("--stages: the optimisation stages are not available in this build yet; use --stages none");
+  if (o.stages.count("3") || o.stages.count("flip"))
+    throw InputError("--stages: stage 3 and flipping are not available in this build yet; use --stages 1,2");
+  if (wantsOptimisation) runOptimisation(run, o, width, thickness, progress);
 
   if (progress) progress->report("metrics", -1, "distance to target");
   FitMetrics fit = computeFit(*run.target, ribbonSurfaceCorners(run.design), to.bboxDiagonal);

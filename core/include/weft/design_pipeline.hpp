@@ -27,6 +27,17 @@ struct DesignOptions {
   std::set<std::string> stages{"1", "2", "3", "flip"};  // which stages to run ("none" = topology only)
   int threads = 0;             // 0 = all cores
   std::string initDesign;      // --init: warm-start from an earlier design on the same graph
+  double youngModulus = 2000, poisson = 0.3;
+  bool variableWidth = false;  // width between widthScale[0] and widthScale[1] x width by crossing density
+  double widthScale[2] = {1.0, 1.0};
+  bool fixBoundary = false;    // pin the positions of crossings of valence < 4
+  std::vector<int> featureCrossings;  // crossings weighted x featureMultiplier in the target fit
+  double featureMultiplier = 100;
+  double featureJointWeight = 0.01;   // crossing share of the target fit when features are used
+  std::string initialDesign = "surface";  // stage-I start: "surface" (projected, geodesic) or "straight"
+  double stage1RestLengthWeight = 0.001, stage1SmoothingWeight = 0.01;
+  int stage2MaxIterationsPerPhase = 200;
+  double timeBudgetSeconds = 0;  // stage II budget (0 = none)
 };
 
 struct StageReport {

@@ -1,0 +1,111 @@
+// Inverse design stages on a sim::WeaveModel (Ren, Panetta et al. 2021; reference-notes.md §6-§7).
+//
+// Stage I   minimises F(x, p) = E_elastic / E0 + rw / l0 * sum L + sw * 1/2 sum (dkb)^2 over the
+//           state and the design together, crossings pinned at the graph nodes, terminal-edge and
+//           segment rest lengths bounded below. Newton on [x; p] with the same Hessian modification
+//           as the equilibrium solver.
+// Stage II  minimises J(p) = E(x*(p), p) / E0 + beta / l0^2 T(x*) + rw / rl0 sum L + sw S(p)
+//           at equilibrium x*(p); exact adjoint gradient; NLopt L-BFGS with bounds; equilibria
+//           warm-started by the first-order prediction from the stored factorisation; the
+//           equilibrium attraction weight scheduled [100, 10^-1.5, 1e-5] with weight levelling.
+// Units: model units; objectives are dimensionless after the normalisations.
+#pragma once
+#include <Eigen/Core>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "weft/progress.hpp"
+#include "weft/sim/equilibrium.hpp"
+#include "weft/sim/weave_model.hpp"
+#include "weft/inverse/regularization.hpp"
+#include "weft/surface_query.hpp"
+
+namespace weft::inverse {
+
+struct IterationRecord {
+  std::string stage, phase;
+  int iteration = 0;
+  double seconds = 0;
+  double objective = 0, elastic = 0, target = 0, regularization = 0, smoothing = 0, contact = 0;
+  double gradientNorm = 0;
+  double simFit = -1;  // < 0: not evaluated at this iteration
+};
+using IterationCallback = std::function<void(const IterationRecord&)>;
+
+struct StageResult {
+  bool converged = false;
+  std::string status;
+  int iterations = 0;
+  double seconds = 0;
+  double objective = 0;
+};
+
+// Rest lengths from the closest-point projection of the straight rods onto the target and rest
+// curvatures from the projected polylines' geodesic curvature (reference-notes.md §6.1).
+void initializeDesignFromSurface(sim::WeaveModel& model, const SurfaceQuery& surface);
+
+struct Stage1Options {
+  double restLengthWeight = 0.001;  // rw (the authors' driver); the simulation-core issue's figures use 0.1
+  double smoothingWeight = 0.01;    // sw (the authors' driver); issue figures use 10
+  double gradientTolerance = 1e-7;  // on the free part of the normalised gradient
+  int maxIterations = 500;
+  double lengthBoundFactor = 0.01;  // lengths >= factor x initial minimum edge rest length
+  std::vector<int> extraFixedDofs;  // more x indices to pin (e.g. boundary crossings)
+};
+
+StageResult runStage1(sim::WeaveModel& model, const Stage1Options& options, const IterationCallback& callback,
+                      Progress* progress);
+
+struct Stage2Options {
+  double targetWeight = 5e5;        // beta (divided by l0^2)
+  double restLengthWeight = 0.1;    // rw (divided by rl0)
+  double smoothingWeight = 10;      // sw
+  double jointWeight = 0.01;        // crossing share of the target-fitting term
+  std::vector<double> attractionSchedule{100.0, 0.031622776601683794, 1e-5};
+  bool levelWeights = true;
+  int maxIterationsPerPhase = 200;
+  double relativeTolerance = 1e-6;  // L-BFGS stops when J changes less than this (relative)
+  int equilibriumIterations = 25;
+  double equilibriumTolerance = 1e-7;
+  std::vector<int> fixedDofs;       // x indices pinned in every equilibrium
+  std::vector<int> featureCrossings;
+  double featureMultiplier = 1;
+  double timeBudgetSeconds = 0;     // 0 = none
+};
+
+StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
+                      const std::vector<Eigen::Vector3d>& crossingTargets, const Stage2Options& options,
+                      const IterationCallback& callback, Progress* progress);
+
+// The stage-II objective at the model's current (x, p), exposed for tests: value, and the partial
+// derivatives with respect to x and p (not the total derivative).
+struct DesignObjectiveParts {
+  double elastic = 0, target = 0, restLength = 0, smoothing = 0;
+  double total() const { return elastic + target + restLength + smoothing; }
+};
+
+class DesignObjective {
+ public:
+  DesignObjective(const sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
+                  const std::vector<Eigen::Vector3d>& crossingTargets, const Stage2Options& options);
+  DesignObjectiveParts evaluate(const sim::WeaveModel& model, Eigen::VectorXd* gx, Eigen::VectorXd* gp) const;
+  // Exact adjoint gradient dJ/dp at an equilibrium of `model` (factorises the Hessian itself).
+  Eigen::VectorXd adjointGradient(sim::WeaveModel& model, DesignObjectiveParts* parts,
+                                  const std::vector<int>& fixedDofs) const;
+  double& targetWeight() { return m_targetWeight; }
+  double e0() const { return m_E0; }
+
+ private:
+  std::shared_ptr<const SurfaceQuery> m_surface;
+  std::vector<Eigen::Vector3d> m_targets;
+  std::vector<std::pair<int, int>> m_samples;  // (segment, rod vertex) of free centreline vertices
+  std::vector<double> m_crossingWeight;
+  double m_sampleWeight = 0;
+  double m_E0 = 1, m_l0 = 1, m_rl0 = 1;
+  double m_targetWeight = 5e5, m_restLengthWeight = 0.1, m_smoothingWeight = 10;
+  std::shared_ptr<DesignRegularization> m_reg;
+};
+
+}  // namespace weft::inverse

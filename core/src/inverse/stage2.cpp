@@ -1,0 +1,307 @@
+// Stage II: design optimisation at equilibrium with adjoint gradients (reference-notes.md §7).
+#include <nlopt.h>
+
+#include <Eigen/Geometry>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "weft/inverse/regularization.hpp"
+#include "weft/inverse/stages.hpp"
+#include "weft/metrics.hpp"
+
+namespace weft::inverse {
+namespace {
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+std::vector<Eigen::Vector3d> allRodPoints(const sim::WeaveModel& m) {
+  std::vector<Eigen::Vector3d> out;
+  for (int s = 0; s < m.numSegments(); ++s)
+    for (auto& p : m.segmentPoints(s)) out.push_back(p);
+  return out;
+}
+
+double bboxDiagonal(const std::vector<Eigen::Vector3d>& pts) {
+  if (pts.empty()) return 1;
+  Eigen::Vector3d lo = pts[0], hi = pts[0];
+  for (auto& p : pts) { lo = lo.cwiseMin(p); hi = hi.cwiseMax(p); }
+  double d = (hi - lo).norm();
+  return d > 0 ? d : 1;
+}
+
+// Upper-triangle Hessian with fixed rows/columns replaced by identity (pattern kept).
+void pinRows(Eigen::SparseMatrix<double>& H, const std::vector<char>& fixed) {
+  for (int k = 0; k < H.outerSize(); ++k)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(H, k); it; ++it)
+      if (fixed[it.row()] || fixed[it.col()]) it.valueRef() = it.row() == it.col() ? 1.0 : 0.0;
+}
+
+}  // namespace
+
+DesignObjective::DesignObjective(const sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
+                                 const std::vector<Eigen::Vector3d>& crossingTargets, const Stage2Options& o)
+    : m_surface(std::move(surface)), m_targets(crossingTargets) {
+  m_reg = std::make_shared<DesignRegularization>(model);
+  const int n = model.resolution();
+  for (int s = 0; s < model.numSegments(); ++s)
+    for (int v = 0; v <= n; ++v)
+      if (model.vertexDof(s, v) >= 0) m_samples.push_back({s, v});
+  const int J = model.numCrossings();
+  std::vector<char> feature(J, 0);
+  for (int c : o.featureCrossings) if (c >= 0 && c < J) feature[c] = 1;
+  int nF = 0;
+  for (char f : feature) nF += f;
+  const double mult = o.featureMultiplier > 0 ? o.featureMultiplier : 1.0;
+  const double denom = 3.0 * (nF * mult + (J - nF));
+  m_crossingWeight.resize(J);
+  for (int c = 0; c < J; ++c) m_crossingWeight[c] = o.jointWeight * (feature[c] ? mult : 1.0) / std::max(denom, 1.0);
+  m_sampleWeight = m_samples.empty() ? 0 : (1.0 - o.jointWeight) / (3.0 * (double)m_samples.size());
+  m_E0 = model.energy();
+  if (!(m_E0 > 1e-300) || !std::isfinite(m_E0)) m_E0 = 1;
+  m_l0 = bboxDiagonal(allRodPoints(model));
+  m_rl0 = m_reg->restLengthSum(model.getDesign());
+  if (!(m_rl0 > 0)) m_rl0 = 1;
+  m_targetWeight = o.targetWeight;
+  m_restLengthWeight = o.restLengthWeight;
+  m_smoothingWeight = o.smoothingWeight;
+}
+
+DesignObjectiveParts DesignObjective::evaluate(const sim::WeaveModel& model, Eigen::VectorXd* gx,
+                                               Eigen::VectorXd* gp) const {
+  DesignObjectiveParts parts;
+  const Eigen::VectorXd& p = model.getDesign();
+  parts.elastic = model.energy() / m_E0;
+  const double bt = m_targetWeight / (m_l0 * m_l0);
+  double T = 0;
+  std::vector<Eigen::Vector3d> pts(m_samples.size());
+  for (size_t i = 0; i < m_samples.size(); ++i) pts[i] = model.segmentPoints(m_samples[i].first)[m_samples[i].second];
+  std::vector<ClosestPoint> cp = m_surface ? m_surface->closest(pts) : std::vector<ClosestPoint>();
+  for (size_t i = 0; i < pts.size() && m_surface; ++i) T += 0.5 * m_sampleWeight * (pts[i] - cp[i].point).squaredNorm();
+  for (int c = 0; c < model.numCrossings(); ++c)
+    T += 0.5 * m_crossingWeight[c] * (model.crossingPosition(c) - m_targets[c]).squaredNorm();
+  parts.target = bt * T;
+  parts.restLength = m_restLengthWeight / m_rl0 * m_reg->restLengthSum(p);
+  parts.smoothing = m_smoothingWeight * m_reg->smoothing(p);
+  if (gx || gp) {
+    Eigen::VectorXd ex, ep;
+    model.gradient(ex, &ep);
+    if (gx) {
+      *gx = ex / m_E0;
+      // envelope theorem: d/dx 1/2 |x - P(x)|^2 = x - P(x)
+      for (size_t i = 0; i < pts.size() && m_surface; ++i) {
+        int d = model.vertexDof(m_samples[i].first, m_samples[i].second);
+        gx->segment<3>(d) += bt * m_sampleWeight * (pts[i] - cp[i].point);
+      }
+      for (int c = 0; c < model.numCrossings(); ++c)
+        gx->segment<3>(model.crossingDofOffset(c)) += bt * m_crossingWeight[c] * (model.crossingPosition(c) - m_targets[c]);
+    }
+    if (gp) {
+      *gp = ep / m_E0;
+      m_reg->restLengthSumGradient(*gp, m_restLengthWeight / m_rl0);
+      m_reg->smoothingGradient(p, *gp, m_smoothingWeight);
+    }
+  }
+  return parts;
+}
+
+Eigen::VectorXd DesignObjective::adjointGradient(sim::WeaveModel& model, DesignObjectiveParts* parts,
+                                                 const std::vector<int>& fixedDofs) const {
+  model.updateSourceFrames();
+  Eigen::VectorXd gx, gp;
+  DesignObjectiveParts pr = evaluate(model, &gx, &gp);
+  if (parts) *parts = pr;
+  sim::HessianBlocks blocks;
+  model.hessian(blocks);
+  std::vector<char> fixed(model.numSimDofs(), 0);
+  for (int i : fixedDofs) fixed[i] = 1;
+  pinRows(blocks.xx, fixed);
+  for (int i : fixedDofs) gx[i] = 0;
+  sim::SymmetricSolver solver(model.numSimDofs() >= 3000 ? sim::LinearSolverKind::Cholmod
+                                                         : sim::LinearSolverKind::SimplicialLDLT);
+  Eigen::SparseMatrix<double> H = blocks.xx;
+  bool ok = solver.factorize(H);
+  if (!ok) {
+    Eigen::VectorXd M = model.lumpedMassDiagonal();
+    double hmax = 0;
+    for (int k = 0; k < H.outerSize(); ++k)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(H, k); it; ++it)
+        if (it.row() == it.col()) hmax = std::max(hmax, std::abs(it.value()));
+    double scale = hmax / std::max(M.maxCoeff(), 1e-300);
+    for (double tau = 1e-8; tau < 1e8 && !ok; tau *= 4) {
+      Eigen::SparseMatrix<double> Hs = H;
+      for (int k = 0; k < Hs.outerSize(); ++k)
+        for (Eigen::SparseMatrix<double>::InnerIterator it(Hs, k); it; ++it)
+          if (it.row() == it.col() && !fixed[it.row()]) it.valueRef() += tau * scale * M[it.row()];
+      ok = solver.factorize(Hs);
+    }
+  }
+  if (!ok) return gp;  // no adjoint correction possible; the partial derivative is returned
+  Eigen::VectorXd w = solver.solve(gx);
+  for (int i : fixedDofs) w[i] = 0;
+  return gp - blocks.xp.transpose() * w;
+}
+
+namespace {
+
+struct Stage2Context {
+  sim::WeaveModel* model = nullptr;
+  DesignObjective* objective = nullptr;
+  const Stage2Options* options = nullptr;
+  const IterationCallback* callback = nullptr;
+  Progress* progress = nullptr;
+  std::shared_ptr<const SurfaceQuery> surface;
+  std::string phase;
+  Clock::time_point t0;
+  nlopt_opt opt = nullptr;
+  // last successful equilibrium (warm start)
+  Eigen::VectorXd xGood, pGood, gGood;
+  double jGood = std::numeric_limits<double>::infinity();
+  Eigen::VectorXd pBest, xBest;
+  double jBest = std::numeric_limits<double>::infinity();
+  int evaluations = 0, failures = 0;
+  bool cancelled = false, outOfTime = false;
+};
+
+double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
+  auto& c = *static_cast<Stage2Context*>(data);
+  sim::WeaveModel& m = *c.model;
+  if (c.progress && c.progress->cancelled()) {
+    c.cancelled = true;
+    nlopt_force_stop(c.opt);
+  }
+  if (c.options->timeBudgetSeconds > 0 && since(c.t0) > c.options->timeBudgetSeconds) {
+    c.outOfTime = true;
+    nlopt_force_stop(c.opt);
+  }
+  Eigen::Map<const Eigen::VectorXd> p(pv, n);
+  ++c.evaluations;
+  // warm start from the last good equilibrium
+  m.setDesign(c.pGood);
+  m.setDoFs(c.xGood);
+  m.setDesign(p);
+  sim::EquilibriumOptions eo;
+  eo.maxIterations = c.options->equilibriumIterations;
+  eo.gradientTolerance = c.options->equilibriumTolerance;
+  eo.fixedVariables = c.options->fixedDofs;
+  sim::EquilibriumResult er = sim::solveEquilibrium(m, eo);
+  if (!er.converged || !m.getDoFs().allFinite()) {
+    ++c.failures;
+    m.setDesign(c.pGood);
+    m.setDoFs(c.xGood);
+    if (grad) Eigen::Map<Eigen::VectorXd>(grad, n) = c.gGood;
+    return c.jGood * 10 + 1e10;  // a failed equilibrium rejects the step, never poisons the run
+  }
+  DesignObjectiveParts parts;
+  Eigen::VectorXd g = c.objective->adjointGradient(m, &parts, c.options->fixedDofs);
+  double J = parts.total();
+  if (!std::isfinite(J) || !g.allFinite()) {
+    ++c.failures;
+    m.setDesign(c.pGood);
+    m.setDoFs(c.xGood);
+    if (grad) Eigen::Map<Eigen::VectorXd>(grad, n) = c.gGood;
+    return c.jGood * 10 + 1e10;
+  }
+  c.xGood = m.getDoFs();
+  c.pGood = p;
+  c.gGood = g;
+  c.jGood = J;
+  if (J < c.jBest) { c.jBest = J; c.pBest = p; c.xBest = c.xGood; }
+  if (grad) Eigen::Map<Eigen::VectorXd>(grad, n) = g;
+  if (c.callback && *c.callback) {
+    IterationRecord r;
+    r.stage = "2"; r.phase = c.phase; r.iteration = c.evaluations; r.seconds = since(c.t0);
+    r.objective = J; r.elastic = parts.elastic; r.target = parts.target; r.regularization = parts.restLength;
+    r.smoothing = parts.smoothing; r.gradientNorm = g.norm();
+    (*c.callback)(r);
+  }
+  if (c.progress) c.progress->report("stage 2", -1, "phase " + c.phase + " evaluation " + std::to_string(c.evaluations));
+  return J;
+}
+
+}  // namespace
+
+StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
+                      const std::vector<Eigen::Vector3d>& targets, const Stage2Options& o,
+                      const IterationCallback& callback, Progress* progress) {
+  StageResult res;
+  Stage2Context c;
+  c.model = &model;
+  c.options = &o;
+  c.callback = &callback;
+  c.progress = progress;
+  c.surface = surface;
+  c.t0 = Clock::now();
+  DesignObjective objective(model, surface, targets, o);
+  c.objective = &objective;
+  const int np = model.numDesignDofs();
+  sim::EquilibriumOptions eo;
+  eo.gradientTolerance = o.equilibriumTolerance;
+  eo.maxIterations = 200;
+  eo.fixedVariables = o.fixedDofs;
+  bool allConverged = true;
+  int totalIterations = 0;
+  for (size_t phase = 0; phase < o.attractionSchedule.size(); ++phase) {
+    c.phase = std::to_string(phase + 1);
+    model.setAttractionWeight(o.attractionSchedule[phase]);
+    sim::EquilibriumResult er = sim::solveEquilibrium(model, eo);
+    if (!er.converged) { res.status = "equilibrium failed at the start of phase " + c.phase; allConverged = false; }
+    if (o.levelWeights) {
+      DesignObjectiveParts v = objective.evaluate(model, nullptr, nullptr);
+      std::vector<Eigen::Vector3d> pts = allRodPoints(model);
+      double maxDist = 0;
+      for (auto& q : surface->closest(pts)) maxDist = std::max(maxDist, std::sqrt(q.squaredDistance));
+      double l0 = bboxDiagonal(pts);
+      if (v.target > 0 && v.elastic > v.target && maxDist > 0.03 * l0) objective.targetWeight() *= v.elastic / v.target, v.target *= v.elastic / v.target;
+      if (v.target > 0 && v.restLength + v.smoothing > v.target) objective.targetWeight() *= (v.restLength + v.smoothing) / v.target;
+    }
+    Eigen::VectorXd p = model.getDesign();
+    c.xGood = model.getDoFs();
+    c.pGood = p;
+    c.jBest = c.jGood = std::numeric_limits<double>::infinity();
+    c.gGood = Eigen::VectorXd::Zero(np);
+    // bounds: |kappa| <= 2 pi, L >= 0.125 min L (recomputed per phase)
+    std::vector<double> lb(np, -2 * M_PI), ub(np, 2 * M_PI);
+    double minL = std::numeric_limits<double>::infinity();
+    for (int s = 0; s < model.numSegments(); ++s) minL = std::min(minL, p[model.restLengthIndex(s)]);
+    for (int s = 0; s < model.numSegments(); ++s) {
+      lb[model.restLengthIndex(s)] = 0.125 * minL;
+      ub[model.restLengthIndex(s)] = HUGE_VAL;
+    }
+    for (int i = 0; i < np; ++i) p[i] = std::min(std::max(p[i], lb[i]), ub[i]);
+    nlopt_opt opt = nlopt_create(NLOPT_LD_LBFGS, (unsigned)np);
+    c.opt = opt;
+    nlopt_set_lower_bounds(opt, lb.data());
+    nlopt_set_upper_bounds(opt, ub.data());
+    nlopt_set_min_objective(opt, stage2Objective, &c);
+    nlopt_set_maxeval(opt, o.maxIterationsPerPhase);
+    nlopt_set_ftol_rel(opt, o.relativeTolerance);
+    nlopt_set_vector_storage(opt, 10);
+    double fmin = 0;
+    c.evaluations = 0;
+    nlopt_result r = nlopt_optimize(opt, p.data(), &fmin);
+    nlopt_destroy(opt);
+    c.opt = nullptr;
+    totalIterations += c.evaluations;
+    if (std::isfinite(c.jBest)) {
+      model.setDesign(c.pBest);
+      model.setDoFs(c.xBest);
+    }
+    if (c.cancelled) throw Cancelled();
+    if (c.outOfTime) { res.status = "time budget reached in phase " + c.phase; allConverged = false; break; }
+    const bool phaseOk = r == NLOPT_SUCCESS || r == NLOPT_FTOL_REACHED || r == NLOPT_XTOL_REACHED;
+    if (!phaseOk) allConverged = false;
+    res.status = std::string("phase ") + c.phase + ": " +
+                 (r == NLOPT_MAXEVAL_REACHED ? "iteration limit" : phaseOk ? "converged" : "stopped (nlopt " + std::to_string((int)r) + ")");
+  }
+  // final equilibrium at the last attraction weight
+  sim::EquilibriumResult er = sim::solveEquilibrium(model, eo);
+  if (!er.converged) allConverged = false;
+  res.converged = allConverged;
+  res.iterations = totalIterations;
+  res.objective = objective.evaluate(model, nullptr, nullptr).total();
+  res.seconds = since(c.t0);
+  return res;
+}
+
+}  // namespace weft::inverse
