@@ -38,6 +38,7 @@ Eigen::Matrix4d Camera::projection(double aspect) const {
   m(2, 3) = -2 * farPlane * nearPlane / (farPlane - nearPlane);
   m(3, 2) = -1;
   m(0, 2) = -shiftX;  // x_ndc += shiftX
+  m(1, 2) = -shiftY;
   return m;
 }
 
@@ -133,12 +134,17 @@ Camera fitCamera(const std::vector<Eigen::Vector3d>& points, const ViewDirection
   return cam;
 }
 
-Camera fitCameraLeavingRight(const std::vector<Eigen::Vector3d>& points, const ViewDirection& dir,
-                             double aspect, double reserveRight, double margin) {
-  double f = std::clamp(reserveRight, 0.0, 0.5);
-  Camera cam = fitCamera(points, dir, aspect * (1 - f), margin);
-  // The fit frames x_ndc in [-1, 1] at the narrower aspect, i.e. [-(1-f), 1-f] at the real one.
-  cam.shiftX = -f;
+Camera fitCameraLeaving(const std::vector<Eigen::Vector3d>& points, const ViewDirection& dir,
+                        double aspect, double reserveRight, double reserveTop, double margin) {
+  const double fov = 30;
+  double fx = std::clamp(reserveRight, 0.0, 0.5), fy = std::clamp(reserveTop, 0.0, 0.5);
+  // Fit into the free region: a narrower field (tan scaled by 1 - fy) at its own aspect, then
+  // restore the real field and shift the framing into the free corner.
+  double fovFree = 2 * std::atan(std::tan(fov * kPi / 360.0) * (1 - fy)) * 180 / kPi;
+  Camera cam = fitCamera(points, dir, aspect * (1 - fx) / (1 - fy), margin, fovFree);
+  cam.fovYDegrees = fov;
+  cam.shiftX = -fx;
+  cam.shiftY = -fy;
   return cam;
 }
 

@@ -118,7 +118,9 @@ DesignGeometry buildDesignGeometry(const Design& design) {
     cg.underRibbon = under->ribbon;
     if (cg.passthrough) continue;
     double gap = (edgeMid(over->ribbon, over->edge) - edgeMid(under->ribbon, under->edge)).dot(cg.normal);
-    double deficit = h - gap;
+    // Aim for 1.4 thicknesses between centerlines: the faces then keep a hairline of air and
+    // never z-fight or poke through each other on curved ribbons.
+    double deficit = 1.4 * h - gap;
     if (deficit <= 0.05 * h) continue;
     for (int side = 0; side < 2; ++side) {
       const Hit& hit = side == 0 ? *over : *under;

@@ -23,7 +23,7 @@ Camera designCamera(const DesignGeometry& geometry, const ViewDirection& view, d
                     ColorMode color, bool legend) {
   std::vector<Eigen::Vector3d> pts = geometry.allPoints();
   double reserve = (legend && color == ColorMode::Distance) ? 0.16 : 0.0;
-  return fitCameraLeavingRight(pts, view, aspect, reserve, 1.08);
+  return fitCameraLeaving(pts, view, aspect, reserve, 0.0, 1.08);
 }
 
 namespace {

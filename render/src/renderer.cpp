@@ -68,15 +68,17 @@ float shadowFactor() {
   if (uUseShadow == 0) return 1.0;
   vec3 p = vLightPos.xyz / vLightPos.w * 0.5 + 0.5;
   if (p.x < 0.0 || p.x > 1.0 || p.y < 0.0 || p.y > 1.0 || p.z > 1.0) return 1.0;
+  // 3x3 taps of hardware 2x2 PCF (bilinear comparison), 2 texels apart: a soft penumbra.
   float sum = 0.0;
-  for (int i = -2; i <= 2; ++i)
-    for (int j = -2; j <= 2; ++j)
-      sum += texture(uShadowMap, vec3(p.xy + vec2(i, j) * uShadowTexel * 1.5, p.z));
-  return sum / 25.0;
+  for (int i = -1; i <= 1; ++i)
+    for (int j = -1; j <= 1; ++j)
+      sum += texture(uShadowMap, vec3(p.xy + vec2(i, j) * uShadowTexel * 2.0, p.z));
+  return sum / 9.0;
 }
 
-vec3 toLinear(vec3 c) { return pow(c, vec3(2.2)); }
-vec3 toSrgb(vec3 c) { return pow(clamp(c, 0.0, 1.0), vec3(1.0 / 2.2)); }
+// Gamma 2 instead of 2.2: pow() is costly on llvmpipe and the difference is invisible here.
+vec3 toLinear(vec3 c) { return c * c; }
+vec3 toSrgb(vec3 c) { return sqrt(clamp(c, 0.0, 1.0)); }
 
 void main() {
   if (uMode == 1) { fragColor = vColor; return; }
@@ -230,7 +232,59 @@ struct GpuMesh {
 
 }  // namespace
 
+// A multisampled framebuffer and its single-sample resolve target. Allocating renderbuffers is
+// expensive on llvmpipe (about 0.5 s at 1080p), so targets are kept for reuse between frames.
+struct RenderTarget {
+  int width = 0, height = 0, samples = 0;
+  GLuint fbo[2] = {0, 0}, color[2] = {0, 0}, depth[2] = {0, 0};
+  long lastUse = 0;
+  void create(int w, int h, int s) {
+    width = w, height = h, samples = s;
+    glGenFramebuffers(2, fbo);
+    glGenRenderbuffers(2, color);
+    glGenRenderbuffers(2, depth);
+    for (int k = 0; k < 2; ++k) {
+      int n = k == 0 ? s : 0;
+      glBindRenderbuffer(GL_RENDERBUFFER, color[k]);
+      glRenderbufferStorageMultisample(GL_RENDERBUFFER, n, GL_RGBA8, w, h);
+      glBindRenderbuffer(GL_RENDERBUFFER, depth[k]);
+      glRenderbufferStorageMultisample(GL_RENDERBUFFER, n, GL_DEPTH_COMPONENT24, w, h);
+      glBindFramebuffer(GL_FRAMEBUFFER, fbo[k]);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, color[k]);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth[k]);
+      if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+        throw std::runtime_error("GL: incomplete framebuffer (" + std::to_string(w) + "x" +
+                                 std::to_string(h) + ")");
+    }
+  }
+  void release() {
+    glDeleteFramebuffers(2, fbo);
+    glDeleteRenderbuffers(2, color);
+    glDeleteRenderbuffers(2, depth);
+  }
+};
+
 struct Renderer::Impl {
+  std::vector<RenderTarget> targets;  // at most 3, least recently used replaced
+  long frame = 0;
+  RenderTarget& target(int w, int h, int s) {
+    ++frame;
+    for (auto& t : targets)
+      if (t.width == w && t.height == h && t.samples == s) {
+        t.lastUse = frame;
+        return t;
+      }
+    if (targets.size() >= 3) {
+      auto oldest = std::min_element(targets.begin(), targets.end(),
+                                     [](const RenderTarget& a, const RenderTarget& b) { return a.lastUse < b.lastUse; });
+      oldest->release();
+      targets.erase(oldest);
+    }
+    targets.emplace_back();
+    targets.back().create(w, h, s);
+    targets.back().lastUse = frame;
+    return targets.back();
+  }
   GlBackend* backend = nullptr;
   std::string version;
   GLuint mainProgram = 0, depthProgram = 0, backgroundProgram = 0;
@@ -278,6 +332,7 @@ Renderer::~Renderer() {
   glDeleteVertexArrays(1, &m_impl->emptyVao);
   glDeleteFramebuffers(1, &m_impl->shadowFbo);
   glDeleteTextures(1, &m_impl->shadowTex);
+  for (auto& t : m_impl->targets) t.release();
 }
 
 const std::string& Renderer::glVersion() const { return m_impl->version; }
@@ -327,15 +382,23 @@ Image Renderer::render(const Scene& scene, const Camera& camera, const RenderSet
   std::vector<GpuMesh> gpu(scene.meshes.size());
   for (size_t i = 0; i < scene.meshes.size(); ++i) gpu[i].upload(scene.meshes[i]);
   MeshBuffer groundMesh;
-  if (scene.ground && !settings.flat) {
+  // No ground when looking from below it (it would hide the model).
+  if (scene.ground && !settings.flat && camera.eye.dot(up) > groundHeight + 0.05 * radius) {
+    // A 32-gon disc (the fragment shader fades it out towards the rim).
     Eigen::Vector3d a = backFlat.cross(up).normalized(), b = up.cross(a);
-    for (int k = 0; k < 4; ++k) {
-      double s = (k == 1 || k == 2) ? 1 : -1, t = (k >= 2) ? 1 : -1;
-      groundMesh.positions.push_back((groundCentre + groundRadius * (s * a + t * b)).cast<float>());
+    groundMesh.positions.push_back(groundCentre.cast<float>());
+    groundMesh.normals.push_back(up.cast<float>());
+    groundMesh.colors.emplace_back(1, 1, 1, 1);
+    const int kSides = 32;
+    for (int k = 0; k < kSides; ++k) {
+      double t = 2 * 3.14159265358979323846 * k / kSides;
+      double rr = groundRadius / std::cos(3.14159265358979323846 / kSides);
+      groundMesh.positions.push_back((groundCentre + rr * (std::cos(t) * a + std::sin(t) * b)).cast<float>());
       groundMesh.normals.push_back(up.cast<float>());
       groundMesh.colors.emplace_back(1, 1, 1, 1);
+      groundMesh.indices.insert(groundMesh.indices.end(),
+                                {0u, uint32_t(1 + k), uint32_t(1 + (k + 1) % kSides)});
     }
-    groundMesh.indices = {0, 1, 2, 0, 2, 3};
   }
   GpuMesh groundGpu;
   if (!groundMesh.positions.empty()) groundGpu.upload(groundMesh);
@@ -356,24 +419,8 @@ Image Renderer::render(const Scene& scene, const Camera& camera, const RenderSet
     glDisable(GL_POLYGON_OFFSET_FILL);
   }
 
-  // Multisampled target and its single-sample resolve target.
-  GLuint fbo[2], colorRb[2], depthRb[2];
-  glGenFramebuffers(2, fbo);
-  glGenRenderbuffers(2, colorRb);
-  glGenRenderbuffers(2, depthRb);
-  for (int k = 0; k < 2; ++k) {
-    int s = k == 0 ? samples : 0;
-    glBindRenderbuffer(GL_RENDERBUFFER, colorRb[k]);
-    glRenderbufferStorageMultisample(GL_RENDERBUFFER, s, GL_RGBA8, w, h);
-    glBindRenderbuffer(GL_RENDERBUFFER, depthRb[k]);
-    glRenderbufferStorageMultisample(GL_RENDERBUFFER, s, GL_DEPTH_COMPONENT24, w, h);
-    glBindFramebuffer(GL_FRAMEBUFFER, fbo[k]);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, colorRb[k]);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depthRb[k]);
-    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
-      throw std::runtime_error("GL: incomplete framebuffer (" + std::to_string(w) + "x" +
-                               std::to_string(h) + ")");
-  }
+  RenderTarget& target = r.target(w, h, samples);
+  const GLuint* fbo = target.fbo;
   glBindFramebuffer(GL_FRAMEBUFFER, fbo[0]);
   glViewport(0, 0, w, h);
   glDepthMask(GL_TRUE);
@@ -404,6 +451,12 @@ Image Renderer::render(const Scene& scene, const Camera& camera, const RenderSet
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LESS);
 
+  glUniform1i(glGetUniformLocation(p, "uMode"), settings.flat ? 1 : 0);
+  glEnable(GL_CULL_FACE);
+  glCullFace(GL_BACK);
+  for (size_t i = 0; i < gpu.size(); ++i)
+    if (!scene.meshes[i].translucent) gpu[i].draw();
+  glDisable(GL_CULL_FACE);
   if (!groundMesh.positions.empty()) {
     glUniform1i(glGetUniformLocation(p, "uMode"), 2);
     setVec3(p, "uGroundCentre", groundCentre);
@@ -411,17 +464,12 @@ Image Renderer::render(const Scene& scene, const Camera& camera, const RenderSet
     setVec3(p, "uGroundColor", settings.backgroundBottom.cast<double>() * 0.98);
     glEnable(GL_BLEND);
     glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
-    glDepthMask(GL_FALSE);  // the ground never hides the model
+    glDepthMask(GL_FALSE);  // drawn after the model, so the depth test skips what it hides
     groundGpu.draw();
     glDepthMask(GL_TRUE);
     glDisable(GL_BLEND);
+    glUniform1i(glGetUniformLocation(p, "uMode"), 0);
   }
-  glUniform1i(glGetUniformLocation(p, "uMode"), settings.flat ? 1 : 0);
-  glEnable(GL_CULL_FACE);
-  glCullFace(GL_BACK);
-  for (size_t i = 0; i < gpu.size(); ++i)
-    if (!scene.meshes[i].translucent) gpu[i].draw();
-  glDisable(GL_CULL_FACE);
   glEnable(GL_BLEND);
   glBlendFuncSeparate(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA, GL_ZERO, GL_ONE);
   glDepthMask(GL_FALSE);
@@ -439,25 +487,30 @@ Image Renderer::render(const Scene& scene, const Camera& camera, const RenderSet
   Image img;
   img.width = w;
   img.height = h;
-  std::vector<uint32_t> raw(size_t(w) * h);
+  // RGBA bytes (the renderbuffer's own layout: llvmpipe's fast path), swizzled and flipped here.
+  std::vector<uint8_t> raw(size_t(w) * h * 4);
   glPixelStorei(GL_PACK_ALIGNMENT, 4);
-  glReadPixels(0, 0, w, h, GL_BGRA, GL_UNSIGNED_INT_8_8_8_8_REV, raw.data());
-  img.pixels.resize(raw.size());
-  for (int y = 0; y < h; ++y)
-    std::copy_n(raw.begin() + size_t(h - 1 - y) * w, w, img.pixels.begin() + size_t(y) * w);
-  if (!settings.flat)
-    for (auto& px : img.pixels) px |= 0xff000000u;  // opaque
+  glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, raw.data());
+  img.pixels.resize(size_t(w) * h);
+  const uint32_t opaque = settings.flat ? 0u : 0xff000000u;
+  for (int y = 0; y < h; ++y) {
+    const uint8_t* src = raw.data() + size_t(h - 1 - y) * w * 4;
+    uint32_t* dst = img.pixels.data() + size_t(y) * w;
+    for (int x = 0; x < w; ++x, src += 4)
+      dst[x] = (uint32_t(src[3]) << 24 | uint32_t(src[0]) << 16 | uint32_t(src[1]) << 8 | src[2]) | opaque;
+  }
   if (settings.readDepth) {
-    std::vector<float> d(size_t(w) * h);
-    glReadPixels(0, 0, w, h, GL_DEPTH_COMPONENT, GL_FLOAT, d.data());
+    std::vector<uint32_t> d(size_t(w) * h);
+    glReadPixels(0, 0, w, h, GL_DEPTH_COMPONENT, GL_UNSIGNED_INT, d.data());
     img.depth.resize(d.size());
-    for (int y = 0; y < h; ++y)
-      std::copy_n(d.begin() + size_t(h - 1 - y) * w, w, img.depth.begin() + size_t(y) * w);
+    const double scale = 1.0 / 4294967295.0;
+    for (int y = 0; y < h; ++y) {
+      const uint32_t* src = d.data() + size_t(h - 1 - y) * w;
+      float* dst = img.depth.data() + size_t(y) * w;
+      for (int x = 0; x < w; ++x) dst[x] = static_cast<float>(src[x] * scale);
+    }
   }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
-  glDeleteFramebuffers(2, fbo);
-  glDeleteRenderbuffers(2, colorRb);
-  glDeleteRenderbuffers(2, depthRb);
   for (auto& g : gpu) g.release();
   groundGpu.release();
   return img;

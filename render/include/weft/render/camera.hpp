@@ -14,7 +14,7 @@ struct Camera {
   Eigen::Vector3d eye{0, 0, 5}, target{0, 0, 0}, up{0, 1, 0};
   double fovYDegrees = 30;
   double nearPlane = 0.01, farPlane = 100;
-  double shiftX = 0;  // horizontal lens shift in NDC units (frames the model off-centre)
+  double shiftX = 0, shiftY = 0;  // lens shift in NDC units (frames the model off-centre)
 
   Eigen::Matrix4d view() const;
   Eigen::Matrix4d projection(double aspect) const;
@@ -41,8 +41,9 @@ std::vector<std::string> viewNames();
 // given aspect (width / height), with `margin` >= 1 extra room around them.
 Camera fitCamera(const std::vector<Eigen::Vector3d>& points, const ViewDirection& dir, double aspect,
                  double margin = 1.08, double fovYDegrees = 30);
-// As fitCamera, but leaves the right `reserveRight` fraction (0..0.5) of the width free (legends).
-Camera fitCameraLeavingRight(const std::vector<Eigen::Vector3d>& points, const ViewDirection& dir,
-                             double aspect, double reserveRight, double margin = 1.08);
+// As fitCamera, but leaves the right `reserveRight` fraction (0..0.5) of the width and the top
+// `reserveTop` fraction of the height free (for legends).
+Camera fitCameraLeaving(const std::vector<Eigen::Vector3d>& points, const ViewDirection& dir,
+                        double aspect, double reserveRight, double reserveTop, double margin = 1.08);
 
 }  // namespace weft::render
