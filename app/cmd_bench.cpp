@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "bench_suites.hpp"
 #include "commands.hpp"
 #include "weft/errors.hpp"
 #include "weft/file_util.hpp"
@@ -41,7 +42,17 @@ struct BenchOptions {
   int maxIterations = 200;
   std::string solver = "auto";
   std::string out;
+  std::string model;           // tradeoff: the one model
+  std::string stages = "1,2";  // design, tradeoff: stages to run
+  double timeBudget = 0;       // design, tradeoff: stage-II budget per model (0 = none)
 };
+
+DesignBenchArgs designArgs(const BenchOptions& o) {
+  DesignBenchArgs a;
+  a.data = o.data; a.models = o.models; a.model = o.model; a.resolution = o.resolution;
+  a.threads = o.threads; a.out = o.out; a.stages = o.stages; a.timeBudget = o.timeBudget;
+  return a;
+}
 
 double cpuSeconds() {
   rusage ru{};
@@ -183,9 +194,11 @@ int runEquilibrium(const BenchOptions& o) {
 void addBenchCommand(CLI::App& app, CommandRunner& run) {
   // The suites: name -> runner. Add new suites (design, tradeoff, ...) here.
   static const std::map<std::string, std::function<int(const BenchOptions&)>> kSuites{
-      {"equilibrium", runEquilibrium}};
+      {"equilibrium", runEquilibrium},
+      {"design", [](const BenchOptions& o) { return runDesignBench(designArgs(o)); }},
+      {"tradeoff", [](const BenchOptions& o) { return runTradeoffBench(designArgs(o)); }}};
   auto opts = std::make_shared<BenchOptions>();
-  auto* sub = app.add_subcommand("bench", "Benchmarks on the reference models (suites: equilibrium)");
+  auto* sub = app.add_subcommand("bench", "Benchmarks on the reference models (suites: equilibrium, design, tradeoff)");
   std::string names;
   for (const auto& [k, v] : kSuites) names += (names.empty() ? "" : ", ") + k;
   sub->add_option("suite", opts->suite, "Benchmark suite: " + names)->required();
@@ -196,6 +209,9 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--max-iterations", opts->maxIterations, "Newton iteration limit")->capture_default_str();
   sub->add_option("--solver", opts->solver, "Sparse solver: auto, cholmod, ldlt")->capture_default_str();
   sub->add_option("--out", opts->out, "Write results as JSON here");
+  sub->add_option("--model", opts->model, "tradeoff: the model to sweep");
+  sub->add_option("--stages", opts->stages, "design, tradeoff: stages to run")->capture_default_str();
+  sub->add_option("--time-budget", opts->timeBudget, "design, tradeoff: stage-II time budget per model (s, 0 = none)");
   sub->callback([opts, &run] {
     run = [opts] {
       const auto it = kSuites.find(opts->suite);

@@ -111,15 +111,19 @@ Eigen::VectorXd DesignObjective::adjointGradient(sim::WeaveModel& model, DesignO
   Eigen::VectorXd gx, gp;
   DesignObjectiveParts pr = evaluate(model, &gx, &gp);
   if (parts) *parts = pr;
-  sim::HessianBlocks blocks;
+  sim::HessianBlocks& blocks = m_blocks;
   model.hessian(blocks);
   std::vector<char> fixed(model.numSimDofs(), 0);
   for (int i : fixedDofs) fixed[i] = 1;
+  m_fixed = fixedDofs;
   pinRows(blocks.xx, fixed);
   for (int i : fixedDofs) gx[i] = 0;
-  sim::SymmetricSolver solver(model.numSimDofs() >= 3000 ? sim::LinearSolverKind::Cholmod
-                                                         : sim::LinearSolverKind::SimplicialLDLT);
-  Eigen::SparseMatrix<double> H = blocks.xx;
+  if (!m_solver)
+    m_solver = std::make_unique<sim::SymmetricSolver>(model.numSimDofs() >= 3000 ? sim::LinearSolverKind::Cholmod
+                                                                                 : sim::LinearSolverKind::SimplicialLDLT);
+  sim::SymmetricSolver& solver = *m_solver;
+  m_factorised = false;
+  Eigen::SparseMatrix<double>& H = blocks.xx;
   bool ok = solver.factorize(H);
   if (!ok) {
     Eigen::VectorXd M = model.lumpedMassDiagonal();
@@ -128,18 +132,31 @@ Eigen::VectorXd DesignObjective::adjointGradient(sim::WeaveModel& model, DesignO
       for (Eigen::SparseMatrix<double>::InnerIterator it(H, k); it; ++it)
         if (it.row() == it.col()) hmax = std::max(hmax, std::abs(it.value()));
     double scale = hmax / std::max(M.maxCoeff(), 1e-300);
+    // the adjoint uses the shifted matrix when H is indefinite (as the authors' code does)
+    double applied = 0;
     for (double tau = 1e-8; tau < 1e8 && !ok; tau *= 4) {
-      Eigen::SparseMatrix<double> Hs = H;
-      for (int k = 0; k < Hs.outerSize(); ++k)
-        for (Eigen::SparseMatrix<double>::InnerIterator it(Hs, k); it; ++it)
-          if (it.row() == it.col() && !fixed[it.row()]) it.valueRef() += tau * scale * M[it.row()];
-      ok = solver.factorize(Hs);
+      for (int k = 0; k < H.outerSize(); ++k)
+        for (Eigen::SparseMatrix<double>::InnerIterator it(H, k); it; ++it)
+          if (it.row() == it.col() && !fixed[it.row()]) it.valueRef() += (tau - applied) * scale * M[it.row()];
+      applied = tau;
+      ok = solver.factorize(H);
     }
   }
   if (!ok) return gp;  // no adjoint correction possible; the partial derivative is returned
+  m_factorised = true;
   Eigen::VectorXd w = solver.solve(gx);
   for (int i : fixedDofs) w[i] = 0;
   return gp - blocks.xp.transpose() * w;
+}
+
+Eigen::VectorXd DesignObjective::predictStateChange(const Eigen::VectorXd& dp) const {
+  if (!m_factorised || !m_solver) return {};
+  Eigen::VectorXd rhs = -(m_blocks.xp * dp);
+  for (int i : m_fixed) rhs[i] = 0;
+  Eigen::VectorXd dx = m_solver->solve(rhs);
+  for (int i : m_fixed) dx[i] = 0;
+  if (!dx.allFinite()) return {};
+  return dx;
 }
 
 namespace {
@@ -180,6 +197,16 @@ double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
   m.setDesign(c.pGood);
   m.setDoFs(c.xGood);
   m.setDesign(p);
+  {
+    // first-order prediction of the new equilibrium, kept only if it lowers the energy
+    Eigen::VectorXd dx = c.objective->predictStateChange(p - c.pGood);
+    if (dx.size() == c.xGood.size()) {
+      const double e0 = m.energy();
+      m.setDoFs(c.xGood + dx);
+      const double e1 = m.energy();
+      if (!(std::isfinite(e1) && e1 < e0)) m.setDoFs(c.xGood);
+    }
+  }
   sim::EquilibriumOptions eo;
   eo.maxIterations = c.options->equilibriumIterations;
   eo.gradientTolerance = c.options->equilibriumTolerance;

@@ -94,6 +94,9 @@ class DesignObjective {
   // Exact adjoint gradient dJ/dp at an equilibrium of `model` (factorises the Hessian itself).
   Eigen::VectorXd adjointGradient(sim::WeaveModel& model, DesignObjectiveParts* parts,
                                   const std::vector<int>& fixedDofs) const;
+  // First-order equilibrium prediction dx = -H^-1 Hxp dp from the last adjointGradient() call's
+  // factorisation (empty vector if there is none).
+  Eigen::VectorXd predictStateChange(const Eigen::VectorXd& dp) const;
   double& targetWeight() { return m_targetWeight; }
   double e0() const { return m_E0; }
 
@@ -106,6 +109,12 @@ class DesignObjective {
   double m_E0 = 1, m_l0 = 1, m_rl0 = 1;
   double m_targetWeight = 5e5, m_restLengthWeight = 0.1, m_smoothingWeight = 10;
   std::shared_ptr<DesignRegularization> m_reg;
+  // kept between calls: the symbolic analysis is reused, and the last factorisation serves the
+  // warm-start prediction of the next equilibrium
+  mutable std::unique_ptr<sim::SymmetricSolver> m_solver;
+  mutable sim::HessianBlocks m_blocks;
+  mutable bool m_factorised = false;
+  mutable std::vector<int> m_fixed;
 };
 
 }  // namespace weft::inverse

@@ -1,0 +1,208 @@
+// `weft bench design` and `weft bench tradeoff`: the inverse-design pipeline on the reference
+// models with the paper's parameters (models.json), beside the paper's Table 1 figures.
+#include <sys/resource.h>
+
+#include <cairo.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "bench_suites.hpp"
+#include "weft/design_pipeline.hpp"
+#include "weft/errors.hpp"
+#include "weft/file_util.hpp"
+
+namespace weft::app {
+namespace {
+using nlohmann::json;
+
+double peakRssMb() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_maxrss / 1024.0;
+}
+
+json loadModels(const std::string& data) {
+  std::string path = (std::filesystem::path(data) / "models.json").string();
+  std::string text = readFileBytes(path);
+  try {
+    return json::parse(text);
+  } catch (const json::exception&) {
+    throw InputError(path, 0, "not valid JSON");
+  }
+}
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+// The paper's parameters of one models.json entry applied to the pipeline options.
+DesignOptions optionsFor(const json& m, const std::string& data, const DesignBenchArgs& a) {
+  DesignOptions o;
+  std::string name = m.at("name");
+  o.targetPath = (std::filesystem::path(data) / name / "surface.obj").string();
+  o.graphPath = (std::filesystem::path(data) / name / "graph.obj").string();
+  o.resolution = a.resolution;
+  o.threads = a.threads;
+  o.width = m.at("ribbon_width");
+  o.thickness = m.at("ribbon_thickness");
+  o.variableWidth = m.value("variable_width", false);
+  if (o.variableWidth) {
+    o.widthScale[0] = m.at("width_scale_range")[0];
+    o.widthScale[1] = m.at("width_scale_range")[1];
+  }
+  o.fixBoundary = m.value("fix_boundary", false);
+  std::string fw = m.value("feature_weights", std::string("-1"));
+  if (fw != "-1") {
+    auto parts = split(fw);
+    if (parts.size() >= 2) {
+      o.featureJointWeight = std::stod(parts[0]);
+      o.featureMultiplier = std::stod(parts[1]);
+      for (size_t k = 2; k < parts.size(); ++k) o.featureCrossings.push_back(std::stoi(parts[k]));
+    }
+  }
+  o.stages.clear();
+  for (auto& s : split(a.stages)) o.stages.insert(s);
+  o.timeBudgetSeconds = a.timeBudget;
+  return o;
+}
+
+json runOne(const json& m, const std::string& data, const DesignBenchArgs& a) {
+  DesignOptions o = optionsFor(m, data, a);
+  DesignRun run = runDesign(o, nullptr);
+  json r = designReportJson(run);
+  r["name"] = m.at("name");
+  r["paper_seconds"] = m.at("paper_seconds");
+  r["paper_sim_fit"] = m.at("paper_sim_fit");
+  r["peak_rss_mb"] = peakRssMb();
+  r["stages_requested"] = a.stages;
+  return r;
+}
+
+std::string stageCell(const json& s) {
+  if (!s.value("ran", false)) return "-";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.1f%s", s.value("seconds", 0.0), s.value("converged", false) ? "" : "*");
+  return buf;
+}
+
+}  // namespace
+
+int runDesignBench(const DesignBenchArgs& a) {
+  json models = loadModels(a.data);
+  std::vector<std::string> wanted = split(a.models);
+  json out;
+  out["machine"] = {{"hardware_threads", std::thread::hardware_concurrency()}};
+  out["resolution"] = a.resolution;
+  out["models"] = json::array();
+  std::printf("%-26s %8s %8s %8s %9s %9s %9s %9s\n", "model", "stage1 s", "stage2 s", "total s", "paper s",
+              "sim_fit", "paper fit", "rss MB");
+  for (const auto& m : models.at("models")) {
+    std::string name = m.at("name");
+    if (!wanted.empty() && std::find(wanted.begin(), wanted.end(), name) == wanted.end()) continue;
+    json r = runOne(m, a.data, a);
+    out["models"].push_back(r);
+    double paperTotal = m["paper_seconds"].value("total", 0.0);
+    std::printf("%-26s %8s %8s %8.1f %9.0f %9.4f %9.4f %9.0f\n", name.c_str(), stageCell(r["stage1"]).c_str(),
+                stageCell(r["stage2"]).c_str(), r.value("total_seconds", 0.0), paperTotal, r.value("sim_fit", 0.0),
+                m.value("paper_sim_fit", 0.0), r.value("peak_rss_mb", 0.0));
+    std::fflush(stdout);
+    if (!a.out.empty()) writeFileAtomically(a.out, out.dump(1) + "\n");  // partial results survive a kill
+  }
+  std::printf("(* = not converged; this machine: %u hardware threads; the paper: 6 threads of a 64-core Threadripper 3990X)\n",
+              std::thread::hardware_concurrency());
+  return 0;
+}
+
+int runTradeoffBench(const DesignBenchArgs& a) {
+  json models = loadModels(a.data);
+  const json* m = nullptr;
+  for (const auto& x : models.at("models"))
+    if (x.at("name") == a.model) m = &x;
+  if (!m) throw InputError("--model: '" + a.model + "' is not in models.json");
+  json out;
+  out["model"] = a.model;
+  out["runs"] = json::array();
+  std::vector<std::array<double, 3>> pts;  // resolution, seconds, sim_fit
+  std::printf("%-10s %10s %10s %10s\n", "resolution", "seconds", "sim_fit", "converged");
+  for (int res : {5, 8, 12, 20}) {
+    DesignBenchArgs b = a;
+    b.resolution = res;
+    json r = runOne(*m, a.data, b);
+    json row = {{"resolution", res}, {"seconds", r["total_seconds"]}, {"sim_fit", r["sim_fit"]},
+                {"converged", r["stage2"].value("converged", false)}, {"sim_dofs", r["sim_dofs"]}};
+    out["runs"].push_back(row);
+    pts.push_back({(double)res, r.value("total_seconds", 0.0), r.value("sim_fit", 0.0)});
+    std::printf("%-10d %10.1f %10.4f %10s\n", res, r.value("total_seconds", 0.0), r.value("sim_fit", 0.0),
+                row["converged"].get<bool>() ? "yes" : "no");
+    std::fflush(stdout);
+    if (!a.out.empty()) writeFileAtomically(a.out, out.dump(1) + "\n");
+  }
+  if (!a.out.empty()) {
+    // seconds (x, log) vs sim_fit (y) plot
+    const int W = 640, H = 420, L = 70, B = 50;
+    cairo_surface_t* s = cairo_image_surface_create(CAIRO_FORMAT_ARGB32, W, H);
+    cairo_t* cr = cairo_create(s);
+    cairo_set_source_rgb(cr, 1, 1, 1);
+    cairo_paint(cr);
+    double tmin = 1e300, tmax = 0, fmax = 0;
+    for (auto& p : pts) { tmin = std::min(tmin, std::max(p[1], 1e-3)); tmax = std::max(tmax, p[1]); fmax = std::max(fmax, p[2]); }
+    double lt0 = std::log10(tmin) - 0.2, lt1 = std::log10(std::max(tmax, tmin * 1.01)) + 0.2;
+    auto X = [&](double t) { return L + (W - L - 20) * (std::log10(std::max(t, 1e-3)) - lt0) / (lt1 - lt0); };
+    auto Y = [&](double f) { return H - B - (H - B - 30) * f / (fmax * 1.15 + 1e-12); };
+    cairo_set_source_rgb(cr, 0, 0, 0);
+    cairo_set_line_width(cr, 1);
+    cairo_move_to(cr, L, 20); cairo_line_to(cr, L, H - B); cairo_line_to(cr, W - 10, H - B);
+    cairo_stroke(cr);
+    cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    cairo_set_font_size(cr, 12);
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "%s: sim_fit vs seconds (log), labels = resolution", a.model.c_str());
+    cairo_move_to(cr, L, 15); cairo_show_text(cr, buf);
+    cairo_move_to(cr, W / 2 - 30, H - 12); cairo_show_text(cr, "seconds");
+    cairo_move_to(cr, 5, H / 2); cairo_show_text(cr, "sim_fit");
+    for (int k = 0; k <= 4; ++k) {
+      double f = fmax * 1.15 * k / 4;
+      std::snprintf(buf, sizeof buf, "%.4f", f);
+      cairo_move_to(cr, 8, Y(f) + 4); cairo_show_text(cr, buf);
+    }
+    for (double t = std::pow(10.0, std::floor(lt0)); t <= std::pow(10.0, lt1); t *= 10) {
+      if (X(t) < L) continue;
+      std::snprintf(buf, sizeof buf, "%g", t);
+      cairo_move_to(cr, X(t) - 8, H - B + 16); cairo_show_text(cr, buf);
+    }
+    cairo_set_source_rgb(cr, 0.1, 0.3, 0.8);
+    cairo_set_line_width(cr, 2);
+    for (size_t k = 0; k < pts.size(); ++k) {
+      if (k == 0) cairo_move_to(cr, X(pts[k][1]), Y(pts[k][2]));
+      else cairo_line_to(cr, X(pts[k][1]), Y(pts[k][2]));
+    }
+    cairo_stroke(cr);
+    for (auto& p : pts) {
+      cairo_arc(cr, X(p[1]), Y(p[2]), 4, 0, 2 * M_PI);
+      cairo_fill(cr);
+      std::snprintf(buf, sizeof buf, "n=%d", (int)p[0]);
+      cairo_move_to(cr, X(p[1]) + 6, Y(p[2]) - 6); cairo_show_text(cr, buf);
+    }
+    std::string png = a.out + ".png";
+    std::string tmp = temporaryPathFor(png);
+    cairo_surface_write_to_png(s, tmp.c_str());
+    cairo_destroy(cr);
+    cairo_surface_destroy(s);
+    commitTemporaryFile(tmp, png);
+  }
+  return 0;
+}
+
+}  // namespace weft::app

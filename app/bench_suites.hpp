@@ -1,0 +1,23 @@
+// Benchmark suites of `weft bench` beyond `equilibrium` (app/bench_design.cpp).
+#pragma once
+#include <string>
+
+namespace weft::app {
+
+struct DesignBenchArgs {
+  std::string data;    // folder with models.json
+  std::string models;  // comma-separated; empty = all
+  std::string model;   // tradeoff: the one model
+  int resolution = 20;
+  int threads = 0;
+  std::string out;     // JSON path (tradeoff also writes OUT.png)
+  std::string stages = "1,2";
+  double timeBudget = 0;
+};
+
+// Per model: report.json's fields beside the paper's figures (paper_seconds, paper_sim_fit).
+int runDesignBench(const DesignBenchArgs& args);
+// Resolution x solver tolerance sweep on one model: seconds vs sim_fit, JSON + PNG plot.
+int runTradeoffBench(const DesignBenchArgs& args);
+
+}  // namespace weft::app

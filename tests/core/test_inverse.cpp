@@ -1,0 +1,156 @@
+// Inverse design: the stage-II adjoint gradient against central differences of J(x*(p)), and
+// stages I and II decreasing their objectives on a small woven cap.
+#include <catch2/catch.hpp>
+#include <random>
+
+#include "fixtures.hpp"
+#include "test_support.hpp"
+#include "weft/builtin_targets.hpp"
+#include "weft/inverse/regularization.hpp"
+#include "weft/inverse/stages.hpp"
+#include "weft/ribbon_network.hpp"
+#include "weft/sim/equilibrium.hpp"
+#include "weft/sim/weave_model.hpp"
+#include "weft/surface_query.hpp"
+
+using namespace weft;
+
+namespace {
+
+// A 3 x 3-cell grid graph lifted onto the unit sphere's cap (nodes on the sphere).
+RibbonNetwork capNetwork() {
+  WeaveGraph g = weft::test::planarGridGraph(3, 0.35);
+  for (auto& p : g.nodes) p = Eigen::Vector3d(p.x() - 0.525, p.y() - 0.525, 1.0).normalized();
+  validateAndMergeGraph(g, "cap");
+  return RibbonNetwork::build(g);
+}
+
+struct CapScene {
+  RibbonNetwork net = capNetwork();
+  std::shared_ptr<SurfaceQuery> surface = std::make_shared<SurfaceQuery>(makeIcosphere(4));
+  std::vector<Eigen::Vector3d> targets;
+  std::unique_ptr<sim::WeaveModel> model;
+  explicit CapScene(int resolution) {
+    sim::WeaveMaterial mat;
+    mat.width = 0.35 / 3;
+    mat.thickness = 0.07 * mat.width;
+    model = std::make_unique<sim::WeaveModel>(net, resolution, mat);
+    sim::AttractionSettings att;
+    att.weight = 1.0;
+    model->setTarget(surface, att);
+    for (auto& c : net.crossings()) targets.push_back(net.graph().nodes[c.node]);
+    model->setCrossingTargets(targets);
+  }
+};
+
+double tightEquilibrium(sim::WeaveModel& m) {
+  sim::EquilibriumOptions eo;
+  eo.gradientTolerance = 1e-11;
+  eo.maxIterations = 100;
+  auto r = sim::solveEquilibrium(m, eo);
+  INFO("equilibrium: " << r.status << ", |g| " << r.gradientNorm << " after " << r.iterations);
+  REQUIRE(r.converged);
+  return r.gradientNorm;
+}
+
+}  // namespace
+
+TEST_CASE("smoothing regulariser: gradient and Hessian are exact") {
+  CapScene sc(6);
+  inverse::DesignRegularization reg(*sc.model);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> N01;
+  Eigen::VectorXd p(reg.numDesignDofs());
+  for (int i = 0; i < p.size(); ++i) p[i] = N01(rng);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(p.size());
+  reg.smoothingGradient(p, g, 1.0);
+  REQUIRE(g.norm() > 0);
+  Eigen::VectorXd d(p.size());
+  for (int i = 0; i < d.size(); ++i) d[i] = N01(rng);
+  const double h = 1e-4;
+  double fd = (reg.smoothing(p + h * d) - reg.smoothing(p - h * d)) / (2 * h);
+  CHECK(std::abs(fd - g.dot(d)) <= 1e-8 * std::abs(g.dot(d)));  // quadratic: exact up to rounding
+  std::vector<Eigen::Triplet<double>> t;
+  reg.smoothingHessianTriplets(t, 1.0, 0);
+  Eigen::SparseMatrix<double> H(p.size(), p.size());
+  H.setFromTriplets(t.begin(), t.end());
+  Eigen::VectorXd Hd = H.selfadjointView<Eigen::Upper>() * d;
+  Eigen::VectorXd g2 = Eigen::VectorXd::Zero(p.size());
+  reg.smoothingGradient(p + d, g2, 1.0);
+  CHECK((g2 - g - Hd).norm() <= 1e-10 * Hd.norm());
+  // pairs: (n-2) per segment + one per continuing crossing pass
+  int continuing = 0;
+  for (auto& c : sc.net.crossings())
+    for (int X = 0; X < 2; ++X) continuing += c.incoming[X] >= 0 && c.outgoing[X] >= 0;
+  CHECK(reg.smoothingPairs().size() == size_t(4 * sc.model->numSegments() + continuing));
+}
+
+TEST_CASE("stage II adjoint gradient matches central differences of J(x*(p)), error O(h^2)") {
+  CapScene sc(6);
+  sim::WeaveModel& m = *sc.model;
+  // a non-trivial design: random rest curvatures and lengths around the straight state
+  std::mt19937 rng(7);
+  std::normal_distribution<double> N01;
+  Eigen::VectorXd p = m.getDesign();
+  for (int s = 0; s < m.numSegments(); ++s) {
+    for (int i = 1; i <= m.resolution() - 1; ++i) p[m.restKappaIndex(s, i)] += 0.02 * N01(rng);
+    p[m.restLengthIndex(s)] *= 1.0 + 0.02 * N01(rng);
+  }
+  m.setDesign(p);
+  tightEquilibrium(m);
+  inverse::Stage2Options o;
+  inverse::DesignObjective J(m, sc.surface, sc.targets, o);
+  const Eigen::VectorXd x0 = m.getDoFs();
+  Eigen::VectorXd g = J.adjointGradient(m, nullptr, {});
+  REQUIRE(g.allFinite());
+  REQUIRE(g.norm() > 1e-8);
+  Eigen::VectorXd d(p.size());
+  for (int i = 0; i < d.size(); ++i) d[i] = N01(rng);
+  d /= d.norm();
+  const double exact = g.dot(d);
+  REQUIRE(std::abs(exact) > 1e-10);
+  auto Jat = [&](double h) {
+    m.setDoFs(x0);
+    m.setDesign(p + h * d);
+    tightEquilibrium(m);
+    return J.evaluate(m, nullptr, nullptr).total();
+  };
+  std::vector<double> hs = {1e-2, 5e-3, 2.5e-3, 1.25e-3, 6.25e-4, 3.125e-4};
+  std::vector<double> err;
+  for (double h : hs) err.push_back(std::abs((Jat(h) - Jat(-h)) / (2 * h) - exact) / std::abs(exact));
+  double best = *std::min_element(err.begin(), err.end());
+  INFO("relative errors: " << err[0] << " " << err[1] << " " << err[2] << " " << err[3] << " " << err[4] << " " << err[5]);
+  CHECK(best <= 1e-6);
+  // second order: halving h divides the truncation error by about 4 (first pair, well above noise)
+  CHECK(err[1] < 0.35 * err[0]);
+  CHECK(err[2] < 0.35 * err[1]);
+}
+
+TEST_CASE("stage I converges and lowers its objective; stage II lowers J") {
+  CapScene sc(6);
+  sim::WeaveModel& m = *sc.model;
+  inverse::initializeDesignFromSurface(m, *sc.surface);
+  m.setAttractionWeight(1e-5);
+  std::vector<double> values;
+  inverse::Stage1Options s1;
+  s1.restLengthWeight = 0.1;
+  s1.smoothingWeight = 10;
+  auto r1 = inverse::runStage1(m, s1, [&](const inverse::IterationRecord& r) { values.push_back(r.objective); }, nullptr);
+  CHECK(r1.converged);
+  REQUIRE(values.size() >= 2);
+  CHECK(values.back() < values.front());
+  for (size_t k = 1; k < values.size(); ++k) CHECK(values[k] <= values[k - 1] + 1e-12);
+  CHECK(m.getDoFs().allFinite());
+  CHECK(m.getDesign().allFinite());
+
+  sim::solveEquilibrium(m, {});
+  inverse::Stage2Options s2;
+  s2.attractionSchedule = {1e-5};
+  s2.maxIterationsPerPhase = 15;
+  std::vector<double> J;
+  auto r2 = inverse::runStage2(m, sc.surface, sc.targets, s2, [&](const inverse::IterationRecord& r) { J.push_back(r.objective); }, nullptr);
+  REQUIRE(J.size() >= 2);
+  CHECK(*std::min_element(J.begin(), J.end()) < J.front());
+  CHECK(std::isfinite(r2.objective));
+  CHECK(m.getDoFs().allFinite());
+}
