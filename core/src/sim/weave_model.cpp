@@ -132,7 +132,16 @@ struct WeaveModel::Stencil {
   std::vector<int> slots;  // M*M, slot of the upper entry of (globals[a], globals[b])
 };
 
+namespace {
+struct ThreadBuffers {
+  Eigen::VectorXd g;
+  std::vector<double> h;
+};
+}  // namespace
+
 struct WeaveModel::Assembly {
+  // thread-local accumulators, kept between calls (no page faults per assembly)
+  mutable tbb::enumerable_thread_specific<ThreadBuffers> tls;
   bool withDesign = false;
   int n = 0;  // matrix size
   Eigen::SparseMatrix<double> pattern;
@@ -856,18 +865,11 @@ void WeaveModel::buildAssembly(bool withDesign) const {
     for (int a = 0; a < 3; ++a)
       for (int b = a; b < 3; ++b) as->sampleSlots[i][k++] = findSlot(as->pattern, d + a, d + b);
   }
-  (withDesign ? m_asmFull : m_asmX) = as;
+  (withDesign ? m_asmFull.p : m_asmX.p) = as;
 }
 
-namespace {
-struct ThreadBuffers {
-  Eigen::VectorXd g;
-  std::vector<double> h;
-};
-}  // namespace
-
 void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseMatrix<double>* HOut) const {
-  auto& asmPtr = withDesign ? m_asmFull : m_asmX;
+  auto& asmPtr = withDesign ? m_asmFull.p : m_asmX.p;
   if (!asmPtr) buildAssembly(withDesign);
   const Assembly& as = *asmPtr;
   const int n = m_n, S = numSegments();
@@ -882,16 +884,17 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
     });
   });
 
-  tbb::enumerable_thread_specific<ThreadBuffers> tls([&] {
-    ThreadBuffers b;
-    b.g = Eigen::VectorXd::Zero(as.n);
-    if (wantH) b.h.assign(nnz, 0.0);
-    return b;
-  });
+  auto& tls = as.tls;
+  for (auto& b : tls) {
+    b.g.setZero();
+    if (wantH) std::fill(b.h.begin(), b.h.end(), 0.0);
+  }
 
   runParallel(m_threads, [&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, S, 2), [&](const tbb::blocked_range<int>& range) {
       ThreadBuffers& buf = tls.local();
+      if (buf.g.size() != as.n) buf.g = Eigen::VectorXd::Zero(as.n);
+      if (wantH && buf.h.size() != size_t(nnz)) buf.h.assign(nnz, 0.0);
       using MatL = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 14, 14>;
       for (int s = range.begin(); s < range.end(); ++s) {
         const Segment& sg = m_segs[s];
@@ -983,10 +986,12 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
     });
   });
   Eigen::VectorXd g = Eigen::VectorXd::Zero(as.n);
-  std::vector<double> h(wantH ? nnz : 0, 0.0);
+  if (wantH && (HOut->rows() != as.n || HOut->nonZeros() != nnz || !HOut->isCompressed())) *HOut = as.pattern;
+  double* h = wantH ? HOut->valuePtr() : nullptr;
+  if (wantH) std::fill(h, h + nnz, 0.0);
   for (auto& b : tls) {
     g += b.g;
-    if (wantH)
+    if (wantH && b.h.size() == size_t(nnz))
       for (int i = 0; i < nnz; ++i) h[i] += b.h[i];
   }
   // attraction
@@ -1019,10 +1024,6 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
     }
   }
   if (gOut) *gOut = std::move(g);
-  if (wantH) {
-    if (HOut->rows() != as.n || HOut->nonZeros() != nnz || !HOut->isCompressed()) *HOut = as.pattern;
-    std::copy(h.begin(), h.end(), HOut->valuePtr());
-  }
 }
 
 void WeaveModel::gradient(Eigen::VectorXd& gx, Eigen::VectorXd* gp) const {

@@ -19,7 +19,8 @@
 //     straight state (the authors' choice; about 2% below the target's diagonal on the sphere).
 // Derivatives are exact for the current source frames; call updateSourceFrames() (as the Newton
 // solver does every iteration) to keep the time-parallel frames close to the current state.
-// Units: model units; E, nu as given. Thread-safe for concurrent const calls only.
+// Units: model units; E, nu as given. Not thread-safe: use one model (or a copy) per thread; a
+// copy starts with an empty assembly cache.
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
@@ -220,7 +221,17 @@ class WeaveModel {
   std::vector<std::pair<int, Eigen::Vector3d>> m_closestInfo;  // feature dim and direction of P_i
   double m_sampleWeight = 0;                   // Ws per component
   int m_threads = 0;
-  mutable std::shared_ptr<Assembly> m_asmX, m_asmFull;
+  // Sparsity pattern, stencil slots and thread buffers; not shared by copies.
+  struct AssemblyCache {
+    std::shared_ptr<Assembly> p;
+    AssemblyCache() = default;
+    AssemblyCache(const AssemblyCache&) {}
+    AssemblyCache& operator=(const AssemblyCache&) {
+      p.reset();
+      return *this;
+    }
+  };
+  mutable AssemblyCache m_asmX, m_asmFull;
 };
 
 // Variable ribbon widths from the crossing density (reference-notes §3.2, after the authors'
