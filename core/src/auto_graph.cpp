@@ -221,6 +221,47 @@ std::vector<int> pairTriangles(const PolygonMesh& mesh, const EdgeTopology& topo
       }
     }
   }
+  // Augmenting paths of length 3: an unpaired t next to a pair (t1, t2) whose t2 touches another
+  // unpaired t3 becomes the pairs (t, t1), (t2, t3): two fewer valence-3 face points.
+  auto sharedEdge = [&](int f, int g) {
+    for (int e : topo.faceEdges[f])
+      if (other(e, f) == g) return e;
+    return -1;
+  };
+  for (int t = 0; t < nf; ++t) {
+    if (partner[t] >= 0) continue;
+    bool done = false;
+    for (int e1 : topo.faceEdges[t]) {
+      int t1 = other(e1, t);
+      if (t1 < 0 || partner[t1] < 0 || done) continue;
+      int t2 = partner[t1];
+      int e12 = sharedEdge(t1, t2);
+      for (int e3 : topo.faceEdges[t2]) {
+        int t3 = other(e3, t2);
+        if (t3 < 0 || t3 == t || t3 == t1 || partner[t3] >= 0) continue;
+        // Undo (t1, t2), then check both new pairs against the restored valences.
+        ++valence[topo.edges[e12][0]];
+        ++valence[topo.edges[e12][1]];
+        bool ok = removable(e1) && goodQuad(e1, t, t1);
+        if (ok) {
+          --valence[topo.edges[e1][0]];
+          --valence[topo.edges[e1][1]];
+          ok = removable(e3) && goodQuad(e3, t2, t3);
+          if (!ok) ++valence[topo.edges[e1][0]], ++valence[topo.edges[e1][1]];
+        }
+        if (!ok) {
+          --valence[topo.edges[e12][0]];
+          --valence[topo.edges[e12][1]];
+          continue;
+        }
+        --valence[topo.edges[e3][0]];
+        --valence[topo.edges[e3][1]];
+        partner[t] = t1, partner[t1] = t, partner[t2] = t3, partner[t3] = t2;
+        done = true;
+        break;
+      }
+    }
+  }
   return partner;
 }
 
