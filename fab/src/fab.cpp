@@ -89,22 +89,57 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     res.totalRibbonLength += pl.planar.length;
   }
 
-  int joinCounter = 0;
-  std::vector<detail::JoinAtPiece> joins;
-  for (size_t i = 0; i < design.ribbons.size(); ++i) {
-    if (o.progress && !o.progress(0.3 * i / design.ribbons.size(), "splitting")) {
-      res.status = "cancelled";
-      return res;
+  // Split + mark + nest once per piece-size limit; keep the fewest sheets, then fewest pieces.
+  std::vector<double> fracs;
+  if (o.pieceAreaFraction > 0) fracs = {std::min(1.0, o.pieceAreaFraction)};
+  else fracs = {1.0, 0.5, 0.25};
+  const FabResult base = res;
+  bool have = false;
+  for (size_t v = 0; v < fracs.size(); ++v) {
+    const double used = secondsSince(start);
+    if (have && used > 0.5 * o.budgetSeconds) break;  // not enough budget left to try another
+    FabOptions ov = o;
+    ov.pieceAreaFraction = fracs[v];
+    ov.budgetSeconds = o.budgetSeconds - used;
+    if (o.progress) {
+      ov.progress = [&, v](double f, const std::string& step) {
+        return o.progress((v + f) / fracs.size(), step);
+      };
     }
-    detail::splitRibbon(design, (int)i, plans[i], o, res, joinCounter, joins);
+    FabResult r = base;
+    const auto tv0 = std::chrono::steady_clock::now();
+    int joinCounter = 0;
+    std::vector<detail::JoinAtPiece> joins;
+    try {
+      for (size_t i = 0; i < design.ribbons.size(); ++i) {
+        if (ov.progress && !ov.progress(0.3 * i / design.ribbons.size(), "splitting")) {
+          r.status = "cancelled";
+          return r;
+        }
+        detail::splitRibbon(design, (int)i, plans[i], ov, r, joinCounter, joins);
+      }
+    } catch (const InputError&) {
+      if (v == 0) throw;  // the full bed is the loosest limit: nothing else can work
+      continue;
+    }
+    detail::addMarks(design, plans, ov, r, joins);
+    r.secondsSplit = secondsSince(tv0);
+    const auto tn = std::chrono::steady_clock::now();
+    detail::nestPieces(ov, r, tn);
+    r.secondsNest = secondsSince(tn);
+    if (r.status == "cancelled") return r;
+    r.pieceAreaFraction = fracs[v];
+    r.variantsTried = (int)v + 1;
+    if (!have || r.sheets.size() < res.sheets.size() ||
+        (r.sheets.size() == res.sheets.size() && r.pieces.size() < res.pieces.size())) {
+      int tried = r.variantsTried;
+      res = std::move(r);
+      res.variantsTried = tried;
+      have = true;
+    } else {
+      res.variantsTried = (int)v + 1;
+    }
   }
-  detail::addMarks(design, plans, o, res, joins);
-  res.secondsSplit = secondsSince(start);
-
-  const auto tn = std::chrono::steady_clock::now();
-  detail::nestPieces(o, res, start);
-  res.secondsNest = secondsSince(tn);
-  if (res.status == "cancelled") return res;
 
   const auto tv = std::chrono::steady_clock::now();
   detail::verifyLayout(res);
@@ -185,6 +220,8 @@ std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions&
                        {"non_simple", r.nonSimpleFound}};
   j["budget_s"] = o.budgetSeconds;
   j["budget_exceeded"] = r.budgetExceeded;
+  j["piece_area_fraction"] = r.pieceAreaFraction;
+  j["variants_tried"] = r.variantsTried;
   j["seconds"] = {{"split", r.secondsSplit}, {"nest", r.secondsNest}, {"verify", r.secondsVerify}};
   j["warnings"] = r.warnings;
   return j.dump(1);

@@ -78,7 +78,7 @@ namespace detail {
 namespace {
 
 // Best rotation at which the hull fits the usable bed; returns false if none.
-bool fitAngle(const Polygon& hull, double w, double h, double& angle) {
+bool fitAngle(const Polygon& hull, double w, double h, double maxArea, double& angle) {
   std::vector<double> cands;
   for (int i = 0; i < 180; ++i) cands.push_back(i * M_PI / 180);
   for (size_t i = 0; i < hull.size(); ++i) {
@@ -91,7 +91,7 @@ bool fitAngle(const Polygon& hull, double w, double h, double& angle) {
   bool found = false;
   for (double a : cands) {
     Box b = rotatedBox(hull, a);
-    if (b.width() <= w && b.height() <= h) {
+    if (b.width() <= w && b.height() <= h && b.width() * b.height() <= maxArea) {
       double score = b.width() * b.height();
       if (score < best) best = score, angle = a, found = true;
     }
@@ -113,8 +113,9 @@ void buildPieceGeometry(const PlanarRibbon& r, double s0, double s1, const FabOp
   piece.area = std::fabs(signedArea(piece.outline));
   const double safety = 1e-6;
   Polygon hull = convexHull(piece.outline);
-  check.fits = fitAngle(hull, o.bedWidth - 2 * o.margin - safety, o.bedHeight - 2 * o.margin - safety,
-                        piece.fitAngle);
+  const double uw = o.bedWidth - 2 * o.margin - safety, uh = o.bedHeight - 2 * o.margin - safety;
+  const double frac = o.pieceAreaFraction > 0 ? std::min(1.0, o.pieceAreaFraction) : 1.0;
+  check.fits = fitAngle(hull, uw, uh, frac * uw * uh, piece.fitAngle);
   if (!check.fits) return;
   check.outlineSimple = isSimplePolygon(piece.outline);
   if (!check.outlineSimple) return;

@@ -56,6 +56,11 @@ struct FabOptions {
   bool freeRotation = false;       // also try orientations aligned with the piece's hull edges
   double budgetSeconds = 60;       // nesting time budget; past it, remaining pieces are shelf packed
   double simplifyTolerance = 0.4;  // mm, nesting shapes simplify the centerline this much
+  // Largest bounding box (at the piece's best rotation) a piece may have, as a fraction of the
+  // usable bed. 1 gives the fewest pieces; smaller values split sprawling curved pieces into
+  // shorter ones that nest densely. 0 (auto): try 1, 1/2 and 1/4 and keep the layout with the
+  // fewest sheets, then the fewest pieces.
+  double pieceAreaFraction = 0;
   std::string paper = "a4";        // a4 | letter
   double paperOverlap = 10;        // mm shared by neighbouring template pages
   // Progress hook: fraction in [0,1] and the current step; return false to cancel.
@@ -111,6 +116,8 @@ struct FabResult {
   double utilisationUsed = 0;      // outline area / union of the used part of every sheet (bbox)
   double totalRibbonLength = 0;    // mm, sum of ribbon rest lengths
   bool budgetExceeded = false;
+  double pieceAreaFraction = 1;  // the piece-size limit of the kept layout
+  int variantsTried = 1;
   int overlapsFound = 0, offSheetFound = 0, nonSimpleFound = 0;  // exact verification counts
   double secondsSplit = 0, secondsNest = 0, secondsVerify = 0;
   std::vector<std::string> warnings;
