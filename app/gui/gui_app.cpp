@@ -1,0 +1,997 @@
+// The weft desktop application: panels, jobs and viewport (see gui_app.hpp for the layout).
+// Units: model units for the design (as the CLI's bare numbers), millimetres where a label says
+// "(mm)"; angles in degrees in the view controls.
+#include "gui/gui_app.hpp"
+
+#include <imgui.h>
+#include <imgui_internal.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+#include "weft/auto_graph.hpp"
+#include "weft/builtin_targets.hpp"
+#include "weft/errors.hpp"
+#include "weft/file_util.hpp"
+#include "weft/mesh_io.hpp"
+#include "weft/render/camera.hpp"
+#include "weft/render/render_design.hpp"
+
+namespace weft::gui {
+namespace fs = std::filesystem;
+
+// ---------------------------------------------------------------------------------------------
+// 1. Look
+// ---------------------------------------------------------------------------------------------
+
+namespace {
+const ImVec4 kAccent(0.28f, 0.60f, 0.95f, 1.0f);
+const ImVec4 kMuted(0.60f, 0.63f, 0.68f, 1.0f);
+const ImVec4 kWarn(0.96f, 0.72f, 0.30f, 1.0f);
+const ImVec4 kError(0.95f, 0.42f, 0.40f, 1.0f);
+const ImVec4 kGood(0.45f, 0.82f, 0.52f, 1.0f);
+ImFont* g_boldFont = nullptr;
+
+const char* kFontPaths[] = {"/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+                            "/usr/share/fonts/TTF/DejaVuSans.ttf"};
+const char* kBoldFontPaths[] = {"/usr/share/fonts/truetype/dejavu/DejaVuSans-Bold.ttf",
+                                "/usr/share/fonts/TTF/DejaVuSans-Bold.ttf"};
+
+void helpMarker(const char* text) {
+  if (ImGui::IsItemHovered()) {
+    ImGui::BeginTooltip();
+    ImGui::PushTextWrapPos(ImGui::GetFontSize() * 30);
+    ImGui::TextUnformatted(text);
+    ImGui::PopTextWrapPos();
+    ImGui::EndTooltip();
+  }
+}
+
+void sectionLabel(const char* text) {
+  ImGui::Spacing();
+  ImGui::PushStyleColor(ImGuiCol_Text, kMuted);
+  ImGui::TextUnformatted(text);
+  ImGui::PopStyleColor();
+}
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+}  // namespace
+
+void applyWeftStyle() {
+  ImGuiIO& io = ImGui::GetIO();
+  io.Fonts->Clear();
+  ImFont* regular = nullptr;
+  for (const char* p : kFontPaths)
+    if (!regular && fs::exists(p)) regular = io.Fonts->AddFontFromFileTTF(p, 15.0f);
+  if (!regular) io.Fonts->AddFontDefault();
+  for (const char* p : kBoldFontPaths)
+    if (!g_boldFont && regular && fs::exists(p)) g_boldFont = io.Fonts->AddFontFromFileTTF(p, 15.0f);
+
+  ImGui::StyleColorsDark();
+  ImGuiStyle& s = ImGui::GetStyle();
+  s.WindowRounding = 0;
+  s.ChildRounding = 6;
+  s.FrameRounding = 4;
+  s.GrabRounding = 4;
+  s.PopupRounding = 4;
+  s.TabRounding = 4;
+  s.ScrollbarRounding = 6;
+  s.WindowBorderSize = 0;
+  s.ChildBorderSize = 1;
+  s.FrameBorderSize = 0;
+  s.WindowPadding = ImVec2(12, 10);
+  s.FramePadding = ImVec2(8, 5);
+  s.ItemSpacing = ImVec2(8, 7);
+  s.ItemInnerSpacing = ImVec2(6, 5);
+  s.ScrollbarSize = 12;
+  s.GrabMinSize = 10;
+  ImVec4* c = s.Colors;
+  c[ImGuiCol_Text] = ImVec4(0.90f, 0.91f, 0.93f, 1);
+  c[ImGuiCol_TextDisabled] = ImVec4(0.46f, 0.48f, 0.52f, 1);
+  c[ImGuiCol_WindowBg] = ImVec4(0.105f, 0.112f, 0.128f, 1);
+  c[ImGuiCol_ChildBg] = ImVec4(0.135f, 0.143f, 0.162f, 1);
+  c[ImGuiCol_PopupBg] = ImVec4(0.15f, 0.16f, 0.18f, 0.98f);
+  c[ImGuiCol_Border] = ImVec4(0.22f, 0.23f, 0.26f, 1);
+  c[ImGuiCol_FrameBg] = ImVec4(0.19f, 0.20f, 0.23f, 1);
+  c[ImGuiCol_FrameBgHovered] = ImVec4(0.24f, 0.26f, 0.30f, 1);
+  c[ImGuiCol_FrameBgActive] = ImVec4(0.27f, 0.30f, 0.35f, 1);
+  c[ImGuiCol_TitleBg] = c[ImGuiCol_TitleBgActive] = ImVec4(0.10f, 0.11f, 0.12f, 1);
+  c[ImGuiCol_Header] = ImVec4(0.19f, 0.21f, 0.25f, 1);
+  c[ImGuiCol_HeaderHovered] = ImVec4(0.24f, 0.27f, 0.32f, 1);
+  c[ImGuiCol_HeaderActive] = ImVec4(0.26f, 0.30f, 0.36f, 1);
+  c[ImGuiCol_Button] = ImVec4(0.23f, 0.25f, 0.29f, 1);
+  c[ImGuiCol_ButtonHovered] = ImVec4(0.29f, 0.32f, 0.37f, 1);
+  c[ImGuiCol_ButtonActive] = ImVec4(0.33f, 0.37f, 0.43f, 1);
+  c[ImGuiCol_CheckMark] = kAccent;
+  c[ImGuiCol_SliderGrab] = kAccent;
+  c[ImGuiCol_SliderGrabActive] = ImVec4(0.40f, 0.68f, 1.0f, 1);
+  c[ImGuiCol_PlotHistogram] = kAccent;
+  c[ImGuiCol_Tab] = ImVec4(0.16f, 0.17f, 0.20f, 1);
+  c[ImGuiCol_TabHovered] = ImVec4(0.27f, 0.30f, 0.36f, 1);
+  c[ImGuiCol_TabActive] = ImVec4(0.22f, 0.25f, 0.30f, 1);
+  c[ImGuiCol_Separator] = ImVec4(0.22f, 0.23f, 0.26f, 1);
+  c[ImGuiCol_TableHeaderBg] = ImVec4(0.17f, 0.18f, 0.21f, 1);
+  c[ImGuiCol_TableRowBgAlt] = ImVec4(1, 1, 1, 0.025f);
+}
+
+// ---------------------------------------------------------------------------------------------
+// 2. State and jobs
+// ---------------------------------------------------------------------------------------------
+
+GuiApp::GuiApp(render::GlBackend& backend) : m_backend(backend), m_t0(nowSeconds()) {
+  m_renderer = std::make_unique<render::Renderer>(m_backend);
+  m_outDir = (fs::current_path() / "weft-gui").string();
+  m_options.stages = {"1", "2"};
+  m_options.resolution = 10;
+  log(0, "weft desktop UI, GL " + m_renderer->glVersion() + " (" + m_backend.name() + ")");
+}
+
+GuiApp::~GuiApp() { m_job.reset(); }
+
+void GuiApp::log(int level, const std::string& text) {
+  m_log.push_back({nowSeconds() - m_t0, level, text});
+  if (m_log.size() > 500) m_log.erase(m_log.begin());
+}
+
+std::string GuiApp::takeFailure() {
+  std::string f;
+  f.swap(m_failure);
+  return f;
+}
+
+void GuiApp::start(const std::string& title, Job::Work work) {
+  if (m_job) return;
+  log(0, title + "...");
+  m_job = std::make_unique<Job>(title, std::move(work));
+}
+
+void GuiApp::poll() {
+  if (!m_job || !m_job->finished()) return;
+  std::string message;
+  std::string title = m_job->title();
+  double secs = m_job->status().seconds;
+  Job::Outcome o = m_job->finish(message);
+  m_job.reset();
+  if (o == Job::Outcome::Ok) log(0, title + ": done in " + fmt("%.1f s", secs));
+  else if (o == Job::Outcome::Cancelled) log(1, title + ": cancelled");
+  else {
+    log(2, title + " failed: " + message);
+    m_failure = title + " failed: " + message;
+  }
+}
+
+void GuiApp::setDesign(std::shared_ptr<const Design> design) {
+  m_design = std::move(design);
+  m_geometry.reset();
+  if (m_design && !m_design->ribbons.empty())
+    m_geometry = std::make_unique<render::DesignGeometry>(render::buildDesignGeometry(*m_design));
+  m_viewDirty = true;
+  m_fab.reset();
+  if (m_design) {
+    std::ostringstream s;
+    s << m_design->ribbons.size() << " ribbons, " << m_design->crossings.size() << " crossings, stage "
+      << m_design->stage;
+    m_modelSummary = s.str();
+  }
+}
+
+void GuiApp::setOutputDir(const std::string& dir) {
+  if (dir.empty()) throw InputError("output: empty folder name");
+  m_outDir = fs::absolute(dir).string();
+  log(0, "output folder " + m_outDir);
+}
+
+void GuiApp::loadInputs(const std::string& target, const std::string& graph) {
+  m_options.targetPath = target;
+  m_options.graphPath = graph;
+  startLoad();
+}
+
+void GuiApp::loadDesignFile(const std::string& path) {
+  m_designPathInput = path;
+  startLoadDesign(path);
+}
+
+namespace {
+// Reads the target and, with a graph, makes the topology design (stage "none") for a preview.
+struct Loaded {
+  std::shared_ptr<TriangleMesh> target;
+  std::shared_ptr<Design> design;
+};
+Loaded loadTopology(const DesignOptions& base, Job& job) {
+  Loaded l;
+  if (base.targetPath.empty()) throw InputError("Model: give a target OBJ");
+  job.report("load", -1, "reading " + base.targetPath);
+  l.target = std::make_shared<TriangleMesh>(readSurfaceObj(base.targetPath));
+  if (!base.graphPath.empty()) {
+    DesignOptions o = base;
+    o.stages = {"none"};
+    DesignRun run = runDesign(o, &job);
+    l.design = std::make_shared<Design>(std::move(run.design));
+  }
+  return l;
+}
+
+std::set<std::string> parseStagesText(const std::string& text) {
+  std::set<std::string> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    item.erase(0, item.find_first_not_of(" \t"));
+    item.erase(item.find_last_not_of(" \t") + 1);
+    if (item.empty()) continue;
+    if (item == "all") {
+      out.insert({"1", "2", "3", "flip"});
+      continue;
+    }
+    if (item == "I") item = "1";
+    if (item == "II") item = "2";
+    if (item == "III") item = "3";
+    if (item != "1" && item != "2" && item != "3" && item != "flip" && item != "none")
+      throw InputError("Stages: unknown stage '" + item + "' (use 1,2,3,flip, all or none)");
+    out.insert(item);
+  }
+  if (out.empty()) throw InputError("Stages: empty list (use 1,2,3,flip, all or none)");
+  return out;
+}
+
+double maxExtent(const TriangleMesh& m) {
+  if (m.V.rows() == 0) return 1;
+  return (m.V.colwise().maxCoeff() - m.V.colwise().minCoeff()).maxCoeff();
+}
+}  // namespace
+
+void GuiApp::startLoad() {
+  DesignOptions o = m_options;
+  start("Load model", [this, o](Job& job) -> Job::Apply {
+    Loaded l = loadTopology(o, job);
+    return [this, l] {
+      m_target = l.target;
+      m_convergence.clear();
+      m_stageReports.clear();
+      m_designSavedPath.clear();
+      setDesign(l.design);
+      if (!l.design) {
+        m_spacing = 0.25 * maxExtent(*l.target);
+        m_modelSummary = std::to_string(l.target->F.rows()) + " triangles, no graph yet";
+      }
+    };
+  });
+}
+
+void GuiApp::startBuiltinTarget() {
+  std::string name = builtinTargetNames()[m_builtin];
+  std::string dir = m_outDir;
+  start("Built-in target", [this, name, dir](Job& job) -> Job::Apply {
+    job.report("target", -1, "making the built-in " + name);
+    auto mesh = std::make_shared<TriangleMesh>(makeBuiltinTarget(name));
+    ensureOutputDir(dir);
+    std::string path = dir + "/target.obj";
+    writeSurfaceObj(*mesh, path);
+    return [this, mesh, path, name] {
+      m_options.targetPath = path;
+      m_options.graphPath.clear();
+      m_target = mesh;
+      m_spacing = name == "ellipsoid" ? 0.5 : 0.25 * maxExtent(*mesh);
+      m_convergence.clear();
+      m_stageReports.clear();
+      setDesign(nullptr);
+      m_modelSummary = "built-in " + name + ": " + std::to_string(mesh->F.rows()) + " triangles";
+    };
+  });
+}
+
+void GuiApp::startGenerateGraph() {
+  DesignOptions o = m_options;
+  AutoGraphOptions go;
+  go.pattern = m_pattern == 0 ? WeavePattern::Triaxial : WeavePattern::Biaxial;
+  go.spacing = m_spacing;
+  std::string dir = m_outDir;
+  start("Generate graph", [this, o, go, dir](Job& job) mutable -> Job::Apply {
+    if (o.targetPath.empty()) throw InputError("Model: load a target or use the built-in one first");
+    if (!(go.spacing > 0)) throw InputError("Spacing: must be positive");
+    job.report("graph", -1, "reading the target");
+    TriangleMesh target = readSurfaceObj(o.targetPath);
+    go.sourceName = o.targetPath;
+    job.report("graph", -1, std::string("remeshing, ") + weavePatternName(go.pattern) + " graph");
+    AutoGraphResult g = generateWeaveGraph(target, go);
+    if (job.cancelled()) throw Cancelled();
+    ensureOutputDir(dir);
+    std::string graphPath = dir + "/graph.obj";
+    writeGraphObj(g.graph, graphPath);
+    o.graphPath = graphPath;
+    Loaded l = loadTopology(o, job);
+    AutoGraphStats st = g.stats;
+    return [this, l, graphPath, st] {
+      m_options.graphPath = graphPath;
+      m_target = l.target;
+      m_convergence.clear();
+      m_stageReports.clear();
+      m_designSavedPath.clear();
+      setDesign(l.design);
+      log(0, "graph: " + std::to_string(st.crossings) + " crossings, " + std::to_string(st.ribbons) + " ribbons, " +
+                 std::to_string(st.singularities) + " singularities -> " + graphPath);
+    };
+  });
+}
+
+void GuiApp::startDesign() {
+  DesignOptions o = m_options;
+  try {
+    o.stages = parseStagesText(m_stagesText);
+  } catch (const InputError& e) {
+    log(2, e.what());
+    m_failure = e.what();
+    return;
+  }
+  std::string dir = m_outDir + "/design";
+  start("Run design", [this, o, dir](Job& job) -> Job::Apply {
+    if (o.targetPath.empty() || o.graphPath.empty())
+      throw InputError("Model: load a target and a graph (or generate one) first");
+    auto run = std::make_shared<DesignRun>(runDesign(o, &job));
+    job.report("write", -1, "writing " + dir);
+    writeDesignOutputs(*run, dir);
+    bool cancelled = job.cancelled();
+    return [this, run, dir, cancelled] {
+      m_target = run->target;
+      m_convergence = run->convergence;
+      m_stageReports = {run->stage1, run->stage2, run->stage3, run->flip};
+      m_lastRunSeconds = run->totalSeconds;
+      setDesign(std::make_shared<Design>(run->design));
+      m_designSavedPath = dir + "/design.json";
+      auto sf = run->design.metrics.find("sim_fit");
+      log(cancelled ? 1 : 0, std::string(cancelled ? "design (cancelled, partial result)" : "design") +
+                                 ": sim_fit " + fmt("%.4f", sf == run->design.metrics.end() ? 0.0 : sf->second) +
+                                 " -> " + dir);
+    };
+  });
+}
+
+void GuiApp::startLoadDesign(const std::string& path) {
+  start("Load design", [this, path](Job& job) -> Job::Apply {
+    job.report("load", -1, "reading " + path);
+    auto d = std::make_shared<Design>(loadDesign(path));
+    std::shared_ptr<TriangleMesh> target;
+    std::string targetPath;
+    std::error_code ec;
+    for (fs::path cand : {fs::path(d->inputs.target), fs::path(path).parent_path() / d->inputs.target})
+      if (!d->inputs.target.empty() && fs::is_regular_file(cand, ec)) {
+        targetPath = cand.string();
+        break;
+      }
+    if (!targetPath.empty()) target = std::make_shared<TriangleMesh>(readSurfaceObj(targetPath));
+    std::string graphPath;
+    for (fs::path cand : {fs::path(d->inputs.graph), fs::path(path).parent_path() / d->inputs.graph})
+      if (!d->inputs.graph.empty() && fs::is_regular_file(cand, ec)) {
+        graphPath = cand.string();
+        break;
+      }
+    return [this, d, target, targetPath, graphPath, path] {
+      m_target = target;
+      if (!targetPath.empty()) m_options.targetPath = targetPath;
+      if (!graphPath.empty()) m_options.graphPath = graphPath;
+      m_options.resolution = d->resolution;
+      m_convergence.clear();
+      m_stageReports.clear();
+      setDesign(d);
+      m_designSavedPath = path;
+      if (!target) log(1, "design loaded without its target surface (distance colours unavailable)");
+    };
+  });
+}
+
+void GuiApp::startFab(bool templates) {
+  if (!m_design) return;
+  auto design = m_design;
+  fab::FabOptions fo = m_fabOptions;
+  fo.paper = m_paper == 0 ? "a4" : "letter";
+  fo.marks = m_marks == 0 ? fab::MarkStyle::Holes : fab::MarkStyle::Dots;
+  std::string dir = m_outDir + "/fab";
+  start(templates ? "Export templates" : "Export cut plan", [this, design, fo, dir, templates](Job& job) mutable -> Job::Apply {
+    fo.progress = [&job](double f, const std::string& step) {
+      job.report("fab", f, step);
+      return !job.cancelled();
+    };
+    auto result = std::make_shared<fab::FabResult>(fab::runFab(*design, fo));
+    if (result->status == "cancelled") throw Cancelled();
+    if (result->status != "ok") throw std::runtime_error("fab " + result->status + ": " + result->message);
+    job.report("fab", -1, "writing " + dir);
+    fo.progress = nullptr;
+    std::vector<std::string> files = fab::writeFabOutputs(*result, *design, fo, dir);
+    std::string paper = fo.paper;
+    return [this, result, files, dir, templates, paper] {
+      m_fab = result;
+      m_sheet = 0;
+      m_lastExports = files;
+      m_bottomTab = 1;
+      for (const auto& w : result->warnings) log(1, "fab: " + w);
+      log(0, std::to_string(result->pieces.size()) + " pieces on " + std::to_string(result->sheets.size()) +
+                 " sheets, " + fmt("%.1f%% utilisation", 100 * result->utilisation) + " -> " + dir +
+                 (templates ? "/templates-" + paper + ".pdf" : "/cutplan.pdf"));
+    };
+  });
+}
+
+void GuiApp::startGuide() {
+  if (!m_design) return;
+  auto design = m_design;
+  std::string saved = m_designSavedPath;
+  std::string out = m_outDir;
+  start("Export guide", [this, design, saved, out](Job& job) -> Job::Apply {
+    std::string designPath = saved;
+    if (designPath.empty()) {
+      ensureOutputDir(out + "/design");
+      designPath = out + "/design/design.json";
+      saveDesign(*design, designPath);
+    }
+    ensureOutputDir(out);
+    std::vector<std::string> args = {"guide", designPath, "--out", out + "/guide"};
+    std::error_code ec;
+    if (fs::is_regular_file(out + "/fab/fab_report.json", ec)) {
+      args.push_back("--fab");
+      args.push_back(out + "/fab");
+    }
+    job.report("guide", -1, "rendering the step images (weft guide)");
+    runSelf(job, args, out + "/guide.log");
+    return [this, out, designPath] {
+      m_designSavedPath = designPath;
+      log(0, "guide -> " + out + "/guide/guide.pdf");
+    };
+  });
+}
+
+// ---------------------------------------------------------------------------------------------
+// 3. Panels
+// ---------------------------------------------------------------------------------------------
+
+void GuiApp::draw() {
+  ImGuiIO& io = ImGui::GetIO();
+  ImGui::SetNextWindowPos(ImVec2(0, 0));
+  ImGui::SetNextWindowSize(io.DisplaySize);
+  ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(0, 0));
+  ImGui::Begin("weft##main", nullptr,
+               ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoSavedSettings |
+                   ImGuiWindowFlags_NoBringToFrontOnFocus | ImGuiWindowFlags_NoScrollbar);
+  ImGui::PopStyleVar();
+
+  const float topH = 44, statusH = 28, sideW = std::min(430.0f, io.DisplaySize.x * 0.38f);
+  drawTopBar(topH);
+  const float bodyH = io.DisplaySize.y - topH - statusH;
+
+  ImGui::SetCursorPos(ImVec2(8, topH));
+  ImGui::BeginChild("##sidebar", ImVec2(sideW, bodyH - 8), true);
+  ImGui::PushItemWidth(-175);
+  ImGui::SetNextItemOpen(true, ImGuiCond_Once);
+  if (ImGui::CollapsingHeader("Model")) drawModelPanel();
+  ImGui::SetNextItemOpen(true, ImGuiCond_Once);
+  if (ImGui::CollapsingHeader("Parameters")) drawParametersPanel();
+  ImGui::SetNextItemOpen(true, ImGuiCond_Once);
+  if (ImGui::CollapsingHeader("Run")) drawRunPanel();
+  ImGui::SetNextItemOpen(true, ImGuiCond_Once);
+  if (ImGui::CollapsingHeader("Fabrication")) drawFabPanel();
+  ImGui::PopItemWidth();
+  ImGui::EndChild();
+
+  const float rightX = sideW + 16, rightW = io.DisplaySize.x - rightX - 8;
+  const float bottomH = std::max(180.0f, bodyH * 0.27f);
+  ImGui::SetCursorPos(ImVec2(rightX, topH));
+  drawViewPanel(ImVec2(rightW, bodyH - bottomH - 16));
+  ImGui::SetCursorPos(ImVec2(rightX, topH + bodyH - bottomH - 8));
+  drawBottomTabs(ImVec2(rightW, bottomH));
+
+  ImGui::SetCursorPos(ImVec2(0, io.DisplaySize.y - statusH));
+  drawStatusBar(statusH);
+  ImGui::End();
+}
+
+void GuiApp::drawTopBar(float height) {
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  ImVec2 p = ImGui::GetWindowPos();
+  float w = ImGui::GetWindowWidth();
+  dl->AddRectFilled(p, ImVec2(p.x + w, p.y + height - 6), ImGui::GetColorU32(ImVec4(0.085f, 0.09f, 0.105f, 1)));
+  // logo: three interlaced bands
+  float cx = p.x + 24, cy = p.y + (height - 6) * 0.5f;
+  ImU32 cols[3] = {IM_COL32(235, 110, 80, 255), IM_COL32(90, 170, 240, 255), IM_COL32(120, 210, 140, 255)};
+  for (int k = 0; k < 3; ++k) {
+    float a = k * 3.14159f / 3;
+    ImVec2 d(std::cos(a) * 11, std::sin(a) * 11);
+    dl->AddLine(ImVec2(cx - d.x, cy - d.y), ImVec2(cx + d.x, cy + d.y), cols[k], 4.5f);
+  }
+  ImGui::SetCursorPos(ImVec2(44, (height - 6) * 0.5f - 9));
+  if (g_boldFont) ImGui::PushFont(g_boldFont);
+  ImGui::TextUnformatted("weft");
+  if (g_boldFont) ImGui::PopFont();
+  ImGui::SameLine();
+  ImGui::PushStyleColor(ImGuiCol_Text, kMuted);
+  ImGui::TextUnformatted("  woven surfaces from flat curved ribbons");
+  ImGui::PopStyleColor();
+  ImGui::SameLine(w - 560);
+  ImGui::AlignTextToFramePadding();
+  ImGui::TextUnformatted("Output folder");
+  ImGui::SameLine();
+  ImGui::SetNextItemWidth(430);
+  std::string out = m_outDir;
+  if (m_widgets.inputText("##Output folder", &out, !busy())) m_outDir = out;
+  helpMarker("Where generated inputs, design/, fab/ and guide/ are written.");
+}
+
+void GuiApp::drawModelPanel() {
+  const bool idle = !busy();
+  sectionLabel("Target surface and weaving graph");
+  m_widgets.inputText("Target OBJ", &m_options.targetPath, idle, "target surface .obj");
+  m_widgets.inputText("Graph OBJ", &m_options.graphPath, idle, "topology graph .obj (optional)");
+  if (m_widgets.button("Load", idle && !m_options.targetPath.empty(), ImVec2(-1, 0))) startLoad();
+  helpMarker("Reads the target and, with a graph, traces the ribbons (topology design) for a preview.");
+
+  sectionLabel("Or generate a graph");
+  m_widgets.combo("Built-in target", &m_builtin, builtinTargetNames(), idle);
+  if (m_widgets.button("Use built-in target", idle, ImVec2(-1, 0))) startBuiltinTarget();
+  static const std::vector<std::string> patterns = {"triaxial", "biaxial"};
+  m_widgets.combo("Pattern", &m_pattern, patterns, idle);
+  m_widgets.inputDouble("Spacing", &m_spacing, 0.05, "%.3f", idle);
+  helpMarker("Remeshing edge length in model units; graph edges come out at about half of it.");
+  if (m_widgets.button("Generate graph", idle && !m_options.targetPath.empty(), ImVec2(-1, 0))) startGenerateGraph();
+
+  sectionLabel("Or open a design");
+  m_widgets.inputText("Design file", &m_designPathInput, idle, "design.json");
+  if (m_widgets.button("Load design", idle && !m_designPathInput.empty(), ImVec2(-1, 0)))
+    startLoadDesign(m_designPathInput);
+  if (!m_modelSummary.empty()) {
+    ImGui::PushStyleColor(ImGuiCol_Text, kGood);
+    ImGui::TextWrapped("%s", m_modelSummary.c_str());
+    ImGui::PopStyleColor();
+  }
+  ImGui::Spacing();
+}
+
+void GuiApp::drawParametersPanel() {
+  const bool idle = !busy();
+  sectionLabel("Ribbons (0 = automatic)");
+  m_widgets.inputDouble("Width (mm)", &m_options.widthMm, 0.5, "%.2f", idle);
+  helpMarker("Physical ribbon width. 0: a third of the median graph edge. Sets the scale when the physical size is 0.");
+  m_widgets.inputDouble("Thickness (mm)", &m_options.thicknessMm, 0.1, "%.2f", idle);
+  helpMarker("Physical thickness. 0: 7% of the width.");
+  m_widgets.inputDouble("Physical size (mm)", &m_options.sizeMm, 10, "%.0f", idle);
+  helpMarker("Size of the target's largest extent. 0: from the width in mm, else 250 mm.");
+  m_widgets.checkbox("Variable width", &m_options.variableWidth, idle);
+  m_widgets.inputDouble("Young's modulus (MPa)", &m_options.youngModulus, 100, "%.0f", idle);
+  sectionLabel("Optimisation");
+  m_widgets.inputInt("Resolution", &m_options.resolution, idle);
+  helpMarker("Rod edges per segment between crossings (>= 5; the paper uses 20).");
+  m_widgets.inputText("Stages", &m_stagesText, idle, "1,2,3,flip | all | none");
+  helpMarker("Comma list of 1, 2, 3, flip; or all; or none (topology design only).");
+  m_widgets.inputInt("Threads", &m_options.threads, idle);
+  helpMarker("Worker threads; 0 = all cores.");
+  m_widgets.inputDouble("Stage II budget (s)", &m_options.timeBudgetSeconds, 10, "%.0f", idle);
+  m_widgets.checkbox("Fixed boundary", &m_options.fixBoundary, idle);
+  helpMarker("Pin the positions of the crossings of valence < 4.");
+  if (m_options.resolution < 5) m_options.resolution = 5;
+  if (m_options.threads < 0) m_options.threads = 0;
+  ImGui::Spacing();
+}
+
+void GuiApp::drawRunPanel() {
+  const bool idle = !busy();
+  const bool ready = !m_options.targetPath.empty() && !m_options.graphPath.empty();
+  float half = (ImGui::GetContentRegionAvail().x - ImGui::GetStyle().ItemSpacing.x) * 0.5f;
+  if (m_widgets.button("Run design", idle && ready, ImVec2(half, 32), true)) startDesign();
+  ImGui::SameLine();
+  bool cancelling = m_job && m_job->cancelled();
+  if (m_widgets.button("Cancel", busy() && !cancelling, ImVec2(half, 32)) && m_job) {
+    m_job->cancel();
+    log(1, m_job->title() + ": cancelling...");
+  }
+  if (m_job) {
+    Job::Status s = m_job->status();
+    float frac = s.fraction >= 0 ? (float)s.fraction : (float)(0.5 + 0.5 * std::sin(s.seconds * 3.0));
+    std::string overlay = s.fraction >= 0 ? fmt("%.0f%%", 100 * s.fraction) : s.phase;
+    ImGui::ProgressBar(frac, ImVec2(-1, 0), overlay.c_str());
+    ImGui::PushStyleColor(ImGuiCol_Text, kMuted);
+    ImGui::TextWrapped("%s: %s (%.1f s)", s.phase.c_str(), s.message.c_str(), s.seconds);
+    ImGui::PopStyleColor();
+  } else if (!ready) {
+    ImGui::PushStyleColor(ImGuiCol_Text, kMuted);
+    ImGui::TextWrapped("Load a target and a graph, or use the built-in target and generate a graph.");
+    ImGui::PopStyleColor();
+  }
+  if (!m_stageReports.empty() &&
+      ImGui::BeginTable("##stages", 5, ImGuiTableFlags_RowBg | ImGuiTableFlags_BordersInnerH | ImGuiTableFlags_SizingStretchProp)) {
+    ImGui::TableSetupColumn("stage");
+    ImGui::TableSetupColumn("iter.");
+    ImGui::TableSetupColumn("sim_fit");
+    ImGui::TableSetupColumn("time");
+    ImGui::TableSetupColumn("status");
+    ImGui::TableHeadersRow();
+    const char* names[] = {"I", "II", "III", "flip"};
+    for (size_t k = 0; k < m_stageReports.size(); ++k) {
+      const StageReport& r = m_stageReports[k];
+      if (!r.ran) continue;
+      ImGui::TableNextRow();
+      ImGui::TableNextColumn();
+      ImGui::TextUnformatted(names[k]);
+      ImGui::TableNextColumn();
+      ImGui::Text("%d", r.iterations);
+      ImGui::TableNextColumn();
+      ImGui::Text("%.4f", r.simFit);
+      ImGui::TableNextColumn();
+      ImGui::Text("%.1f s", r.seconds);
+      ImGui::TableNextColumn();
+      ImGui::TextColored(r.converged ? kGood : kWarn, "%s", r.status.empty() ? (r.converged ? "converged" : "-") : r.status.c_str());
+    }
+    ImGui::EndTable();
+  }
+  if (m_design && m_design->metrics.count("sim_fit")) {
+    ImGui::Text("sim_fit %.4f   mean_fit %.4f", m_design->metrics.at("sim_fit"),
+                m_design->metrics.count("mean_fit") ? m_design->metrics.at("mean_fit") : 0.0);
+    helpMarker("Largest / mean distance of the ribbon surfaces to the target, relative to the bounding-box diagonal.");
+  }
+  ImGui::Spacing();
+}
+
+void GuiApp::drawFabPanel() {
+  const bool idle = !busy();
+  sectionLabel("Laser cutter (mm)");
+  m_widgets.inputDouble("Bed width (mm)", &m_fabOptions.bedWidth, 10, "%.0f", idle);
+  m_widgets.inputDouble("Bed height (mm)", &m_fabOptions.bedHeight, 10, "%.0f", idle);
+  m_widgets.inputDouble("Margin (mm)", &m_fabOptions.margin, 1, "%.1f", idle);
+  m_widgets.inputDouble("Part spacing (mm)", &m_fabOptions.spacing, 0.5, "%.1f", idle);
+  helpMarker("Minimum gap between parts; covers the kerf.");
+  static const std::vector<std::string> papers = {"a4", "letter"}, marks = {"holes", "dots"};
+  m_widgets.combo("Paper", &m_paper, papers, idle);
+  m_widgets.combo("Crossing marks", &m_marks, marks, idle);
+  m_widgets.inputDouble("Nesting budget (s)", &m_fabOptions.budgetSeconds, 5, "%.0f", idle);
+  m_fabOptions.bedWidth = std::max(m_fabOptions.bedWidth, 10.0);
+  m_fabOptions.bedHeight = std::max(m_fabOptions.bedHeight, 10.0);
+  m_fabOptions.margin = std::max(m_fabOptions.margin, 0.0);
+  m_fabOptions.spacing = std::max(m_fabOptions.spacing, 0.0);
+  m_fabOptions.budgetSeconds = std::max(m_fabOptions.budgetSeconds, 1.0);
+  const bool can = idle && m_design != nullptr;
+  sectionLabel("Export");
+  if (m_widgets.button("Export cut plan", can, ImVec2(-1, 0))) startFab(false);
+  helpMarker("Splits and nests the ribbons: fab/sheet-NN.svg, cutplan.pdf, templates, fab_report.json.");
+  if (m_widgets.button("Export templates", can, ImVec2(-1, 0))) startFab(true);
+  helpMarker("Printable 1:1 paper templates (fab/templates-<paper>.pdf), with the cut plan.");
+  if (m_widgets.button("Export guide", can, ImVec2(-1, 0))) startGuide();
+  helpMarker("Step-by-step weaving guide: guide/step-NNN.png and guide/guide.pdf.");
+  if (m_fab) {
+    ImGui::PushStyleColor(ImGuiCol_Text, kGood);
+    ImGui::TextWrapped("%zu pieces on %zu sheets, %.1f%% utilisation", m_fab->pieces.size(), m_fab->sheets.size(),
+                       100 * m_fab->utilisation);
+    ImGui::PopStyleColor();
+  }
+  ImGui::Spacing();
+}
+
+// ---------------------------------------------------------------------------------------------
+// 4. View, plots, status
+// ---------------------------------------------------------------------------------------------
+
+void GuiApp::renderViewport(int width, int height) {
+  const double aspect = double(width) / height;
+  render::Image img;
+  const double t0 = nowSeconds();
+  static const render::ColorMode modes[] = {render::ColorMode::Ribbon, render::ColorMode::Distance,
+                                            render::ColorMode::Force};
+  auto zoomCamera = [&](render::Camera c, double diag) {
+    Eigen::Vector3d d = c.eye - c.target;
+    double dist = d.norm() / std::max(0.05f, m_zoom);
+    c.eye = c.target + d.normalized() * dist;
+    c.nearPlane = std::max(dist - diag * 1.5, dist * 0.02);
+    c.farPlane = dist + diag * 3;
+    return c;
+  };
+  render::ViewDirection dir = render::orbitView(m_azimuth, m_elevation);
+  if (m_design && m_geometry) {
+    render::DesignRenderOptions o;
+    o.width = width;
+    o.height = height;
+    o.samples = m_dragging ? 1 : 4;
+    o.color = modes[m_colorMode];
+    if (o.color == render::ColorMode::Distance && !m_target) o.color = render::ColorMode::Ribbon;
+    o.target = m_target.get();
+    o.showTarget = m_showTarget && m_target;
+    o.ribbonLabels = m_labels;
+    o.legend = true;
+    std::vector<Eigen::Vector3d> pts = m_geometry->allPoints();
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (auto& p : pts) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+    o.camera = zoomCamera(render::designCamera(*m_geometry, dir, aspect, o.color, o.legend), (hi - lo).norm());
+    img = render::renderDesign(*m_renderer, *m_design, o, &m_viewStats);
+  } else if (m_target) {
+    render::Scene scene;
+    render::MeshBuffer mesh = render::targetMesh(*m_target, Eigen::Vector4f(0.78f, 0.80f, 0.84f, 1.0f));
+    mesh.translucent = false;
+    mesh.castsShadow = true;
+    scene.meshes.push_back(std::move(mesh));
+    std::vector<Eigen::Vector3d> pts;
+    for (int i = 0; i < m_target->V.rows(); ++i) pts.push_back(m_target->V.row(i).transpose());
+    double diag = boundingBoxDiagonal(m_target->V);
+    render::RenderSettings rs;
+    rs.width = width;
+    rs.height = height;
+    rs.samples = m_dragging ? 1 : 4;
+    rs.readDepth = false;
+    img = m_renderer->render(scene, zoomCamera(render::fitCamera(pts, dir, aspect), diag), rs);
+  } else {
+    return;
+  }
+  m_viewTexture.upload(img.pixels.data(), img.width, img.height);
+  m_viewMs = 1000 * (nowSeconds() - t0);
+  m_viewDirty = false;
+}
+
+void GuiApp::drawViewPanel(const ImVec2& size) {
+  ImGui::BeginChild("##view", size, true, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
+  // toolbar
+  ImGui::AlignTextToFramePadding();
+  if (g_boldFont) ImGui::PushFont(g_boldFont);
+  ImGui::TextUnformatted("View");
+  if (g_boldFont) ImGui::PopFont();
+  ImGui::SameLine(0, 16);
+  static const std::vector<std::string> colorModes = {"Ribbon", "Distance", "Force"};
+  ImGui::SetNextItemWidth(120);
+  if (m_widgets.combo("Colour", &m_colorMode, colorModes)) m_viewDirty = true;
+  ImGui::SameLine();
+  if (m_widgets.checkbox("Show target", &m_showTarget)) m_viewDirty = true;
+  ImGui::SameLine();
+  if (m_widgets.checkbox("Labels", &m_labels)) m_viewDirty = true;
+  ImGui::SameLine(0, 16);
+  struct Named {
+    const char* name;
+    float az, el;
+  };
+  for (const Named& v : {Named{"Front", 0, 0}, Named{"Side", 90, 0}, Named{"Top", 0, 89}, Named{"Iso", 45, 30}}) {
+    if (m_widgets.button(v.name)) {
+      m_azimuth = v.az;
+      m_elevation = v.el;
+      m_zoom = 1;
+      m_viewDirty = true;
+    }
+    ImGui::SameLine();
+  }
+  ImGui::SameLine(0, 16);
+  ImGui::SetNextItemWidth(110);
+  if (m_widgets.sliderFloat("Azimuth", &m_azimuth, -180, 180, "%.0f deg")) m_viewDirty = true;
+  ImGui::SameLine();
+  ImGui::SetNextItemWidth(100);
+  if (m_widgets.sliderFloat("Elevation", &m_elevation, -89, 89, "%.0f deg")) m_viewDirty = true;
+  ImGui::SameLine();
+  ImGui::SetNextItemWidth(90);
+  if (m_widgets.sliderFloat("Zoom", &m_zoom, 0.3f, 6.0f, "%.2fx")) m_viewDirty = true;
+
+  ImVec2 avail = ImGui::GetContentRegionAvail();
+  avail.x = std::max(avail.x, 64.0f);
+  avail.y = std::max(avail.y, 64.0f);
+  ImVec2 p0 = ImGui::GetCursorScreenPos();
+  ImGui::InvisibleButton("##viewport", avail);
+  const bool hovered = ImGui::IsItemHovered(), active = ImGui::IsItemActive();
+  ImGuiIO& io = ImGui::GetIO();
+  bool wasDragging = m_dragging;
+  m_dragging = active && (io.MouseDelta.x != 0 || io.MouseDelta.y != 0 || m_dragging) && ImGui::IsMouseDragging(0);
+  if (m_dragging) {
+    m_azimuth = std::fmod(m_azimuth - io.MouseDelta.x * 0.4f + 540.0f, 360.0f) - 180.0f;
+    m_elevation = std::clamp(m_elevation + io.MouseDelta.y * 0.4f, -89.0f, 89.0f);
+    m_viewDirty = true;
+  }
+  if (wasDragging && !m_dragging) m_viewDirty = true;  // full quality after the drag
+  if (hovered && io.MouseWheel != 0) {
+    m_zoom = std::clamp(m_zoom * std::pow(1.12f, io.MouseWheel), 0.3f, 6.0f);
+    m_viewDirty = true;
+  }
+  if (hovered && ImGui::IsMouseDoubleClicked(0)) {
+    m_zoom = 1;
+    m_viewDirty = true;
+  }
+  const float scale = m_dragging ? 0.5f : 1.0f;
+  int w = std::max(16, int(avail.x * scale)), h = std::max(16, int(avail.y * scale));
+  if ((m_design || m_target) && (m_viewDirty || w != m_viewTexture.width() || h != m_viewTexture.height()))
+    renderViewport(w, h);
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  ImVec2 p1(p0.x + avail.x, p0.y + avail.y);
+  if ((m_design || m_target) && m_viewTexture.valid()) {
+    dl->AddImage(m_viewTexture.id(), p0, p1);
+  } else {
+    dl->AddRectFilledMultiColor(p0, p1, IM_COL32(52, 56, 64, 255), IM_COL32(52, 56, 64, 255),
+                                IM_COL32(30, 32, 37, 255), IM_COL32(30, 32, 37, 255));
+    const char* msg = "No model yet: load a target and a graph, or use the built-in target.";
+    ImVec2 ts = ImGui::CalcTextSize(msg);
+    dl->AddText(ImVec2(p0.x + (avail.x - ts.x) * 0.5f, p0.y + (avail.y - ts.y) * 0.5f),
+                ImGui::GetColorU32(kMuted), msg);
+  }
+  if (m_design || m_target) {
+    char info[160];
+    std::snprintf(info, sizeof info, "drag: orbit   wheel: zoom   double-click: reset   |   %.0f ms", m_viewMs);
+    dl->AddText(ImVec2(p0.x + 10, p1.y - 22), IM_COL32(70, 74, 82, 255), info);
+  }
+  ImGui::EndChild();
+}
+
+void GuiApp::drawConvergencePlot(const ImVec2& size) {
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  ImVec2 p0 = ImGui::GetCursorScreenPos(), p1(p0.x + size.x, p0.y + size.y);
+  ImGui::InvisibleButton("##plot", size);
+  dl->AddRectFilled(p0, p1, IM_COL32(24, 26, 30, 255), 4);
+  if (m_convergence.empty()) {
+    const char* msg = busy() ? "The convergence plot appears when the run finishes (runDesign reports rows at the end)."
+                             : "Run design to see the objective terms per iteration.";
+    ImVec2 ts = ImGui::CalcTextSize(msg);
+    dl->AddText(ImVec2(p0.x + (size.x - ts.x) * 0.5f, p0.y + (size.y - ts.y) * 0.5f), ImGui::GetColorU32(kMuted), msg);
+    return;
+  }
+  struct Series {
+    const char* name;
+    double ConvergenceRow::*field;
+    ImU32 color;
+  };
+  const Series series[] = {{"objective", &ConvergenceRow::objective, IM_COL32(240, 240, 245, 255)},
+                           {"elastic", &ConvergenceRow::elastic, IM_COL32(235, 120, 90, 255)},
+                           {"target", &ConvergenceRow::target, IM_COL32(90, 170, 240, 255)},
+                           {"regularization", &ConvergenceRow::regularization, IM_COL32(200, 150, 240, 255)},
+                           {"smoothing", &ConvergenceRow::smoothing, IM_COL32(240, 200, 90, 255)},
+                           {"contact", &ConvergenceRow::contact, IM_COL32(120, 210, 140, 255)},
+                           {"sim_fit", &ConvergenceRow::simFit, IM_COL32(255, 110, 170, 255)}};
+  double lo = 1e300, hi = -1e300;
+  std::vector<bool> present;
+  for (const Series& s : series) {
+    bool any = false;
+    for (const auto& r : m_convergence) {
+      double v = r.*(s.field);
+      if (v > 0 && std::isfinite(v)) {
+        lo = std::min(lo, std::log10(v));
+        hi = std::max(hi, std::log10(v));
+        any = true;
+      }
+    }
+    present.push_back(any);
+  }
+  if (!(hi >= lo)) return;
+  lo = std::floor(lo);
+  hi = std::ceil(hi);
+  if (hi - lo < 1) hi = lo + 1;
+  const float left = p0.x + 56, right = p1.x - 150, top = p0.y + 12, bottom = p1.y - 26;
+  const int n = (int)m_convergence.size();
+  auto X = [&](int i) { return left + (right - left) * (n > 1 ? float(i) / (n - 1) : 0.5f); };
+  auto Y = [&](double v) { return bottom - (bottom - top) * float((std::log10(v) - lo) / (hi - lo)); };
+  for (int e = (int)lo; e <= (int)hi; ++e) {
+    float y = bottom - (bottom - top) * float((e - lo) / (hi - lo));
+    dl->AddLine(ImVec2(left, y), ImVec2(right, y), IM_COL32(255, 255, 255, 18));
+    char lab[16];
+    std::snprintf(lab, sizeof lab, "1e%d", e);
+    dl->AddText(ImVec2(p0.x + 10, y - 8), IM_COL32(150, 155, 165, 255), lab);
+  }
+  // stage boundaries
+  for (int i = 1; i < n; ++i)
+    if (m_convergence[i].stage != m_convergence[i - 1].stage || m_convergence[i].phase != m_convergence[i - 1].phase) {
+      dl->AddLine(ImVec2(X(i), top), ImVec2(X(i), bottom), IM_COL32(255, 255, 255, 40));
+      std::string t = m_convergence[i].stage + (m_convergence[i].phase.empty() ? "" : " " + m_convergence[i].phase);
+      dl->AddText(ImVec2(X(i) + 3, top), IM_COL32(150, 155, 165, 255), t.c_str());
+    }
+  if (n > 0) {
+    std::string t = m_convergence[0].stage + (m_convergence[0].phase.empty() ? "" : " " + m_convergence[0].phase);
+    dl->AddText(ImVec2(left + 3, top), IM_COL32(150, 155, 165, 255), t.c_str());
+  }
+  dl->AddText(ImVec2(left, bottom + 6), IM_COL32(150, 155, 165, 255), "iteration");
+  char cnt[32];
+  std::snprintf(cnt, sizeof cnt, "%d", n);
+  dl->AddText(ImVec2(right - ImGui::CalcTextSize(cnt).x, bottom + 6), IM_COL32(150, 155, 165, 255), cnt);
+  float ly = top;
+  for (size_t k = 0; k < std::size(series); ++k) {
+    if (!present[k]) continue;
+    const Series& s = series[k];
+    std::vector<ImVec2> pts;
+    for (int i = 0; i < n; ++i) {
+      double v = m_convergence[i].*(s.field);
+      if (v > 0 && std::isfinite(v)) pts.push_back(ImVec2(X(i), Y(v)));
+    }
+    if (pts.size() == 1) dl->AddCircleFilled(pts[0], 3, s.color);
+    else dl->AddPolyline(pts.data(), (int)pts.size(), s.color, 0, k == 0 ? 2.2f : 1.5f);
+    dl->AddRectFilled(ImVec2(right + 16, ly + 4), ImVec2(right + 28, ly + 14), s.color, 2);
+    dl->AddText(ImVec2(right + 34, ly), IM_COL32(210, 212, 218, 255), s.name);
+    ly += 18;
+  }
+}
+
+void GuiApp::drawSheetPreview(const ImVec2& size) {
+  if (!m_fab || m_fab->sheets.empty()) {
+    ImGui::PushStyleColor(ImGuiCol_Text, kMuted);
+    ImGui::TextUnformatted("Export a cut plan to preview the sheets here.");
+    ImGui::PopStyleColor();
+    return;
+  }
+  const fab::FabResult& r = *m_fab;
+  int nSheets = (int)r.sheets.size();
+  m_sheet = std::clamp(m_sheet, 0, nSheets - 1);
+  ImGui::SetNextItemWidth(160);
+  ImGui::SliderInt("Sheet", &m_sheet, 0, nSheets - 1, ("%d of " + std::to_string(nSheets)).c_str());
+  const fab::SheetInfo& sheet = r.sheets[m_sheet];
+  ImGui::SameLine();
+  ImGui::Text("%zu pieces, %.0f%% used   |   %zu files written", sheet.pieces.size(), 100 * sheet.utilisation,
+              m_lastExports.size());
+  ImVec2 avail = ImGui::GetContentRegionAvail();
+  avail.y = std::min(avail.y, size.y);
+  double sc = std::min((avail.x - 20) / r.bedWidth, (avail.y - 10) / r.bedHeight);
+  if (!(sc > 0)) return;
+  ImVec2 p0 = ImGui::GetCursorScreenPos();
+  p0.x += 10;
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  auto S = [&](const fab::Vec2& v) { return ImVec2(p0.x + float(v.x * sc), p0.y + float((r.bedHeight - v.y) * sc)); };
+  ImVec2 a = S({0, 0}), b = S({r.bedWidth, r.bedHeight});
+  dl->AddRectFilled(ImVec2(a.x, b.y), ImVec2(b.x, a.y), IM_COL32(236, 226, 204, 255), 2);
+  ImVec2 ma = S({r.margin, r.margin}), mb = S({r.bedWidth - r.margin, r.bedHeight - r.margin});
+  dl->AddRect(ImVec2(ma.x, mb.y), ImVec2(mb.x, ma.y), IM_COL32(180, 160, 120, 255), 0, 0, 1);
+  static const ImU32 palette[] = {IM_COL32(200, 60, 50, 255), IM_COL32(40, 100, 190, 255), IM_COL32(40, 150, 80, 255),
+                                  IM_COL32(170, 90, 170, 255), IM_COL32(200, 130, 30, 255), IM_COL32(30, 150, 160, 255)};
+  for (int pi : sheet.pieces) {
+    const fab::Piece& piece = r.pieces[pi];
+    std::vector<ImVec2> pts;
+    for (const auto& v : piece.placedOutline) pts.push_back(S(v));
+    if (pts.size() >= 2)
+      dl->AddPolyline(pts.data(), (int)pts.size(), palette[piece.ribbon % 6], ImDrawFlags_Closed, 1.2f);
+  }
+  ImGui::Dummy(ImVec2(avail.x, float(r.bedHeight * sc) + 4));
+}
+
+void GuiApp::drawBottomTabs(const ImVec2& size) {
+  ImGui::BeginChild("##bottom", size, true, ImGuiWindowFlags_NoScrollbar);
+  if (ImGui::BeginTabBar("##tabs")) {
+    ImGuiTabItemFlags f0 = 0, f1 = 0;
+    static int lastForced = -1;
+    if (m_bottomTab != lastForced) {
+      (m_bottomTab == 1 ? f1 : f0) = ImGuiTabItemFlags_SetSelected;
+      lastForced = m_bottomTab;
+    }
+    if (ImGui::BeginTabItem("Convergence", nullptr, f0)) {
+      drawConvergencePlot(ImGui::GetContentRegionAvail());
+      ImGui::EndTabItem();
+    }
+    if (ImGui::BeginTabItem("Sheets", nullptr, f1)) {
+      drawSheetPreview(ImGui::GetContentRegionAvail());
+      ImGui::EndTabItem();
+    }
+    if (ImGui::BeginTabItem("Log")) {
+      ImGui::BeginChild("##logscroll");
+      for (const auto& l : m_log) {
+        ImGui::TextColored(kMuted, "%7.1f s", l.time);
+        ImGui::SameLine();
+        ImGui::PushStyleColor(ImGuiCol_Text, l.level == 2 ? kError : l.level == 1 ? kWarn : ImVec4(0.85f, 0.86f, 0.9f, 1));
+        ImGui::TextWrapped("%s", l.text.c_str());
+        ImGui::PopStyleColor();
+      }
+      if (ImGui::GetScrollY() >= ImGui::GetScrollMaxY() - 4) ImGui::SetScrollHereY(1.0f);
+      ImGui::EndChild();
+      ImGui::EndTabItem();
+    }
+    ImGui::EndTabBar();
+  }
+  ImGui::EndChild();
+}
+
+void GuiApp::drawStatusBar(float height) {
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  ImVec2 p = ImGui::GetCursorScreenPos();
+  float w = ImGui::GetWindowWidth();
+  dl->AddRectFilled(p, ImVec2(p.x + w, p.y + height), IM_COL32(18, 19, 22, 255));
+  ImGui::SetCursorPos(ImVec2(12, ImGui::GetCursorPosY() + 5));
+  if (m_job) {
+    Job::Status s = m_job->status();
+    ImGui::TextColored(kAccent, "%s", m_job->title().c_str());
+    ImGui::SameLine();
+    ImGui::TextColored(kMuted, "%s  %.1f s", s.message.c_str(), s.seconds);
+  } else if (!m_log.empty()) {
+    const LogLine& l = m_log.back();
+    ImGui::TextColored(l.level == 2 ? kError : l.level == 1 ? kWarn : kMuted, "%s", l.text.c_str());
+  }
+  std::string right = m_design ? m_modelSummary : (m_target ? "target only" : "no model");
+  float tw = ImGui::CalcTextSize(right.c_str()).x;
+  ImGui::SameLine(w - tw - 14);
+  ImGui::TextColored(kMuted, "%s", right.c_str());
+}
+
+}  // namespace weft::gui

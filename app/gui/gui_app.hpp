@@ -1,0 +1,135 @@
+// The weft desktop application (Dear ImGui 1.86): panels, state, background jobs, 3D viewport.
+//
+// Sections of gui_app.cpp:
+//   1. look (fonts, colours)          2. jobs: load, built-in target, graph, design, fab, guide
+//   3. panels: Model, Parameters, Run, Fabrication (left column)
+//   4. View (viewport, orbit/zoom, colour modes) and the bottom tabs (convergence plot, sheets, log)
+// The UI edits weft::DesignOptions and weft::fab::FabOptions directly (STYLE.md: the UI edits the
+// same struct the CLI fills); a job receives a copy taken when it starts. All GL work (viewport
+// renders through weft::render::Renderer) happens on the UI thread, in the context that draws the
+// UI; workers never touch GL (the guide runs as a child `weft guide` process).
+// gui_main.cpp drives this class from a GLFW window or headless through OSMesa, and runs scripts.
+#pragma once
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "gui/gui_jobs.hpp"
+#include "gui/gui_script.hpp"
+#include "gui/imgui_gl_renderer.hpp"
+#include "weft/design_pipeline.hpp"
+#include "weft/fab/fab.hpp"
+#include "weft/render/design_scene.hpp"
+#include "weft/render/render_design.hpp"
+#include "weft/render/gl_backend.hpp"
+#include "weft/render/renderer.hpp"
+
+namespace weft::gui {
+
+struct GuiArgs {
+  bool headless = false;
+  std::string script;      // UI.json
+  std::string screenshot;  // PNG written after the script (or the first frames)
+  int width = 1600, height = 1000;
+};
+
+// `weft gui`: returns the exit code. Throws InputError for script errors (exit 2).
+int runGui(const GuiArgs& args);
+
+// Fonts and colours; call once after ImGui::CreateContext.
+void applyWeftStyle();
+
+class GuiApp {
+ public:
+  explicit GuiApp(render::GlBackend& backend);
+  ~GuiApp();
+
+  void poll();  // hands over finished jobs (UI thread, before draw)
+  void draw();  // one frame of the whole UI (between ImGui::NewFrame and ImGui::Render)
+  bool busy() const { return m_job != nullptr; }
+  std::string busyTitle() const { return m_job ? m_job->title() : ""; }
+  ScriptedWidgets& widgets() { return m_widgets; }
+
+  // Script actions that are not widgets.
+  void loadInputs(const std::string& target, const std::string& graph);
+  void loadDesignFile(const std::string& path);
+  void setOutputDir(const std::string& dir);
+  // The message of a job that failed since the last call ("" if none).
+  std::string takeFailure();
+
+ private:
+  struct LogLine {
+    double time;
+    int level;  // 0 info, 1 warning, 2 error
+    std::string text;
+  };
+  void log(int level, const std::string& text);
+  void start(const std::string& title, Job::Work work);
+
+  // jobs
+  void startLoad();
+  void startBuiltinTarget();
+  void startGenerateGraph();
+  void startDesign();
+  void startLoadDesign(const std::string& path);
+  void startFab(bool templates);
+  void startGuide();
+  void setDesign(std::shared_ptr<const Design> design);
+
+  // panels
+  void drawTopBar(float height);
+  void drawModelPanel();
+  void drawParametersPanel();
+  void drawRunPanel();
+  void drawFabPanel();
+  void drawViewPanel(const ImVec2& size);
+  void drawBottomTabs(const ImVec2& size);
+  void drawStatusBar(float height);
+  void drawConvergencePlot(const ImVec2& size);
+  void drawSheetPreview(const ImVec2& size);
+  void renderViewport(int width, int height);
+
+  render::GlBackend& m_backend;
+  std::unique_ptr<render::Renderer> m_renderer;
+  ScriptedWidgets m_widgets;
+  std::unique_ptr<Job> m_job;
+  std::string m_failure;
+  std::vector<LogLine> m_log;
+  double m_t0 = 0;
+
+  // options (edited in place by the panels)
+  DesignOptions m_options;
+  std::string m_stagesText = "1,2";
+  fab::FabOptions m_fabOptions;
+  int m_paper = 0, m_marks = 0;
+  std::string m_outDir;
+  std::string m_designPathInput;
+  int m_builtin = 0, m_pattern = 0;
+  double m_spacing = 0.5;
+
+  // current model
+  std::shared_ptr<const TriangleMesh> m_target;
+  std::shared_ptr<const Design> m_design;
+  std::string m_designSavedPath;  // design.json of m_design on disk ("" = not saved yet)
+  std::unique_ptr<render::DesignGeometry> m_geometry;
+  std::string m_modelSummary;
+  std::vector<ConvergenceRow> m_convergence;
+  std::vector<StageReport> m_stageReports;  // stage1, stage2, stage3, flip of the last run
+  double m_lastRunSeconds = 0;
+  std::shared_ptr<const fab::FabResult> m_fab;
+  int m_sheet = 0;
+  std::vector<std::string> m_lastExports;
+
+  // view
+  GlTexture m_viewTexture;
+  bool m_viewDirty = true;
+  int m_colorMode = 0;
+  bool m_showTarget = false, m_labels = false;
+  float m_azimuth = 45, m_elevation = 30, m_zoom = 1;
+  bool m_dragging = false;
+  render::DesignRenderStats m_viewStats;
+  double m_viewMs = 0;
+  int m_bottomTab = 0;
+};
+
+}  // namespace weft::gui
