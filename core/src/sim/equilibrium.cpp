@@ -1,6 +1,8 @@
 // Newton equilibrium solver; see equilibrium.hpp for the method and reference-notes §5.
 #include "weft/sim/equilibrium.hpp"
 
+#include <dlfcn.h>
+
 #include <Eigen/CholmodSupport>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
@@ -16,8 +18,22 @@ struct SymmetricSolver::Impl {
   bool analysed = false;
 };
 
+namespace {
+// CHOLMOD's supernodal BLAS calls are small here; OpenBLAS worker threads only spin (measured:
+// ~5x the system time on regular_torus_1). Limit OpenBLAS to one thread when it is the BLAS.
+void limitBlasThreads() {
+  static const bool done = [] {
+    using SetThreads = void (*)(int);
+    if (auto f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) f(1);
+    return true;
+  }();
+  (void)done;
+}
+}  // namespace
+
 SymmetricSolver::SymmetricSolver(LinearSolverKind kind) : m_kind(kind), m_impl(std::make_unique<Impl>()) {
   if (m_kind == LinearSolverKind::Auto) m_kind = LinearSolverKind::Cholmod;
+  if (m_kind == LinearSolverKind::Cholmod) limitBlasThreads();
   m_impl->cholmod.cholmod().print = 0;  // the core never prints; failures are return values
 }
 SymmetricSolver::~SymmetricSolver() = default;

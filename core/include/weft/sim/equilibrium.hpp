@@ -43,7 +43,10 @@ struct EquilibriumOptions {
   double lengthBoundFactor = 0.01;  // lenA/lenB >= factor * model.initialMinRestLength()
   std::vector<int> fixedVariables;  // x indices held at their current values
   LinearSolverKind solver = LinearSolverKind::Auto;
-  int autoCholmodMinSize = 3000;    // Auto: CHOLMOD at or above this many DoFs, else LDLT
+  // Auto: CHOLMOD (supernodal) at or above this many DoFs, else Eigen's SimplicialLDLT. Measured
+  // on this 2-core machine with the real Hessians: LDLT factorises faster up to the 37k-DoF
+  // models (regular_torus_1: 12 s vs 21 s of factorisation over 98 Newton iterations).
+  int autoCholmodMinSize = 60000;
   std::function<void(const EquilibriumIteration&)> callback;  // optional, per iteration
 };
 
