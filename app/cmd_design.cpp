@@ -1,4 +1,5 @@
 // `weft design`: stages I-III and flipping from a target and a graph (DESIGN.md §5).
+#include <signal.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -8,6 +9,7 @@
 #include "commands.hpp"
 #include "weft/design_pipeline.hpp"
 #include "weft/errors.hpp"
+#include "weft/file_util.hpp"
 
 namespace weft::app {
 namespace {
@@ -49,6 +51,11 @@ class ConsoleProgress : public Progress {
   bool m_tty = ::isatty(2) != 0;
 };
 
+Progress* g_activeProgress = nullptr;
+extern "C" void onInterrupt(int) {
+  if (g_activeProgress) g_activeProgress->cancel();  // async-signal-safe: an atomic store
+}
+
 int runDesignCommand(DesignCli& c) {
   LengthArg w = parseLength("--width", c.width), t = parseLength("--thickness", c.thickness),
             s = parseLength("--size", c.size);
@@ -59,8 +66,23 @@ int runDesignCommand(DesignCli& c) {
   if (t.physical && !w.physical && !s.given && !w.given)
     ;  // scale from the default: thickness mm is converted with the size-derived scale
   c.opts.stages = parseStages(c.stages);
+  ensureOutputDir(c.out);
+  c.opts.checkpointPath = c.out + "/checkpoint.json";
   ConsoleProgress progress;
-  DesignRun run = runDesign(c.opts, &progress);
+  g_activeProgress = &progress;
+  struct sigaction sa {};
+  sa.sa_handler = onInterrupt;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  DesignRun run;
+  try {
+    run = runDesign(c.opts, &progress);
+  } catch (const Cancelled&) {
+    std::fprintf(stderr, "weft: interrupted; the last finished stage is saved in %s/checkpoint.json "
+                         "(continue with the same command and --resume)\n", c.out.c_str());
+    return 130;
+  }
+  g_activeProgress = nullptr;
   writeDesignOutputs(run, c.out);
   std::printf("design: %zu ribbons, %zu crossings, sim_fit %.4f, %.1f s -> %s/design.json\n",
               run.design.ribbons.size(), run.design.crossings.size(), run.design.metrics["sim_fit"],
@@ -82,6 +104,11 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--size", c->size, "Physical size of the target's largest extent (e.g. 250mm); default from --width in mm, else 250mm");
   sub->add_option("--stages", c->stages, "Stages to run: comma list of 1,2,3,flip, or all, or none (topology design only)")->capture_default_str();
   sub->add_option("--threads", c->opts.threads, "Worker threads (0 = all cores)")->capture_default_str();
+  sub->add_option("--init", c->opts.initDesign, "Warm-start from an earlier design.json on the same graph (e.g. a morph sequence)");
+  sub->add_flag("--resume", c->opts.resume, "Continue from OUT/checkpoint.json, skipping the stages it finished");
+  sub->add_flag("--fix-boundary", c->opts.fixBoundary, "Pin the positions of boundary crossings (valence < 4)");
+  sub->add_option("--initial-design", c->opts.initialDesign, "Stage-I start: surface (projected, geodesic curvature) or straight")->capture_default_str();
+  sub->add_option("--time-budget", c->opts.timeBudgetSeconds, "Stage-II time budget in seconds (0 = none)");
   sub->callback([c, &run] { run = [c] { return runDesignCommand(*c); }; });
 }
 

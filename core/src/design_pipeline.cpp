@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <filesystem>
 #include <thread>
 
 #include "weft/errors.hpp"
@@ -55,16 +56,36 @@ void captureModel(DesignRun& run, const sim::WeaveModel& model, const std::strin
   d.stage = stage;
 }
 
-void runOptimisation(DesignRun& run, const DesignOptions& o, double width, double thickness, Progress* progress) {
-  auto surface = std::make_shared<SurfaceQuery>(*run.target);
+nlohmann::json stageToJson(const StageReport& s) { return stageJson(s); }
+StageReport stageFromJson(const nlohmann::json& j) {
+  StageReport s;
+  s.ran = j.value("ran", false);
+  s.seconds = j.value("seconds", 0.0);
+  s.iterations = j.value("iterations", 0);
+  s.objective = j.value("objective", 0.0);
+  s.simFit = j.value("sim_fit", 0.0);
+  s.converged = j.value("converged", false);
+  s.status = j.value("status", std::string());
+  return s;
+}
+
+std::unique_ptr<sim::WeaveModel> buildModel(const RibbonNetwork& net, const DesignOptions& o, double width,
+                                            double thickness, int threads) {
   sim::WeaveMaterial mat;
   mat.youngModulus = o.youngModulus;
   mat.poisson = o.poisson;
   mat.width = width;
   mat.thickness = thickness;
-  sim::WeaveModel model(*run.network, o.resolution, mat);
-  model.setThreads(run.threads);
-  if (o.variableWidth) sim::applyDensityBasedWidths(model, o.widthScale[0], o.widthScale[1]);
+  auto modelPtr = std::make_unique<sim::WeaveModel>(net, o.resolution, mat);
+  modelPtr->setThreads(threads);
+  if (o.variableWidth) sim::applyDensityBasedWidths(*modelPtr, o.widthScale[0], o.widthScale[1]);
+  return modelPtr;
+}
+
+void runOptimisation(DesignRun& run, const DesignOptions& o, double width, double thickness, Progress* progress) {
+  auto surface = std::make_shared<SurfaceQuery>(*run.target);
+  std::unique_ptr<sim::WeaveModel> modelPtr = buildModel(*run.network, o, width, thickness, run.threads);
+  sim::WeaveModel& model = *modelPtr;
   sim::AttractionSettings att;
   att.weight = 100;
   att.jointWeight = o.featureCrossings.empty() ? 0.01 : o.featureJointWeight;
@@ -77,6 +98,35 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
   model.setCrossingTargets(targets);
   if (o.initialDesign == "surface") inverse::initializeDesignFromSurface(model, *surface);
   model.setAttractionWeight(1e-5);
+
+  // --init: warm start from an earlier design on the same graph; --resume: from a checkpoint.
+  std::string doneStage;
+  auto adopt = [&](const Design& d, const std::string& what) {
+    if ((int)d.p.size() != model.numDesignDofs())
+      throw InputError(what, 0, "design has " + std::to_string(d.p.size()) + " design variables, this graph at resolution " +
+                                    std::to_string(o.resolution) + " needs " + std::to_string(model.numDesignDofs()));
+    model.setDesign(Eigen::Map<const Eigen::VectorXd>(d.p.data(), (Eigen::Index)d.p.size()));
+    if ((int)d.x.size() == model.numSimDofs())
+      model.setDoFs(Eigen::Map<const Eigen::VectorXd>(d.x.data(), (Eigen::Index)d.x.size()));
+  };
+  if (o.resume && !o.checkpointPath.empty() && std::filesystem::exists(o.checkpointPath)) {
+    Design cp = loadDesign(o.checkpointPath);
+    adopt(cp, o.checkpointPath);
+    doneStage = cp.stage;
+    auto reports = cp.parameters.value("stage_reports", nlohmann::json::object());
+    if (reports.contains("stage1")) run.stage1 = stageFromJson(reports["stage1"]);
+    if (reports.contains("stage2")) run.stage2 = stageFromJson(reports["stage2"]);
+  } else if (!o.initDesign.empty()) {
+    adopt(loadDesign(o.initDesign), o.initDesign);
+  }
+  auto checkpoint = [&](const std::string& stage) {
+    if (o.checkpointPath.empty()) return;
+    captureModel(run, model, stage);
+    Design d = run.design;
+    d.parameters = designOptionsJson(o);
+    d.parameters["stage_reports"] = {{"stage1", stageJson(run.stage1)}, {"stage2", stageJson(run.stage2)}};
+    saveDesign(d, o.checkpointPath);
+  };
 
   std::vector<int> fixedDofs;
   if (o.fixBoundary)
@@ -94,7 +144,9 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
   };
   sim::EquilibriumOptions eo;
   eo.fixedVariables = fixedDofs;
-  if (o.stages.count("1")) {
+  const bool skip1 = doneStage == "stage1" || doneStage == "stage2";
+  const bool skip2 = doneStage == "stage2";
+  if (o.stages.count("1") && !skip1) {
     inverse::Stage1Options s1;
     s1.restLengthWeight = o.stage1RestLengthWeight;
     s1.smoothingWeight = o.stage1SmoothingWeight;
@@ -110,10 +162,11 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     run.stage1.status = r.status + (er.converged ? "" : "; equilibrium: " + er.status);
     captureModel(run, model, "stage1");
     recordFit(run, *surface, run.stage1);
+    checkpoint("stage1");
   } else {
     sim::solveEquilibrium(model, eo);
   }
-  if (o.stages.count("2")) {
+  if (o.stages.count("2") && !skip2) {
     inverse::Stage2Options s2;
     s2.fixedDofs = fixedDofs;
     s2.featureCrossings = o.featureCrossings;
@@ -130,11 +183,25 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     run.stage2.status = r.status;
     captureModel(run, model, "stage2");
     recordFit(run, *surface, run.stage2);
+    checkpoint("stage2");
   }
-  if (!o.stages.count("1") && !o.stages.count("2")) captureModel(run, model, "equilibrium");
+  captureModel(run, model, run.stage2.ran ? "stage2" : run.stage1.ran ? "stage1" : "equilibrium");
 }
 
 }  // namespace
+
+nlohmann::json designOptionsJson(const DesignOptions& o) {
+  nlohmann::json st = nlohmann::json::array();
+  for (auto& x : o.stages) st.push_back(x);
+  return {{"resolution", o.resolution}, {"width", o.width}, {"thickness", o.thickness}, {"width_mm", o.widthMm},
+          {"thickness_mm", o.thicknessMm}, {"size_mm", o.sizeMm}, {"stages", st}, {"threads", o.threads},
+          {"young_modulus", o.youngModulus}, {"poisson", o.poisson}, {"variable_width", o.variableWidth},
+          {"width_scale", {o.widthScale[0], o.widthScale[1]}}, {"fix_boundary", o.fixBoundary},
+          {"feature_crossings", o.featureCrossings}, {"feature_multiplier", o.featureMultiplier},
+          {"feature_joint_weight", o.featureJointWeight}, {"initial_design", o.initialDesign},
+          {"stage1_rest_length_weight", o.stage1RestLengthWeight}, {"stage1_smoothing_weight", o.stage1SmoothingWeight},
+          {"stage2_max_iterations_per_phase", o.stage2MaxIterationsPerPhase}, {"init_design", o.initDesign}};
+}
 
 std::vector<Eigen::Vector3d> ribbonSurfaceCorners(const Design& d) {
   std::vector<Eigen::Vector3d> out;
@@ -162,6 +229,8 @@ DesignRun runDesign(const DesignOptions& o, Progress* progress) {
   for (auto& s : o.stages)
     if (s != "1" && s != "2" && s != "3" && s != "flip" && s != "none")
       throw InputError("--stages: unknown stage '" + s + "' (use 1, 2, 3, flip, all or none)");
+  if (o.initialDesign != "surface" && o.initialDesign != "straight")
+    throw InputError("--initial-design: expected surface or straight, got '" + o.initialDesign + "'");
   DesignRun run;
   run.threads = o.threads > 0 ? o.threads : (int)std::max(1u, std::thread::hardware_concurrency());
   if (progress) progress->report("load", -1, "reading inputs");
@@ -186,6 +255,12 @@ DesignRun runDesign(const DesignOptions& o, Progress* progress) {
   to.mmPerUnit = mmPerUnit;
   to.inputs = {o.targetPath, hashFile(o.targetPath), o.graphPath, hashFile(o.graphPath)};
   run.design = makeTopologyDesign(*run.network, to);
+  {
+    nlohmann::json params = designOptionsJson(o);
+    params["width"] = width;
+    params["thickness"] = thickness;
+    run.design.parameters = params;
+  }
 
   bool wantsOptimisation = false;
   for (auto& s : o.stages) if (s != "none") wantsOptimisation = true;
@@ -193,6 +268,9 @@ DesignRun runDesign(const DesignOptions& o, Progress* progress) {
     throw InputError("--stages: stage 3 and flipping are not available in this build yet; use --stages 1,2");
   if (wantsOptimisation) runOptimisation(run, o, width, thickness, progress);
 
+  run.design.parameters["width"] = width;
+  run.design.parameters["thickness"] = thickness;
+  run.design.parameters["stage_reports"] = {{"stage1", stageJson(run.stage1)}, {"stage2", stageJson(run.stage2)}};
   if (progress) progress->report("metrics", -1, "distance to target");
   FitMetrics fit = computeFit(*run.target, ribbonSurfaceCorners(run.design), to.bboxDiagonal);
   run.design.metrics["sim_fit"] = fit.maxRelative;
@@ -299,6 +377,56 @@ void writeDesignOutputs(const DesignRun& run, const std::string& dir) {
   }
   os << faces.str();
   writeFileAtomically(dir + "/weave.obj", os.str());
+}
+
+ReloadCheck checkDesignReload(const Design& d) {
+  if (hashFile(d.inputs.graph) != d.inputs.graphHash)
+    throw InputError(d.inputs.graph, 0, "graph file changed since the design was made (hash mismatch)");
+  WeaveGraph graph = readGraphObj(d.inputs.graph);
+  RibbonNetwork net = RibbonNetwork::build(graph, d.inputs.graph);
+  if (net.crossings().size() != d.crossings.size())
+    throw InputError(d.inputs.graph, 0, "graph does not match the design (crossing count)");
+  for (size_t c = 0; c < d.crossings.size(); ++c) net.crossings()[c].type = static_cast<CrossingType>(d.crossings[c].type);
+  DesignOptions o;
+  o.resolution = d.resolution;
+  o.youngModulus = d.youngModulus;
+  o.poisson = d.poisson;
+  const auto& P = d.parameters;
+  o.variableWidth = P.value("variable_width", false);
+  if (P.contains("width_scale")) { o.widthScale[0] = P["width_scale"][0]; o.widthScale[1] = P["width_scale"][1]; }
+  auto model = buildModel(net, o, P.value("width", 0.0), d.thickness, 0);
+  if ((int)d.p.size() != model->numDesignDofs() || (int)d.x.size() != model->numSimDofs())
+    throw InputError("design has no optimised state to reload (p/x sizes do not match)");
+  TriangleMesh target = readSurfaceObj(d.inputs.target);
+  auto surface = std::make_shared<SurfaceQuery>(target);
+  sim::AttractionSettings att;
+  att.weight = 1e-5;
+  att.jointWeight = P.value("feature_crossings", std::vector<int>()).empty() ? 0.01 : P.value("feature_joint_weight", 0.01);
+  att.featureCrossings = P.value("feature_crossings", std::vector<int>());
+  att.featureMultiplier = att.featureCrossings.empty() ? 1.0 : P.value("feature_multiplier", 100.0);
+  model->setTarget(surface, att);
+  std::vector<Eigen::Vector3d> targets;
+  for (const auto& c : net.crossings()) targets.push_back(net.graph().nodes[c.node]);
+  model->setCrossingTargets(targets);
+  model->setDesign(Eigen::Map<const Eigen::VectorXd>(d.p.data(), (Eigen::Index)d.p.size()));
+  model->setDoFs(Eigen::Map<const Eigen::VectorXd>(d.x.data(), (Eigen::Index)d.x.size()));
+  ReloadCheck rc;
+  model->updateSourceFrames();
+  rc.gradientNorm = model->gradientX().norm();
+  std::vector<std::vector<Eigen::Vector3d>> before;
+  for (int s = 0; s < model->numSegments(); ++s) before.push_back(model->segmentPoints(s));
+  sim::EquilibriumOptions eo;
+  if (P.value("fix_boundary", false))
+    for (int c = 0; c < model->numCrossings(); ++c)
+      if (net.crossings()[c].valence < 4)
+        for (int k = 0; k < 3; ++k) eo.fixedVariables.push_back(model->crossingDofOffset(c) + k);
+  sim::EquilibriumResult er = sim::solveEquilibrium(*model, eo);
+  rc.converged = er.converged;
+  rc.newtonIterations = er.iterations;
+  for (int s = 0; s < model->numSegments(); ++s)
+    for (size_t k = 0; k < before[s].size(); ++k)
+      rc.maxPointDeviation = std::max(rc.maxPointDeviation, (model->segmentPoints(s)[k] - before[s][k]).norm());
+  return rc;
 }
 
 }  // namespace weft

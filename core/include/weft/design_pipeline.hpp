@@ -38,7 +38,25 @@ struct DesignOptions {
   double stage1RestLengthWeight = 0.001, stage1SmoothingWeight = 0.01;
   int stage2MaxIterationsPerPhase = 200;
   double timeBudgetSeconds = 0;  // stage II budget (0 = none)
+  // Checkpointing: after every stage the current design is written here (atomically); with
+  // `resume`, a checkpoint found here is loaded and the stages it already finished are skipped.
+  std::string checkpointPath;
+  bool resume = false;
 };
+
+// Options serialised into design.json ("parameters") and read back (for --resume / reloading).
+nlohmann::json designOptionsJson(const DesignOptions& options);
+
+// Rebuilds the simulation of a saved design (inputs re-read from the paths in design.json and
+// checked against their hashes) and returns the equilibrium residual of the stored state: loading a
+// design reproduces its equilibrium without re-optimising. Throws InputError on mismatches.
+struct ReloadCheck {
+  double gradientNorm = 0;        // |grad E| at the stored x (small: it is an equilibrium)
+  double maxPointDeviation = 0;   // largest centreline point difference after re-solving
+  int newtonIterations = 0;       // Newton iterations the re-solve needed
+  bool converged = false;
+};
+ReloadCheck checkDesignReload(const Design& design);
 
 struct StageReport {
   bool ran = false;
