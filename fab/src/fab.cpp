@@ -69,7 +69,7 @@ FabResult runFab(const Design& design, const FabOptions& o) {
       pl.crossingIds.push_back(c.second);
     }
     // Default tab: 2 widths (at least 20 mm), shortened to fit between crossings (the median
-    // gap less the clearances on both sides), but never below 1.5 widths / 8 mm.
+    // gap less the clearances on both sides), but never below 1 width / 8 mm.
     if (o.tabLength > 0) {
       pl.tab = o.tabLength;
     } else {
@@ -80,7 +80,7 @@ FabResult runFab(const Design& design, const FabOptions& o) {
       if (!gaps.empty()) {
         std::nth_element(gaps.begin(), gaps.begin() + gaps.size() / 2, gaps.end());
         double fitGap = gaps[gaps.size() / 2] - 2 * detail::crossingClearance(wmax) - 1.0;
-        tab = std::min(tab, std::max(fitGap, std::max(8.0, 1.5 * wmax)));
+        tab = std::min(tab, std::max(fitGap, std::max(8.0, wmax)));
       }
       pl.tab = tab;
     }
@@ -95,9 +95,11 @@ FabResult runFab(const Design& design, const FabOptions& o) {
   else fracs = {1.0, 0.5, 0.25};
   const FabResult base = res;
   bool have = false;
+  double lastVariant = 0;
   for (size_t v = 0; v < fracs.size(); ++v) {
     const double used = secondsSince(start);
-    if (have && used > 0.5 * o.budgetSeconds) break;  // not enough budget left to try another
+    // Start another variant only if one more like the last still fits the budget.
+    if (have && used + 1.2 * lastVariant > o.budgetSeconds) break;
     FabOptions ov = o;
     ov.pieceAreaFraction = fracs[v];
     ov.budgetSeconds = o.budgetSeconds - used;
@@ -128,6 +130,7 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     detail::nestPieces(ov, r, tn);
     r.secondsNest = secondsSince(tn);
     if (r.status == "cancelled") return r;
+    lastVariant = secondsSince(tv0);
     r.pieceAreaFraction = fracs[v];
     r.variantsTried = (int)v + 1;
     if (!have || r.sheets.size() < res.sheets.size() ||

@@ -315,6 +315,11 @@ std::vector<std::string> writeFabOutputs(const FabResult& r, const Design& d, co
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw InputError(dirName, 0, "cannot create output folder: " + ec.message());
+  // Sheets of an earlier run into the same folder would mix with these: remove them.
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.size() == 12 && n.rfind("sheet-", 0) == 0 && n.substr(8) == ".svg") fs::remove(e.path(), ec);
+  }
   std::vector<std::string> written;
   char name[64];
   for (size_t s = 0; s < r.sheets.size(); ++s) {

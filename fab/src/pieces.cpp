@@ -164,9 +164,17 @@ void splitRibbon(const Design& d, int ribbonIndex, const RibbonPlan& plan, const
     }
   }
   std::sort(cs.begin(), cs.end());
-  auto clearOfCrossings = [&](double b) {
-    auto it = std::lower_bound(cs.begin(), cs.end(), b - clr);
-    return it == cs.end() || *it >= b + T + clr;
+  // Where a split at b may go. Level 0: the tab [b, b+T] and a clearance around it avoid every
+  // crossing; level 1: only the two cut edges (b and b+T) keep the clearance (the tab may
+  // cover a crossing); level 2: anywhere.
+  auto freeOf = [&](double lo, double hi) {
+    auto it = std::lower_bound(cs.begin(), cs.end(), lo);
+    return it == cs.end() || *it >= hi;
+  };
+  auto allowed = [&](double b, int level) {
+    if (level == 0) return freeOf(b - clr, b + T + clr);
+    if (level == 1) return freeOf(b - clr, b + clr) && freeOf(b + T - clr, b + T + clr);
+    return true;
   };
 
   struct Interval {
@@ -211,47 +219,37 @@ void splitRibbon(const Design& d, int ribbonIndex, const RibbonPlan& plan, const
     return false;
   };
 
-  auto makeCandidates = [&](double from, double to, bool ignoreCrossings) {
+  auto makeCandidates = [&](double from, double to, int level) {
     std::vector<double> cand;
     for (double b = from + step; b < to; b += step)
-      if (ignoreCrossings || clearOfCrossings(b)) cand.push_back(b);
-    // Also the midpoints of every crossing gap (good splits even where the step misses them).
-    if (!ignoreCrossings)
-      for (size_t i = 0; i + 1 < cs.size(); ++i) {
-        double m = 0.5 * (cs[i] + cs[i + 1]) - 0.5 * T;
-        if (m > from && m < to && clearOfCrossings(m)) cand.push_back(m);
-      }
+      if (allowed(b, level)) cand.push_back(b);
+    // Also positions centred on the crossing gaps (the step may miss narrow windows).
+    for (size_t i = 0; i + 1 < cs.size(); ++i) {
+      double mid = 0.5 * (cs[i] + cs[i + 1]);
+      for (double m : {mid - 0.5 * T, mid, mid - T})
+        if (m > from && m < to && allowed(m, level)) cand.push_back(m);
+    }
     std::sort(cand.begin(), cand.end());
     return cand;
   };
 
   std::vector<Interval> best;
   double bestStart = 0;
-  bool crowded = false;
-  if (!closed) {
-    const double endLimit = L - T - 1.0;
-    std::vector<double> cand = makeCandidates(0, endLimit, false);
-    if (!greedy(0, L, 0, cand, best)) {
-      crowded = true;
-      cand = makeCandidates(0, endLimit, true);
-      if (!greedy(0, L, 0, cand, best))
-        throw InputError("ribbon " + rib.label + ": cannot be split into pieces that fit the " +
-                         std::to_string((int)o.bedWidth) + "x" + std::to_string((int)o.bedHeight) +
-                         " mm bed (is it wider than the bed?)");
+  int level = 0;
+  for (; level <= 2 && best.empty(); ++level) {
+    if (!closed) {
+      std::vector<double> cand = makeCandidates(0, L - T - 1.0, level);
+      if (!greedy(0, L, 0, cand, best)) best.clear();
+      continue;
     }
-  } else {
     // Try a few places to open the loop; keep the one with the fewest (then most even) pieces.
+    std::vector<double> all = makeCandidates(-step * 0.5, L - step * 0.5, level);
     std::vector<double> starts;
-    std::vector<double> all = makeCandidates(-step * 0.5, L - step * 0.5, false);
-    if (all.empty()) {
-      crowded = true;
-      all = makeCandidates(-step * 0.5, L - step * 0.5, true);
-    }
     const size_t tries = std::min<size_t>(all.size(), 8);
     for (size_t i = 0; i < tries; ++i) starts.push_back(all[(i * all.size()) / tries]);
     double bestMin = -1;
     for (double c : starts) {
-      std::vector<double> cand = makeCandidates(c, c + L - T - 1.0, crowded);
+      std::vector<double> cand = makeCandidates(c, c + L - T - 1.0, level);
       std::vector<Interval> got;
       if (!greedy(c, c + L, T, cand, got)) continue;
       double minLen = INFINITY;
@@ -263,17 +261,17 @@ void splitRibbon(const Design& d, int ribbonIndex, const RibbonPlan& plan, const
       }
       if (best.size() == 1) break;
     }
-    if (best.empty()) {
-      crowded = true;
-      std::vector<double> cand = makeCandidates(0, L - T - 1.0, true);
-      if (!greedy(0, L, T, cand, best))
-        throw InputError("ribbon " + rib.label + ": cannot be split into pieces that fit the bed");
-      bestStart = 0;
-    }
   }
-  if (crowded)
-    result.warnings.push_back("ribbon " + rib.label +
-                              ": crossings too dense for tabs to avoid them; some tabs overlap crossings");
+  --level;
+  if (best.empty())
+    throw InputError("ribbon " + rib.label + ": cannot be split into pieces that fit the " +
+                     std::to_string((int)o.bedWidth) + "x" + std::to_string((int)o.bedHeight) +
+                     " mm bed (is it wider than the bed?)");
+  if (level == 1)
+    result.warnings.push_back("ribbon " + rib.label + ": crossings too dense for the tabs; some tabs cover a " +
+                              "crossing (their cut edges stay clear of it)");
+  if (level == 2)
+    result.warnings.push_back("ribbon " + rib.label + ": crossings too dense; some splits pass close to crossings");
 
   const int first = (int)result.pieces.size();
   for (size_t i = 0; i < best.size(); ++i) {

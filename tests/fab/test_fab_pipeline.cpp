@@ -277,6 +277,17 @@ TEST_CASE("SVG and PDF pages are the bed size in mm; report lists pieces and she
   CHECK(rep.find("\"splits\"") != std::string::npos);
 }
 
+TEST_CASE("past the time budget the rest is shelf packed, still valid", "[fab]") {
+  Design d = test::gridDesign(6, 420, 60, 10);
+  FabOptions o;
+  o.bedWidth = 500;
+  o.bedHeight = 300;
+  o.budgetSeconds = 1e-9;
+  FabResult r = runFab(d, o);
+  CHECK(r.budgetExceeded);
+  checkLayout(d, o, r);
+}
+
 TEST_CASE("progress hook can cancel", "[fab]") {
   Design d = test::gridDesign(3, 200, 50, 8);
   FabOptions o;
