@@ -294,3 +294,70 @@ TEST_CASE("Newton reports an honest failure when the iteration budget is too sma
   CHECK(res.status == "iteration limit");
   CHECK(model.getDoFs().allFinite());
 }
+
+TEST_CASE("ribbon extraction: rest shape in ribbon order, geometry and crossings", "[sim][model]") {
+  for (int closedCase = 0; closedCase < 2; ++closedCase) {
+    const auto net = weft::RibbonNetwork::build(closedCase ? torusGraph(6, 4) : gridGraph(4, 3), "net");
+    const int n = 6;
+    weft::sim::WeaveModel model(net, n, material(0.08));
+    std::mt19937 rng(21);
+    perturb(model, rng, 0.005);
+    const auto ribbons = model.extractRibbons();
+    REQUIRE(ribbons.size() == net.ribbons().size());
+    for (size_t r = 0; r < ribbons.size(); ++r) {
+      const auto& d = ribbons[r];
+      const auto& rb = net.ribbons()[r];
+      CHECK(d.closed == rb.closed);
+      CHECK(d.label == "R" + std::to_string(r + 1));
+      const size_t edges = rb.segments.size() * (n - 1) + (rb.closed ? 0 : 1);
+      REQUIRE(d.restLengths.size() == edges);
+      CHECK(d.turningAngles.size() == edges);
+      CHECK(d.widths.size() == edges);
+      CHECK(d.normals.size() == edges);
+      CHECK(d.points.size() == edges + (rb.closed ? 0 : 1));
+      // closed: the rest lengths add up to the sum of the segments' rest lengths
+      double total = 0, sumL = 0;
+      for (double l : d.restLengths) total += l;
+      for (int s : rb.segments) sumL += model.getDesign()[model.restLengthIndex(s)];
+      if (rb.closed) CHECK(total == Approx(sumL).epsilon(1e-12));
+      // turning angles are 2 atan(kappaBar / 2) of the rod vertices, in order
+      const int s0 = rb.segments[0];
+      const size_t first = rb.closed ? 0 : 1;
+      CHECK(d.turningAngles[first] == Approx(2 * std::atan(0.5 * model.getDesign()[model.restKappaIndex(s0, 1)])));
+      if (!rb.closed) CHECK(d.turningAngles[0] == 0.0);
+      for (const auto& nrm : d.normals) CHECK(nrm.norm() == Approx(1.0).epsilon(1e-12));
+      for (const auto& c : d.crossings) {
+        REQUIRE(c.edge >= 0);
+        REQUIRE(c.edge < int(edges));
+        // the crossing sits at the midpoint of its edge, offset by thickness/2 along the normal
+        const Eigen::Vector3d mid = 0.5 * (d.points[c.edge] + d.points[(c.edge + 1) % d.points.size()]);
+        const double off = (mid - model.crossingPosition(c.crossing)).norm();
+        CHECK(off == Approx(0.5 * model.material().thickness).epsilon(1e-9));
+      }
+    }
+  }
+}
+
+TEST_CASE("density-based widths stay in the requested range and change the stiffness", "[sim][model]") {
+  const auto net = weft::RibbonNetwork::build(gridGraph(5, 4), "grid");
+  weft::sim::WeaveModel model(net, 6, material(0.08));
+  const double E0 = [&] {
+    std::mt19937 rng(1);
+    weft::sim::WeaveModel m2 = model;
+    perturb(m2, rng, 0.01);
+    return m2.elasticEnergy();
+  }();
+  weft::sim::applyDensityBasedWidths(model, 0.5, 1.5);
+  double lo = 1e9, hi = 0;
+  for (int s = 0; s < model.numSegments(); ++s)
+    for (double w : model.edgeWidths(s)) {
+      lo = std::min(lo, w);
+      hi = std::max(hi, w);
+    }
+  CHECK(lo >= 0.5 * 0.08 - 1e-12);
+  CHECK(hi <= 1.5 * 0.08 + 1e-12);
+  CHECK(hi > lo);
+  std::mt19937 rng(1);
+  perturb(model, rng, 0.01);
+  CHECK(model.elasticEnergy() != Approx(E0));
+}
