@@ -465,18 +465,25 @@ void GuiApp::draw() {
   drawTopBar(topH);
   const float bodyH = io.DisplaySize.y - topH - statusH;
 
+  // Left column: scrolling Model / Parameters / Fabrication, and the Run panel pinned below.
+  const float runH = 150 + (m_stageReports.empty() ? 0.0f : 30.0f + 24.0f * std::count_if(m_stageReports.begin(), m_stageReports.end(), [](const StageReport& r) { return r.ran; }));
   ImGui::SetCursorPos(ImVec2(8, topH));
-  ImGui::BeginChild("##sidebar", ImVec2(sideW, bodyH - 8), true);
+  ImGui::BeginChild("##sidebar", ImVec2(sideW, bodyH - runH - 16), true);
   ImGui::PushItemWidth(-175);
   ImGui::SetNextItemOpen(true, ImGuiCond_Once);
   if (ImGui::CollapsingHeader("Model")) drawModelPanel();
   ImGui::SetNextItemOpen(true, ImGuiCond_Once);
   if (ImGui::CollapsingHeader("Parameters")) drawParametersPanel();
   ImGui::SetNextItemOpen(true, ImGuiCond_Once);
-  if (ImGui::CollapsingHeader("Run")) drawRunPanel();
-  ImGui::SetNextItemOpen(true, ImGuiCond_Once);
   if (ImGui::CollapsingHeader("Fabrication")) drawFabPanel();
   ImGui::PopItemWidth();
+  ImGui::EndChild();
+  ImGui::SetCursorPos(ImVec2(8, topH + bodyH - runH - 8));
+  ImGui::BeginChild("##run", ImVec2(sideW, runH), true, ImGuiWindowFlags_NoScrollbar);
+  if (g_boldFont) ImGui::PushFont(g_boldFont);
+  ImGui::TextUnformatted("Run");
+  if (g_boldFont) ImGui::PopFont();
+  drawRunPanel();
   ImGui::EndChild();
 
   const float rightX = sideW + 16, rightW = io.DisplaySize.x - rightX - 8;
@@ -818,8 +825,35 @@ void GuiApp::drawConvergencePlot(const ImVec2& size) {
   ImVec2 p0 = ImGui::GetCursorScreenPos(), p1(p0.x + size.x, p0.y + size.y);
   ImGui::InvisibleButton("##plot", size);
   dl->AddRectFilled(p0, p1, IM_COL32(24, 26, 30, 255), 4);
+  if (m_convergence.empty() && m_job) {
+    // live: the gradient norm that stage I reports through Progress
+    auto tr = m_job->trace();
+    if (tr.size() >= 2) {
+      double lo = 1e300, hi = -1e300, tmax = tr.back().first;
+      for (auto& t : tr) lo = std::min(lo, std::log10(t.second)), hi = std::max(hi, std::log10(t.second));
+      lo = std::floor(lo);
+      hi = std::max(std::ceil(hi), lo + 1);
+      const float left = p0.x + 56, right = p1.x - 20, top = p0.y + 26, bottom = p1.y - 26;
+      for (int e = (int)lo; e <= (int)hi; ++e) {
+        float y = bottom - (bottom - top) * float((e - lo) / (hi - lo));
+        dl->AddLine(ImVec2(left, y), ImVec2(right, y), IM_COL32(255, 255, 255, 18));
+        char lab[16];
+        std::snprintf(lab, sizeof lab, "1e%d", e);
+        dl->AddText(ImVec2(p0.x + 10, y - 8), IM_COL32(150, 155, 165, 255), lab);
+      }
+      std::vector<ImVec2> pts;
+      for (auto& t : tr)
+        pts.push_back(ImVec2(left + (right - left) * float(t.first / std::max(tmax, 1e-9)),
+                             bottom - (bottom - top) * float((std::log10(t.second) - lo) / (hi - lo))));
+      dl->AddPolyline(pts.data(), (int)pts.size(), IM_COL32(90, 170, 240, 255), 0, 2.0f);
+      dl->AddText(ImVec2(left, p0.y + 6), IM_COL32(210, 212, 218, 255),
+                  "live: stage I gradient norm |g| (all objective terms are plotted when the run ends)");
+      dl->AddText(ImVec2(left, bottom + 6), IM_COL32(150, 155, 165, 255), "seconds");
+      return;
+    }
+  }
   if (m_convergence.empty()) {
-    const char* msg = busy() ? "The convergence plot appears when the run finishes (runDesign reports rows at the end)."
+    const char* msg = busy() ? "Running: the objective terms are plotted when the run finishes."
                              : "Run design to see the objective terms per iteration.";
     ImVec2 ts = ImGui::CalcTextSize(msg);
     dl->AddText(ImVec2(p0.x + (size.x - ts.x) * 0.5f, p0.y + (size.y - ts.y) * 0.5f), ImGui::GetColorU32(kMuted), msg);
@@ -909,7 +943,8 @@ void GuiApp::drawSheetPreview(const ImVec2& size) {
   int nSheets = (int)r.sheets.size();
   m_sheet = std::clamp(m_sheet, 0, nSheets - 1);
   ImGui::SetNextItemWidth(160);
-  ImGui::SliderInt("Sheet", &m_sheet, 0, nSheets - 1, ("%d of " + std::to_string(nSheets)).c_str());
+  int shown = m_sheet + 1;
+  if (ImGui::SliderInt("Sheet", &shown, 1, nSheets, ("%d of " + std::to_string(nSheets)).c_str())) m_sheet = shown - 1;
   const fab::SheetInfo& sheet = r.sheets[m_sheet];
   ImGui::SameLine();
   ImGui::Text("%zu pieces, %.0f%% used   |   %zu files written", sheet.pieces.size(), 100 * sheet.utilisation,

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <fstream>
 #include <stdexcept>
 
@@ -51,6 +52,17 @@ void Job::report(const std::string& phase, double fraction, const std::string& m
   m_status.phase = phase;
   m_status.fraction = fraction;
   m_status.message = message;
+  auto at = message.find("|g| ");
+  if (at != std::string::npos) {
+    char* end = nullptr;
+    double v = std::strtod(message.c_str() + at + 4, &end);
+    if (end != message.c_str() + at + 4 && v > 0 && m_trace.size() < 100000) m_trace.emplace_back(nowSeconds() - m_t0, v);
+  }
+}
+
+std::vector<std::pair<double, double>> Job::trace() const {
+  std::lock_guard<std::mutex> lock(m_mutex);
+  return m_trace;
 }
 
 Job::Status Job::status() const {

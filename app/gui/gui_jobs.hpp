@@ -35,6 +35,9 @@ class Job : public Progress {
     double seconds = 0;    // since start
   };
   Status status() const;
+  // Live trace for the plot: (seconds, value) of every "|g| <number>" a phase reported (stage I
+  // reports its gradient norm this way; runDesign has no structured live callback yet).
+  std::vector<std::pair<double, double>> trace() const;
   const std::string& title() const { return m_title; }
   bool finished() const { return m_finished.load(); }
 
@@ -47,6 +50,7 @@ class Job : public Progress {
   std::string m_title;
   mutable std::mutex m_mutex;
   Status m_status;
+  std::vector<std::pair<double, double>> m_trace;
   double m_t0 = 0;
   std::atomic<bool> m_finished{false};
   Apply m_apply;

@@ -1,0 +1,201 @@
+// The desktop UI driven headless by a UI.json script (weft gui --headless --script): the same
+// panels and buttons a user clicks, rendered through OSMesa. Runs the real binary.
+// Checks: the session's files exist (generated target and graph, design outputs, cut plan, guide),
+// screenshots are PNGs of the requested size that show a real UI (many distinct colours, not one
+// flat fill), and script errors (unknown label, unknown action) exit 2 with one line naming them.
+#include <sys/wait.h>
+
+#include <catch2/catch.hpp>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#define STB_IMAGE_IMPLEMENTATION
+#define STBI_ONLY_PNG
+#include <stb/stb_image.h>
+
+#include "test_support.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Run {
+  int code = -1;
+  std::string err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+Run runGui(const std::string& args, const fs::path& dir, int timeoutSeconds = 300) {
+  fs::path out = dir / "gui-stdout.txt", err = dir / "gui-stderr.txt";
+  std::string cmd = "cd " + dir.string() + " && timeout " + std::to_string(timeoutSeconds) + " " +
+                    weft::test::weftBinary() + " gui --headless " + args + " >" + out.string() + " 2>" + err.string();
+  int status = std::system(cmd.c_str());
+  Run r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.err = slurp(err);
+  return r;
+}
+
+bool guiAvailable(const fs::path& dir) {
+  std::string cmd = weft::test::weftBinary() + " gui --help >" + (dir / "help.txt").string() + " 2>&1";
+  int status = std::system(cmd.c_str());
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
+// Distinct colours in a PNG (quantised to 5 bits per channel), and its size.
+struct PngStats {
+  int width = 0, height = 0;
+  size_t colours = 0;
+  double darkFraction = 0;  // pixels darker than the UI's panel colour (sanity: a dark theme)
+};
+
+PngStats pngStats(const fs::path& path) {
+  PngStats s;
+  int n = 0;
+  unsigned char* data = stbi_load(path.string().c_str(), &s.width, &s.height, &n, 3);
+  if (!data) return s;
+  std::set<int> colours;
+  size_t dark = 0, total = size_t(s.width) * s.height;
+  for (size_t i = 0; i < total; ++i) {
+    const unsigned char* p = data + 3 * i;
+    colours.insert((p[0] >> 3) << 10 | (p[1] >> 3) << 5 | (p[2] >> 3));
+    if (p[0] + p[1] + p[2] < 3 * 60) ++dark;
+  }
+  stbi_image_free(data);
+  s.colours = colours.size();
+  s.darkFraction = total ? double(dark) / total : 0;
+  return s;
+}
+
+void writeText(const fs::path& p, const std::string& text) {
+  std::ofstream os(p);
+  os << text;
+}
+
+int countLines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("weft gui --headless: scripted session on the built-in target") {
+  auto dir = weft::test::tempDir("gui");
+  if (!guiAvailable(dir)) {
+    WARN("skipped: this weft was built without the GUI (WEFT_BUILD_GUI=OFF)");
+    return;
+  }
+  fs::path out = dir / "session";
+  writeText(dir / "ui.json", R"({"actions": [
+    {"action": "output", "path": ")" + out.string() + R"("},
+    {"action": "click", "label": "Use built-in target"},
+    {"action": "wait", "until": "idle", "timeout_s": 60},
+    {"action": "set", "label": "Spacing", "value": 0.7},
+    {"action": "click", "label": "Generate graph"},
+    {"action": "wait", "until": "idle", "timeout_s": 120},
+    {"action": "set", "label": "Stages", "value": "1"},
+    {"action": "set", "label": "Resolution", "value": 5},
+    {"action": "click", "label": "Run design"},
+    {"action": "wait", "until": "idle", "timeout_s": 120},
+    {"action": "set", "label": "Colour", "value": "Distance"},
+    {"action": "screenshot", "path": ")" + (dir / "designed.png").string() + R"("},
+    {"action": "click", "label": "Export cut plan"},
+    {"action": "wait", "until": "idle", "timeout_s": 120},
+    {"action": "click", "label": "Export guide"},
+    {"action": "wait", "until": "idle", "timeout_s": 240}
+  ]})");
+  Run r = runGui("--script ui.json --size 1280x800 --screenshot " + (dir / "final.png").string(), dir);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  for (const char* f : {"target.obj", "graph.obj", "design/design.json", "design/report.json",
+                        "design/convergence.csv", "fab/cutplan.pdf", "fab/fab_report.json", "fab/sheet-01.svg",
+                        "fab/templates-a4.pdf", "guide/guide.pdf", "guide/step-001.png"}) {
+    INFO(f);
+    CHECK(fs::is_regular_file(out / f));
+    CHECK(fs::file_size(out / f) > 0);
+  }
+  // the run really ran stage I (the report says so), not just the topology preview
+  std::string report = slurp(out / "design/report.json");
+  CHECK(report.find("\"last_stage\": \"stage1\"") != std::string::npos);
+  for (const char* png : {"designed.png", "final.png"}) {
+    INFO(png);
+    PngStats s = pngStats(dir / png);
+    CHECK(s.width == 1280);
+    CHECK(s.height == 800);
+    CHECK(s.colours > 200);        // a real picture: text, widgets, the shaded 3D view
+    CHECK(s.darkFraction > 0.2);   // the dark UI around the view...
+    CHECK(s.darkFraction < 0.95);  // ...and a light viewport with the model
+  }
+  fs::remove_all(dir);
+}
+
+TEST_CASE("weft gui --headless: sphere_1 loaded at low resolution, topology run, screenshot") {
+  WEFT_REQUIRE_REFERENCE(ref);
+  auto dir = weft::test::tempDir("gui-sphere");
+  if (!guiAvailable(dir)) {
+    WARN("skipped: this weft was built without the GUI (WEFT_BUILD_GUI=OFF)");
+    return;
+  }
+  fs::path model = ref / "sphere_1";
+  writeText(dir / "ui.json", R"({"actions": [
+    {"action": "output", "path": ")" + (dir / "out").string() + R"("},
+    {"action": "load", "target": ")" + (model / "surface.obj").string() + R"(", "graph": ")" +
+                                 (model / "graph.obj").string() + R"("},
+    {"action": "wait", "until": "idle", "timeout_s": 60},
+    {"action": "set", "label": "Resolution", "value": 5},
+    {"action": "set", "label": "Stages", "value": "none"},
+    {"action": "click", "label": "Run design"},
+    {"action": "wait", "until": "idle", "timeout_s": 60},
+    {"action": "set", "label": "Labels", "value": true},
+    {"action": "screenshot", "path": ")" + (dir / "sphere.png").string() + R"("}
+  ]})");
+  Run r = runGui("--script ui.json --size 1024x700", dir);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  CHECK(fs::is_regular_file(dir / "out/design/design.json"));
+  std::string report = slurp(dir / "out/design/report.json");
+  CHECK(report.find("\"crossings\": 90") != std::string::npos);  // models.json: sphere_1 has 90
+  PngStats s = pngStats(dir / "sphere.png");
+  CHECK(s.width == 1024);
+  CHECK(s.colours > 200);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("weft gui --headless: script errors exit 2 naming the label or action") {
+  auto dir = weft::test::tempDir("gui-errors");
+  if (!guiAvailable(dir)) {
+    WARN("skipped: this weft was built without the GUI (WEFT_BUILD_GUI=OFF)");
+    return;
+  }
+  struct Case {
+    const char* name;
+    std::string script, expect;
+  };
+  std::vector<Case> cases = {
+      {"unknown click label", R"({"actions": [{"action": "click", "label": "Launch rockets"}]})", "Launch rockets"},
+      {"unknown set label", R"({"actions": [{"action": "set", "label": "Warp factor", "value": 9}]})", "Warp factor"},
+      {"unknown action", R"({"actions": [{"action": "dance"}]})", "dance"},
+      {"bad value", R"({"actions": [{"action": "set", "label": "Resolution", "value": "many"}]})", "Resolution"},
+      {"not json", "{actions: [", "not valid JSON"},
+  };
+  for (const auto& c : cases) {
+    INFO(c.name);
+    writeText(dir / "bad.json", c.script);
+    Run r = runGui("--script bad.json", dir, 60);
+    CHECK(r.code == 2);
+    CHECK(countLines(r.err) == 1);
+    CHECK(r.err.find(c.expect) != std::string::npos);
+    CHECK(r.err.find("bad.json") != std::string::npos);
+  }
+  fs::remove_all(dir);
+}
