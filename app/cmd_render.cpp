@@ -24,6 +24,7 @@ namespace fs = std::filesystem;
 struct RenderArgs {
   std::string design, out, image = "1920x1080", color = "ribbon", view = "iso", target;
   int turntable = 0, samples = 4;
+  double zoom = 1;
   bool showTarget = false, labels = false, noLegend = false;
 };
 
@@ -92,6 +93,8 @@ int runRender(const RenderArgs& a) {
   opt.showTarget = a.showTarget;
   opt.ribbonLabels = a.labels;
   opt.legend = !a.noLegend;
+  if (!(a.zoom >= 0.1 && a.zoom <= 100)) throw InputError("--zoom: expected a factor between 0.1 and 100");
+  opt.zoom = a.zoom;
 
   if (a.turntable == 0) {
     render::DesignRenderStats stats;
@@ -187,6 +190,7 @@ void addRenderCommands(CLI::App& app, CommandRunner& run) {
       ->capture_default_str();
   r->add_option("--turntable", ra->turntable, "Render N frames turning around the vertical (+Y) axis");
   r->add_option("--target", ra->target, "Target surface OBJ (default: the design's inputs.target)");
+  r->add_option("--zoom", ra->zoom, "Move the camera closer by this factor (> 1 crops into the model)");
   r->add_flag("--show-target", ra->showTarget, "Draw the target surface translucent");
   r->add_flag("--labels", ra->labels, "Label the ribbons (R1, R2, ...)");
   r->add_flag("--no-legend", ra->noLegend, "Leave out the colour bar and captions");

@@ -65,6 +65,33 @@ DesignGeometry buildDesignGeometry(const Design& design) {
     RibbonGeometry& rg = g.ribbons[i];
     rg.closed = dr.closed;
     rg.points = dr.points;
+    // Topology-only designs are polylines through the graph nodes, with kinks at every crossing
+    // edge; drawn as boxes wider than ten edges the kinks fold the inner side into notches. For
+    // display only, smooth such centerlines over about half a width (endpoints of open ribbons
+    // stay; a circle of 50 edges shrinks by well under 1%).
+    const int n = static_cast<int>(rg.points.size());
+    if (design.stage == "topology" && n > 2) {
+      double len = 0;
+      for (int k = 0; k + 1 < n; ++k) len += (rg.points[k + 1] - rg.points[k]).norm();
+      double meanEdge = len / (n - 1);
+      double w = 0;
+      for (double x : dr.widths) w += x;
+      w = dr.widths.empty() ? 0 : w / dr.widths.size();
+      int iterations = std::clamp(static_cast<int>(std::pow(0.5 * w / std::max(meanEdge, 1e-12), 2)), 0, 200);
+      std::vector<Eigen::Vector3d> next(n);
+      for (int it = 0; it < iterations; ++it) {
+        for (int v = 0; v < n; ++v) {
+          if (!rg.closed && (v == 0 || v == n - 1)) {
+            next[v] = rg.points[v];
+            continue;
+          }
+          const Eigen::Vector3d& a = rg.points[(v - 1 + n) % n];
+          const Eigen::Vector3d& b = rg.points[(v + 1) % n];
+          next[v] = 0.25 * a + 0.5 * rg.points[v] + 0.25 * b;
+        }
+        rg.points.swap(next);
+      }
+    }
     rg.arclength.assign(rg.points.size(), 0.0);
     for (size_t k = 1; k < rg.points.size(); ++k)
       rg.arclength[k] = rg.arclength[k - 1] + (rg.points[k] - rg.points[k - 1]).norm();
@@ -192,6 +219,32 @@ DesignGeometry buildDesignGeometry(const Design& design) {
       rg.d2[v] = d2;
       rg.d1[v] = d2.cross(t).normalized();
       rg.halfWidth[v] = 0.5 * w / std::max(cnt, 1);
+    }
+    // A topology-only design has one constant normal per segment and the crossing's normal on
+    // the crossing edge: jumps of 10-20 degrees within one short edge, which draw as notches on a
+    // ribbon ten edges wide. For display only, diffuse such normals over about half a width.
+    if (design.stage == "topology" && n > 2) {
+      double meanEdge = rg.arclength.back() / std::max(1, n - 1);
+      int iterations = std::clamp(static_cast<int>(std::pow(0.5 * g.meanWidth / std::max(meanEdge, 1e-12), 2)), 0, 200);
+      std::vector<Eigen::Vector3d> d2 = rg.d2, next(n);
+      for (int it = 0; it < iterations; ++it) {
+        for (int v = 0; v < n; ++v) {
+          int a = v - 1, b = v + 1;
+          if (rg.closed) a = (a + n) % n, b = b % n;
+          Eigen::Vector3d sum = 2 * d2[v];
+          if (a >= 0) sum += d2[a].dot(d2[v]) < 0 ? -d2[a] : d2[a];
+          if (b < n) sum += d2[b].dot(d2[v]) < 0 ? -d2[b] : d2[b];
+          next[v] = sum;
+        }
+        d2.swap(next);
+      }
+      for (int v = 0; v < n; ++v) {
+        Eigen::Vector3d t = rg.d1[v].cross(rg.d2[v]);  // the vertex tangent
+        Eigen::Vector3d nv = d2[v] - t * d2[v].dot(t);
+        if (nv.norm() < 1e-9) continue;
+        rg.d2[v] = nv.normalized();
+        rg.d1[v] = rg.d2[v].cross(t).normalized();
+      }
     }
   }
   return g;

@@ -155,7 +155,7 @@ std::vector<CandidateView> candidateViews(const DesignGeometry& g, double aspect
   auto add = [&](double az, double el) {
     CandidateView v;
     v.dir = orbitView(az, el);
-    v.camera = fitCameraLeaving(pts, v.dir, aspect, 0.0, 0.17, 1.05);  // legend on top
+    v.camera = fitCameraLeaving(pts, v.dir, aspect, 0.0, 0.19, 1.06);  // legend on top
     out.push_back(v);
   };
   add(30, 25);  // the preferred starting view (index 0)
@@ -386,7 +386,7 @@ void annotateStep(Image& img, const Camera& cam, const Design& design, const Des
              {3, label + " goes UNDER here (on the inside)"},
              {4, "crossing with a later ribbon (numbers as on the parts)"}};
   }
-  drawLegendPanel(cr, font, font, font, lines, head);
+  drawLegendPanel(cr, font * 0.6, font * 0.6, font * 0.8, lines, head);
   if (hidden > 0) {
     std::string t = std::to_string(hidden) + " new crossing" + (hidden == 1 ? " is" : "s are") +
                     " on the far side (see the list)";

@@ -127,6 +127,11 @@ Image renderDesign(Renderer& renderer, const Design& design, const DesignRenderO
   Camera cam = options.camera ? *options.camera
                               : designCamera(geom, options.view, double(options.width) / options.height,
                                              options.color, options.legend);
+  if (!options.camera && options.zoom > 0 && options.zoom != 1) {
+    cam.eye = cam.target + (cam.eye - cam.target) / options.zoom;
+    cam.nearPlane /= options.zoom;
+  }
+  settings.readDepth = options.ribbonLabels || (options.legend && options.color == ColorMode::Force);
   auto t0 = std::chrono::steady_clock::now();
   Image img = renderer.render(scene, cam, settings);
   st.milliseconds =

@@ -372,7 +372,7 @@ Image Renderer::render(const Scene& scene, const Camera& camera, const RenderSet
   if (backFlat.norm() < 1e-9 * std::max(1.0, back.norm())) backFlat = -camera.up;  // top view
   backFlat.normalize();
   Eigen::Vector3d right = up.cross(backFlat).normalized();
-  Eigen::Vector3d lightDir = (1.3 * up - 0.55 * right + 0.75 * backFlat).normalized();
+  Eigen::Vector3d lightDir = (1.8 * up - 0.55 * right + 0.7 * backFlat).normalized();
   double lightRadius = std::max(radius, groundRadius * 0.9);
   Eigen::Matrix4d lightView = lookAt(centre + lightDir * 3 * lightRadius, centre,
                                      std::abs(lightDir.dot(up)) > 0.99 ? backFlat : up);

@@ -23,6 +23,7 @@ struct DesignRenderOptions {
   ColorMode color = ColorMode::Ribbon;
   ViewDirection view = namedView("iso");
   std::optional<Camera> camera;          // overrides the automatic fit of `view`
+  double zoom = 1;                       // > 1 moves the fitted camera closer (crops the model)
   const TriangleMesh* target = nullptr;  // needed for Distance and showTarget
   bool showTarget = false;               // translucent target surface
   bool legend = true;                    // colour bar / force legend / title line
