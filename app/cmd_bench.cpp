@@ -111,6 +111,11 @@ int runEquilibrium(const BenchOptions& o) {
   else if (o.solver == "ldlt") kind = sim::LinearSolverKind::SimplicialLDLT;
   else if (o.solver != "auto") throw InputError("--solver: expected auto, cholmod or ldlt");
 
+  for (const auto& name : names) {
+    bool found = false;
+    for (const auto& m : models["models"]) found = found || m.value("name", "") == name;
+    if (!found) throw InputError("--models: \"" + name + "\" is not in " + o.data + "/models.json");
+  }
   nlohmann::json out;
   out["suite"] = "equilibrium";
   out["resolution"] = o.resolution;

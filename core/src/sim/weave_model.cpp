@@ -12,6 +12,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <mutex>
 #include <set>
 #include <stdexcept>
 
@@ -101,11 +103,21 @@ void jointMapT(const JointEndConst& c, const V3<T>& w, const T& alpha, const T& 
   theta = theta + 2 * kPi * k;
 }
 
+// One arena per thread count for the whole process: constructing an arena per call costs more
+// than a small assembly (measured: 3x the wall time of sphere_1 at resolution 5).
+tbb::task_arena& arenaFor(int threads) {
+  static std::mutex mutex;
+  static std::map<int, std::unique_ptr<tbb::task_arena>> arenas;
+  std::lock_guard<std::mutex> lock(mutex);
+  auto& a = arenas[threads];
+  if (!a) a = std::make_unique<tbb::task_arena>(threads);
+  return *a;
+}
+
 template <class F>
 void runParallel(int threads, F&& f) {
   if (threads > 0) {
-    tbb::task_arena arena(threads);
-    arena.execute(f);
+    arenaFor(threads).execute(f);
   } else {
     f();
   }
@@ -1102,6 +1114,32 @@ Eigen::VectorXd WeaveModel::lumpedMassDiagonal() const {
 }
 
 // ---------------------------------------------------------------------------------------------
+std::vector<double> WeaveModel::sourceFrames() const {
+  std::vector<double> out;
+  auto put = [&](const Eigen::Vector3d& v) { out.insert(out.end(), {v.x(), v.y(), v.z()}); };
+  for (const auto& sg : m_segs) {
+    for (int j = 0; j < m_n; ++j) { put(sg.srcT[j]); put(sg.srcR[j]); }
+    for (int i = 0; i <= m_n; ++i) out.push_back(sg.srcTwist[i]);
+    for (const auto& se : sg.end) out.push_back(se.sourceTheta);
+  }
+  for (const auto& jt : m_joints) { put(jt.bs); put(jt.ns); }
+  return out;
+}
+
+void WeaveModel::setSourceFrames(const std::vector<double>& f) {
+  const size_t need = m_segs.size() * size_t(6 * m_n + (m_n + 1) + 2) + 6 * m_joints.size();
+  if (f.size() != need) throw std::invalid_argument("setSourceFrames: wrong size");
+  size_t k = 0;
+  auto get = [&]() { Eigen::Vector3d v(f[k], f[k + 1], f[k + 2]); k += 3; return v; };
+  for (auto& sg : m_segs) {
+    for (int j = 0; j < m_n; ++j) { sg.srcT[j] = get(); sg.srcR[j] = get(); }
+    for (int i = 0; i <= m_n; ++i) sg.srcTwist[i] = f[k++];
+    for (auto& se : sg.end) se.sourceTheta = f[k++];
+  }
+  for (auto& jt : m_joints) { jt.bs = get(); jt.ns = get(); }
+  setDoFs(m_x);
+}
+
 std::vector<Eigen::Vector3d> WeaveModel::segmentNormals(int s) const {
   const Segment& sg = m_segs[s];
   std::vector<Eigen::Vector3d> out(m_n);
