@@ -92,7 +92,7 @@ FabResult runFab(const Design& design, const FabOptions& o) {
   // Split + mark + nest once per piece-size limit; keep the fewest sheets, then fewest pieces.
   std::vector<double> fracs;
   if (o.pieceAreaFraction > 0) fracs = {std::min(1.0, o.pieceAreaFraction)};
-  else fracs = {1.0, 0.5, 0.25};
+  else fracs = {0.25, 1.0, 0.5};  // dense first; then the fewest pieces if it ties
   const FabResult base = res;
   bool have = false;
   double lastVariant = 0;
@@ -153,6 +153,7 @@ FabResult runFab(const Design& design, const FabOptions& o) {
                   std::to_string(res.offSheetFound) + " pieces off the sheet, " +
                   std::to_string(res.nonSimpleFound) + " non-simple outlines";
   }
+  res.secondsTotal = secondsSince(start);
   if (o.progress) o.progress(1.0, "done");
   return res;
 }
@@ -225,7 +226,7 @@ std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions&
   j["budget_exceeded"] = r.budgetExceeded;
   j["piece_area_fraction"] = r.pieceAreaFraction;
   j["variants_tried"] = r.variantsTried;
-  j["seconds"] = {{"split", r.secondsSplit}, {"nest", r.secondsNest}, {"verify", r.secondsVerify}};
+  j["seconds"] = {{"split", r.secondsSplit}, {"nest", r.secondsNest}, {"verify", r.secondsVerify}, {"total", r.secondsTotal}};
   j["warnings"] = r.warnings;
   return j.dump(1);
 }

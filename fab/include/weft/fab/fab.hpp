@@ -58,8 +58,8 @@ struct FabOptions {
   double simplifyTolerance = 0.4;  // mm, nesting shapes simplify the centerline this much
   // Largest bounding box (at the piece's best rotation) a piece may have, as a fraction of the
   // usable bed. 1 gives the fewest pieces; smaller values split sprawling curved pieces into
-  // shorter ones that nest densely. 0 (auto): try 1, 1/2 and 1/4 and keep the layout with the
-  // fewest sheets, then the fewest pieces.
+  // shorter ones that nest densely. 0 (auto): try 1/4, 1 and 1/2 and keep the layout with the
+  // fewest sheets, then the fewest pieces (order 1/4, 1, 1/2 while the budget allows).
   double pieceAreaFraction = 0;
   std::string paper = "a4";        // a4 | letter
   double paperOverlap = 10;        // mm shared by neighbouring template pages
@@ -119,7 +119,8 @@ struct FabResult {
   double pieceAreaFraction = 1;  // the piece-size limit of the kept layout
   int variantsTried = 1;
   int overlapsFound = 0, offSheetFound = 0, nonSimpleFound = 0;  // exact verification counts
-  double secondsSplit = 0, secondsNest = 0, secondsVerify = 0;
+  double secondsSplit = 0, secondsNest = 0, secondsVerify = 0;  // of the kept variant
+  double secondsTotal = 0;  // all variants
   std::vector<std::string> warnings;
 };
 
