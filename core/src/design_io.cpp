@@ -123,6 +123,7 @@ void saveDesign(const Design& d, const std::string& path) {
   j["ribbons"] = rs;
   j["p"] = d.p;
   j["x"] = d.x;
+  j["source_frames"] = d.sourceFrames;
   std::string text;
   try {
     text = j.dump(1);
@@ -236,6 +237,7 @@ Design loadDesign(const std::string& path) {
   }
   d.p = r.numbers(r.get(j, "p", ""), "p");
   d.x = r.numbers(r.get(j, "x", ""), "x");
+  if (j.contains("source_frames")) d.sourceFrames = r.numbers(j["source_frames"], "source_frames");
   return d;
 }
 

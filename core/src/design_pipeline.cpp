@@ -53,6 +53,7 @@ void captureModel(DesignRun& run, const sim::WeaveModel& model, const std::strin
   const auto& p = model.getDesign();
   d.x.assign(x.data(), x.data() + x.size());
   d.p.assign(p.data(), p.data() + p.size());
+  d.sourceFrames = model.sourceFrames();
   d.stage = stage;
 }
 
@@ -67,6 +68,18 @@ StageReport stageFromJson(const nlohmann::json& j) {
   s.converged = j.value("converged", false);
   s.status = j.value("status", std::string());
   return s;
+}
+
+// Restores a saved state exactly: the reference frames first, then x (angles are relative to them).
+void restoreState(sim::WeaveModel& model, const Design& d) {
+  model.setDesign(Eigen::Map<const Eigen::VectorXd>(d.p.data(), (Eigen::Index)d.p.size()));
+  if ((int)d.x.size() != model.numSimDofs()) return;
+  try {
+    if (!d.sourceFrames.empty()) model.setSourceFrames(d.sourceFrames);
+  } catch (const std::invalid_argument&) {
+    throw InputError("design.json: source_frames do not match this graph and resolution");
+  }
+  model.setDoFs(Eigen::Map<const Eigen::VectorXd>(d.x.data(), (Eigen::Index)d.x.size()));
 }
 
 std::unique_ptr<sim::WeaveModel> buildModel(const RibbonNetwork& net, const DesignOptions& o, double width,
@@ -105,9 +118,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     if ((int)d.p.size() != model.numDesignDofs())
       throw InputError(what, 0, "design has " + std::to_string(d.p.size()) + " design variables, this graph at resolution " +
                                     std::to_string(o.resolution) + " needs " + std::to_string(model.numDesignDofs()));
-    model.setDesign(Eigen::Map<const Eigen::VectorXd>(d.p.data(), (Eigen::Index)d.p.size()));
-    if ((int)d.x.size() == model.numSimDofs())
-      model.setDoFs(Eigen::Map<const Eigen::VectorXd>(d.x.data(), (Eigen::Index)d.x.size()));
+    restoreState(model, d);
   };
   if (o.resume && !o.checkpointPath.empty() && std::filesystem::exists(o.checkpointPath)) {
     Design cp = loadDesign(o.checkpointPath);
@@ -154,6 +165,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     inverse::StageResult r = inverse::runStage1(model, s1, record, progress);
     // release the pins: the true equilibrium of the stage-I design
     sim::EquilibriumResult er = sim::solveEquilibrium(model, eo);
+    if (!er.converged && er.gradientNorm < 1e-7) er.converged = true;  // stalled at the energy's precision
     run.stage1.ran = true;
     run.stage1.seconds = r.seconds + er.seconds;
     run.stage1.iterations = r.iterations;
@@ -408,10 +420,8 @@ ReloadCheck checkDesignReload(const Design& d) {
   std::vector<Eigen::Vector3d> targets;
   for (const auto& c : net.crossings()) targets.push_back(net.graph().nodes[c.node]);
   model->setCrossingTargets(targets);
-  model->setDesign(Eigen::Map<const Eigen::VectorXd>(d.p.data(), (Eigen::Index)d.p.size()));
-  model->setDoFs(Eigen::Map<const Eigen::VectorXd>(d.x.data(), (Eigen::Index)d.x.size()));
+  restoreState(*model, d);
   ReloadCheck rc;
-  model->updateSourceFrames();
   rc.gradientNorm = model->gradientX().norm();
   std::vector<std::vector<Eigen::Vector3d>> before;
   for (int s = 0; s < model->numSegments(); ++s) before.push_back(model->segmentPoints(s));

@@ -73,6 +73,9 @@ struct Design {
   std::vector<DesignRibbon> ribbons;
   std::vector<DesignCrossing> crossings;
   std::vector<double> p, x;  // design and simulation variables (empty if not optimised)
+  // The simulation's reference frames that the angles in x are measured against (opaque, from
+  // sim::WeaveModel::sourceFrames()); with x they restore the equilibrium exactly on reload.
+  std::vector<double> sourceFrames;
   std::map<std::string, double> metrics;  // sim_fit, mean_fit, ... as last computed
   nlohmann::json parameters = nlohmann::json::object();  // every option the run used
   std::string stage = "topology";         // last stage that produced this design

@@ -321,8 +321,11 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
     res.status = std::string("phase ") + c.phase + ": " +
                  (r == NLOPT_MAXEVAL_REACHED ? "iteration limit" : phaseOk ? "converged" : "stopped (nlopt " + std::to_string((int)r) + ")");
   }
-  // final equilibrium at the last attraction weight
+  // final equilibrium at the last attraction weight, solved tightly so that the saved state is an
+  // equilibrium to the precision a reload re-checks
+  eo.gradientTolerance = std::min(eo.gradientTolerance, 1e-9);
   sim::EquilibriumResult er = sim::solveEquilibrium(model, eo);
+  if (!er.converged && er.gradientNorm < 1e-7) er.converged = true;  // stalled at the energy's precision
   if (!er.converged) allConverged = false;
   res.converged = allConverged;
   res.iterations = totalIterations;

@@ -107,6 +107,12 @@ class WeaveModel {
   void setDoFs(const Eigen::VectorXd& x);
   const Eigen::VectorXd& getDesign() const { return m_p; }
   void setDesign(const Eigen::VectorXd& p);
+  // The reference (source) frames the angles in x are measured against: per segment the edge
+  // tangents, directors, vertex reference twists and terminal-angle branches, per crossing the
+  // source bisector and normal, flattened. With getDoFs() it restores a state exactly (a design
+  // reload); setSourceFrames throws std::invalid_argument on a size mismatch.
+  std::vector<double> sourceFrames() const;
+  void setSourceFrames(const std::vector<double>& frames);
   // Moves the time-parallel source frames to the current state and re-centres the joint rotations
   // (omega -> 0; getDoFs() changes but the configuration and the energy do not).
   void updateSourceFrames();

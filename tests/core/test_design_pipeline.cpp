@@ -1,0 +1,97 @@
+// The design pipeline end to end on a small woven cap: stages run, design.json reloads to the same
+// equilibrium, checkpoints resume without redoing finished stages, and --init warm-starts.
+#include <catch2/catch.hpp>
+#include <filesystem>
+
+#include "fixtures.hpp"
+#include "test_support.hpp"
+#include "weft/builtin_targets.hpp"
+#include "weft/design_pipeline.hpp"
+#include "weft/errors.hpp"
+
+using namespace weft;
+namespace fs = std::filesystem;
+
+namespace {
+DesignOptions capOptions(const fs::path& dir) {
+  WeaveGraph g = weft::test::planarGridGraph(3, 0.35);
+  for (auto& p : g.nodes) p = Eigen::Vector3d(p.x() - 0.525, p.y() - 0.525, 1.0).normalized();
+  validateAndMergeGraph(g, "cap");
+  writeGraphObj(g, (dir / "graph.obj").string());
+  writeSurfaceObj(makeIcosphere(4), (dir / "target.obj").string());
+  DesignOptions o;
+  o.targetPath = (dir / "target.obj").string();
+  o.graphPath = (dir / "graph.obj").string();
+  o.resolution = 6;
+  o.stage2MaxIterationsPerPhase = 8;
+  return o;
+}
+}  // namespace
+
+TEST_CASE("design: stages I and II on a small cap, reload reproduces the equilibrium") {
+  auto dir = weft::test::tempDir("pipeline");
+  DesignOptions o = capOptions(dir);
+  o.stages = {"1", "2"};
+  DesignRun run = runDesign(o, nullptr);
+  CHECK(run.stage1.ran);
+  CHECK(run.stage2.ran);
+  CHECK(run.stage1.converged);
+  CHECK(run.design.stage == "stage2");
+  CHECK(std::isfinite(run.design.metrics["sim_fit"]));
+  CHECK(run.design.metrics["sim_fit"] > 0);
+  CHECK(!run.convergence.empty());
+  for (auto& r : run.convergence) CHECK(std::isfinite(r.objective));
+  writeDesignOutputs(run, (dir / "out").string());
+  Design d = loadDesign((dir / "out" / "design.json").string());
+  ReloadCheck rc = checkDesignReload(d);
+  CHECK(rc.converged);
+  CHECK(rc.newtonIterations <= 3);
+  CHECK(rc.gradientNorm < 1e-7);
+  CHECK(rc.maxPointDeviation < 1e-5);
+  // every ribbon's rest shape is consistent with the model (positive lengths, finite angles)
+  for (auto& r : d.ribbons) {
+    for (double l : r.restLengths) CHECK(l > 0);
+    for (double a : r.turningAngles) CHECK(std::abs(a) < M_PI);
+  }
+}
+
+TEST_CASE("design: checkpoint after stage I, resume skips it; --init warm start") {
+  auto dir = weft::test::tempDir("resume");
+  DesignOptions o = capOptions(dir);
+  o.stages = {"1"};
+  o.checkpointPath = (dir / "checkpoint.json").string();
+  DesignRun first = runDesign(o, nullptr);
+  REQUIRE(fs::exists(o.checkpointPath));
+  Design cp = loadDesign(o.checkpointPath);
+  CHECK(cp.stage == "stage1");
+  // resume with stages 1,2: stage I is not run again (its report comes from the checkpoint)
+  o.stages = {"1", "2"};
+  o.resume = true;
+  DesignRun second = runDesign(o, nullptr);
+  CHECK(second.stage1.ran);
+  CHECK(second.stage1.seconds == Approx(first.stage1.seconds));
+  CHECK(second.stage1.iterations == first.stage1.iterations);
+  CHECK(second.stage2.ran);
+  // --init from the stage-I design: stage II starts from it, better than from the raw initial design
+  DesignOptions w = capOptions(dir);
+  w.stages = {"2"};
+  w.stage2MaxIterationsPerPhase = 1;  // one evaluation per phase: the design stays near its start
+  DesignRun cold = runDesign(w, nullptr);
+  w.initDesign = o.checkpointPath;  // now the stage-II checkpoint of the resumed run
+  const Design init = loadDesign(o.checkpointPath);
+  DesignRun warm = runDesign(w, nullptr);
+  CHECK(!warm.stage1.ran);
+  auto dist = [&](const std::vector<double>& a) {
+    double s = 0;
+    for (size_t i = 0; i < a.size(); ++i) s += (a[i] - init.p[i]) * (a[i] - init.p[i]);
+    return std::sqrt(s);
+  };
+  REQUIRE(warm.design.p.size() == init.p.size());
+  CHECK(dist(warm.design.p) < 0.1 * dist(cold.design.p));
+  // a design of another graph size is refused with a clear error
+  DesignOptions bad = capOptions(dir);
+  bad.resolution = 7;
+  bad.stages = {"1"};
+  bad.initDesign = o.checkpointPath;
+  CHECK_THROWS_AS(runDesign(bad, nullptr), InputError);
+}
