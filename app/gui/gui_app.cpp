@@ -763,7 +763,9 @@ void GuiApp::drawViewPanel(const ImVec2& size) {
     }
     ImGui::SameLine();
   }
-  ImGui::SameLine(0, 16);
+  // the orbit sliders wrap to a second row when the view is narrow
+  if (ImGui::GetContentRegionAvail().x > 470) ImGui::SameLine(0, 16);
+  else ImGui::NewLine();
   ImGui::SetNextItemWidth(110);
   if (m_widgets.sliderFloat("Azimuth", &m_azimuth, -180, 180, "%.0f deg")) m_viewDirty = true;
   ImGui::SameLine();
@@ -815,7 +817,8 @@ void GuiApp::drawViewPanel(const ImVec2& size) {
   if (m_design || m_target) {
     char info[160];
     std::snprintf(info, sizeof info, "drag: orbit   wheel: zoom   double-click: reset   |   %.0f ms", m_viewMs);
-    dl->AddText(ImVec2(p0.x + 10, p1.y - 22), IM_COL32(70, 74, 82, 255), info);
+    ImVec2 ts = ImGui::CalcTextSize(info);
+    dl->AddText(ImVec2(p1.x - ts.x - 10, p0.y + 8), IM_COL32(70, 74, 82, 255), info);
   }
   ImGui::EndChild();
 }
@@ -904,11 +907,11 @@ void GuiApp::drawConvergencePlot(const ImVec2& size) {
   for (int i = 1; i < n; ++i)
     if (m_convergence[i].stage != m_convergence[i - 1].stage || m_convergence[i].phase != m_convergence[i - 1].phase) {
       dl->AddLine(ImVec2(X(i), top), ImVec2(X(i), bottom), IM_COL32(255, 255, 255, 40));
-      std::string t = m_convergence[i].stage + (m_convergence[i].phase.empty() ? "" : " " + m_convergence[i].phase);
+      std::string t = "stage " + m_convergence[i].stage + (m_convergence[i].phase.empty() ? "" : " " + m_convergence[i].phase);
       dl->AddText(ImVec2(X(i) + 3, top), IM_COL32(150, 155, 165, 255), t.c_str());
     }
   if (n > 0) {
-    std::string t = m_convergence[0].stage + (m_convergence[0].phase.empty() ? "" : " " + m_convergence[0].phase);
+    std::string t = "stage " + m_convergence[0].stage + (m_convergence[0].phase.empty() ? "" : " " + m_convergence[0].phase);
     dl->AddText(ImVec2(left + 3, top), IM_COL32(150, 155, 165, 255), t.c_str());
   }
   dl->AddText(ImVec2(left, bottom + 6), IM_COL32(150, 155, 165, 255), "iteration");
