@@ -96,6 +96,7 @@ FabResult runFab(const Design& design, const FabOptions& o) {
   const FabResult base = res;
   bool have = false;
   double lastVariant = 0;
+  std::string lastError;
   for (size_t v = 0; v < fracs.size(); ++v) {
     const double used = secondsSince(start);
     // Start another variant only if one more like the last still fits the budget.
@@ -120,8 +121,11 @@ FabResult runFab(const Design& design, const FabOptions& o) {
         }
         detail::splitRibbon(design, (int)i, plans[i], ov, r, joinCounter, joins);
       }
-    } catch (const InputError&) {
-      if (v == 0) throw;  // the full bed is the loosest limit: nothing else can work
+    } catch (const InputError& e) {
+      // A tighter piece-size limit may be impossible where the full bed is not; if even the
+      // full bed (f = 1) fails, nothing can work.
+      if (fracs[v] >= 1.0) throw;
+      lastError = e.what();
       continue;
     }
     detail::addMarks(design, plans, ov, r, joins);
@@ -144,6 +148,7 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     }
   }
 
+  if (!have) throw InputError(lastError.empty() ? "no layout found" : lastError);
   const auto tv = std::chrono::steady_clock::now();
   detail::verifyLayout(res);
   res.secondsVerify = secondsSince(tv);
