@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 
 #include <catch2/catch.hpp>
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -168,6 +169,37 @@ TEST_CASE("weft gui --headless: sphere_1 loaded at low resolution, topology run,
   PngStats s = pngStats(dir / "sphere.png");
   CHECK(s.width == 1024);
   CHECK(s.colours > 200);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("weft gui --headless: Cancel stops a running design without freezing the UI") {
+  WEFT_REQUIRE_REFERENCE(ref);
+  auto dir = weft::test::tempDir("gui-cancel");
+  if (!guiAvailable(dir)) {
+    WARN("skipped: this weft was built without the GUI (WEFT_BUILD_GUI=OFF)");
+    return;
+  }
+  fs::path model = ref / "sphere_1";
+  // stages 1,2 at resolution 20 take over a minute uncancelled (40 s at resolution 12); the UI keeps drawing frames (the
+  // screenshots between the clicks) while the worker runs, and Cancel ends it within seconds
+  writeText(dir / "ui.json", R"({"actions": [
+    {"action": "output", "path": ")" + (dir / "out").string() + R"("},
+    {"action": "load", "target": ")" + (model / "surface.obj").string() + R"(", "graph": ")" +
+                                 (model / "graph.obj").string() + R"("},
+    {"action": "set", "label": "Stages", "value": "1,2"},
+    {"action": "set", "label": "Resolution", "value": 20},
+    {"action": "click", "label": "Run design"},
+    {"action": "screenshot", "path": ")" + (dir / "running.png").string() + R"("},
+    {"action": "click", "label": "Cancel"},
+    {"action": "wait", "until": "idle", "timeout_s": 60}
+  ]})");
+  auto t0 = std::chrono::steady_clock::now();
+  Run r = runGui("--script ui.json --size 1024x700", dir);
+  double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  INFO(r.err);
+  CHECK(r.code == 0);
+  CHECK(seconds < 20);
+  CHECK(pngStats(dir / "running.png").colours > 200);
   fs::remove_all(dir);
 }
 
