@@ -12,6 +12,7 @@
 #include "weft/design_pipeline.hpp"
 #include "weft/errors.hpp"
 #include "weft/file_util.hpp"
+#include "weft/ribbon_network.hpp"
 
 namespace weft::app {
 namespace {
@@ -24,7 +25,25 @@ struct DemoOptions {
   int resolution = 10;
   std::string stages = "all";
   int threads = 0;
+  std::string graphMethod = "structured";
 };
+
+// Scales a point on the unit sphere onto the built-in target's surface.
+Eigen::Vector3d onBuiltin(const std::string& target, const Eigen::Vector3d& unit) {
+  if (target == "ellipsoid") return Eigen::Vector3d(1.0 * unit.x(), 0.8 * unit.y(), 0.65 * unit.z());
+  return unit;
+}
+
+WeaveGraph structuredGraphOnBuiltin(const std::string& target) {
+  TriangleMesh base = makeIcosphere(1);
+  PolygonMesh pm;
+  pm.V = base.V;
+  for (Eigen::Index f = 0; f < base.F.rows(); ++f) pm.faces.push_back({base.F(f, 0), base.F(f, 1), base.F(f, 2)});
+  WeaveGraph g = medialGraph(pm);
+  for (auto& p : g.nodes) p = onBuiltin(target, p.normalized());
+  validateAndMergeGraph(g, "built-in graph");
+  return g;
+}
 
 double seconds() {
   using namespace std::chrono;
@@ -42,15 +61,25 @@ int runDemo(const DemoOptions& o) {
   writeSurfaceObj(target, targetPath);
   std::printf("  target   built-in '%s': %lld triangles -> target.obj\n", o.target.c_str(), (long long)target.F.rows());
 
-  AutoGraphOptions go;
-  go.pattern = parseWeavePattern(o.pattern);
-  go.spacing = o.spacing;
-  go.sourceName = "built-in " + o.target;
-  AutoGraphResult g = generateWeaveGraph(target, go);
   std::string graphPath = dir + "/graph.obj";
-  writeGraphObj(g.graph, graphPath);
-  std::printf("  graph    %s, spacing %.3g: %d crossings, %d ribbons, %d singularities -> graph.obj\n",
-              o.pattern.c_str(), o.spacing, g.stats.crossings, g.stats.ribbons, g.stats.singularities);
+  if (o.graphMethod == "structured") {
+    // The medial graph of the target's own coarse icosahedral mesh: a kagome weave with the 12
+    // pentagonal singularities placed symmetrically, whose ribbons close into short loops.
+    WeaveGraph g = structuredGraphOnBuiltin(o.target);
+    RibbonNetwork net = RibbonNetwork::build(g, "built-in graph");
+    writeGraphObj(g, graphPath);
+    std::printf("  graph    structured triaxial (icosahedral medial graph): %zu crossings, %zu ribbons -> graph.obj\n",
+                net.crossings().size(), net.ribbons().size());
+  } else {
+    AutoGraphOptions go;
+    go.pattern = parseWeavePattern(o.pattern);
+    go.spacing = o.spacing;
+    go.sourceName = "built-in " + o.target;
+    AutoGraphResult g = generateWeaveGraph(target, go);
+    writeGraphObj(g.graph, graphPath);
+    std::printf("  graph    %s, spacing %.3g: %d crossings, %d ribbons, %d singularities -> graph.obj\n",
+                o.pattern.c_str(), o.spacing, g.stats.crossings, g.stats.ribbons, g.stats.singularities);
+  }
 
   DesignOptions dopt;
   dopt.targetPath = targetPath;
@@ -77,7 +106,8 @@ void addDemoCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--out", o->out, "Output folder")->capture_default_str();
   sub->add_option("--target", o->target, "Built-in target: ellipsoid or sphere")->capture_default_str();
   sub->add_option("--pattern", o->pattern, "Weave pattern: triaxial or biaxial")->capture_default_str();
-  sub->add_option("--spacing", o->spacing, "Remeshing edge length for the graph (model units)")->capture_default_str();
+  sub->add_option("--graph-method", o->graphMethod, "structured (icosahedral medial graph) or remesh (weft graph's method)")->capture_default_str();
+  sub->add_option("--spacing", o->spacing, "Remeshing edge length for --graph-method remesh (model units)")->capture_default_str();
   sub->add_option("--resolution", o->resolution, "Rod edges per segment (>= 5)")->capture_default_str();
   sub->add_option("--stages", o->stages, "Design stages to run (1,2,3,flip, all, none)")->capture_default_str();
   sub->add_option("--threads", o->threads, "Worker threads (0 = all cores)")->capture_default_str();

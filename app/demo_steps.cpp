@@ -7,8 +7,16 @@
 namespace weft::app {
 
 std::set<std::string> availableDesignStages(const std::string& text) {
-  (void)text;
-  return {"none"};  // optimisation stages are added with the inverse-design module
+  // stages 3 and flip are not built yet: the demo runs what exists of what was asked
+  std::set<std::string> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    if (item == "all") { out.insert("1"); out.insert("2"); }
+    else if (item == "1" || item == "2" || item == "none") out.insert(item);
+  }
+  if (out.empty()) out.insert("none");
+  return out;
 }
 
 std::string describeStages(const std::set<std::string>& stages) {
