@@ -322,15 +322,16 @@ void GuiApp::startGenerateGraph() {
   });
 }
 
-void GuiApp::startDesign() {
+void GuiApp::startDesign(const std::set<std::string>& stages, bool warm) {
   DesignOptions o = m_options;
   try {
-    o.stages = parseStagesText(m_stagesText);
+    o.stages = stages.empty() ? parseStagesText(m_stagesText) : stages;
   } catch (const InputError& e) {
     log(2, e.what());
     m_failure = e.what();
     return;
   }
+  if (warm) o.initDesign = m_designSavedPath;
   std::string dir = m_outDir + "/design";
   start("Run design", [this, o, dir](Job& job) -> Job::Apply {
     if (o.targetPath.empty() || o.graphPath.empty())
@@ -466,7 +467,7 @@ void GuiApp::draw() {
   const float bodyH = io.DisplaySize.y - topH - statusH;
 
   // Left column: scrolling Model / Parameters / Fabrication, and the Run panel pinned below.
-  const float runH = 150 + (m_stageReports.empty() ? 0.0f : 30.0f + 24.0f * std::count_if(m_stageReports.begin(), m_stageReports.end(), [](const StageReport& r) { return r.ran; }));
+  const float runH = 185 + (m_stageReports.empty() ? 0.0f : 30.0f + 24.0f * std::count_if(m_stageReports.begin(), m_stageReports.end(), [](const StageReport& r) { return r.ran; }));
   ImGui::SetCursorPos(ImVec2(8, topH));
   ImGui::BeginChild("##sidebar", ImVec2(sideW, bodyH - runH - 16), true);
   ImGui::PushItemWidth(-175);
@@ -595,6 +596,17 @@ void GuiApp::drawRunPanel() {
     m_job->cancel();
     log(1, m_job->title() + ": cancelling...");
   }
+  // per-stage runs: stage I alone, or stage II warm-started from the current optimised design
+  const bool optimised = m_design && !m_designSavedPath.empty() && !m_design->p.empty();
+  float third = (ImGui::GetContentRegionAvail().x - 2 * ImGui::GetStyle().ItemSpacing.x) / 3.0f;
+  if (m_widgets.button("Stage I", idle && ready, ImVec2(third, 0))) startDesign({"1"});
+  helpMarker("Run stage I only (joint equilibrium and design Newton).");
+  ImGui::SameLine();
+  if (m_widgets.button("Stage II", idle && ready && optimised, ImVec2(third, 0))) startDesign({"2"}, true);
+  helpMarker("Run stage II (adjoint optimisation) starting from the current design.");
+  ImGui::SameLine();
+  if (m_widgets.button("Topology", idle && ready, ImVec2(third, 0))) startDesign({"none"});
+  helpMarker("Ribbons and crossings only (no optimisation).");
   if (m_job) {
     Job::Status s = m_job->status();
     float frac = s.fraction >= 0 ? (float)s.fraction : (float)(0.5 + 0.5 * std::sin(s.seconds * 3.0));
@@ -823,6 +835,16 @@ void GuiApp::drawViewPanel(const ImVec2& size) {
   ImGui::EndChild();
 }
 
+namespace {
+// "stage 2, phase 1" / "stage 1 joint" for a convergence row
+std::string stageCaption(const ConvergenceRow& r) {
+  std::string t = "stage " + r.stage;
+  if (r.phase.empty()) return t;
+  bool digits = r.phase.find_first_not_of("0123456789") == std::string::npos;
+  return t + (digits ? ", phase " : " ") + r.phase;
+}
+}  // namespace
+
 void GuiApp::drawConvergencePlot(const ImVec2& size) {
   ImDrawList* dl = ImGui::GetWindowDrawList();
   ImVec2 p0 = ImGui::GetCursorScreenPos(), p1(p0.x + size.x, p0.y + size.y);
@@ -907,11 +929,11 @@ void GuiApp::drawConvergencePlot(const ImVec2& size) {
   for (int i = 1; i < n; ++i)
     if (m_convergence[i].stage != m_convergence[i - 1].stage || m_convergence[i].phase != m_convergence[i - 1].phase) {
       dl->AddLine(ImVec2(X(i), top), ImVec2(X(i), bottom), IM_COL32(255, 255, 255, 40));
-      std::string t = "stage " + m_convergence[i].stage + (m_convergence[i].phase.empty() ? "" : " " + m_convergence[i].phase);
+      std::string t = stageCaption(m_convergence[i]);
       dl->AddText(ImVec2(X(i) + 3, top), IM_COL32(150, 155, 165, 255), t.c_str());
     }
   if (n > 0) {
-    std::string t = "stage " + m_convergence[0].stage + (m_convergence[0].phase.empty() ? "" : " " + m_convergence[0].phase);
+    std::string t = stageCaption(m_convergence[0]);
     dl->AddText(ImVec2(left + 3, top), IM_COL32(150, 155, 165, 255), t.c_str());
   }
   dl->AddText(ImVec2(left, bottom + 6), IM_COL32(150, 155, 165, 255), "iteration");

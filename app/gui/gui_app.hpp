@@ -11,6 +11,7 @@
 // gui_main.cpp drives this class from a GLFW window or headless through OSMesa, and runs scripts.
 #pragma once
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -70,7 +71,8 @@ class GuiApp {
   void startLoad();
   void startBuiltinTarget();
   void startGenerateGraph();
-  void startDesign();
+  // stages: empty = the Stages field; warm = start from the current design (DesignOptions::initDesign)
+  void startDesign(const std::set<std::string>& stages = {}, bool warm = false);
   void startLoadDesign(const std::string& path);
   void startFab(bool templates);
   void startGuide();
