@@ -647,6 +647,90 @@ double WeaveModel::twistingEnergy() const {
   return reduceSegments(m_threads, numSegments(), [&](int s) { return segmentEnergy(s, 3); });
 }
 
+double WeaveModel::segmentElasticEnergy(int s) const { return segmentEnergy(s, 0); }
+
+void WeaveModel::segmentEndGradients(int s, Eigen::Matrix<double, 7, 1> g[2]) const {
+  const Segment& sg = m_segs[s];
+  const int n = m_n;
+  for (int e = 0; e < 2; ++e) {
+    g[e].setZero();
+    if (sg.end[e].crossing < 0) continue;
+    const int a = sg.end[e].edge;  // driven: vertices a, a+1 and theta a
+    auto addVertex = [&](int v, const double* gv) {
+      if (v == a || v == a + 1) g[e].segment<3>(3 * (v - a)) += Eigen::Vector3d(gv[0], gv[1], gv[2]);
+    };
+    for (int j = std::max(0, a - 1); j <= std::min(n - 1, a + 1); ++j) {
+      Vec7 v, gl;
+      Mat7 Hl;
+      v << sg.pos[j], sg.pos[j + 1], sg.restLen[j];
+      stretchEnergy(v, sg.stiff[j].stretch, sg.rho[j], gl, Hl);
+      addVertex(j, &gl[0]);
+      addVertex(j + 1, &gl[3]);
+    }
+    for (int i = std::max(1, a - 1); i <= std::min(n - 1, a + 2); ++i) {
+      Vec14 v, gl;
+      Mat14 Hl;
+      v << sg.pos[i - 1], sg.pos[i], sg.pos[i + 1], sg.theta[i - 1], sg.theta[i], sg.restLen[i - 1],
+          sg.restLen[i], sg.restKappa[i];
+      vertexEnergy(v, vertexFrames(sg, i), vertexStiffness(sg, i), gl, Hl);
+      for (int k = 0; k < 3; ++k) addVertex(i - 1 + k, &gl[3 * k]);
+      if (i - 1 == a) g[e][6] += gl[9];
+      if (i == a) g[e][6] += gl[10];
+    }
+  }
+}
+
+bool WeaveModel::sourceFramesCurrent() const {
+  for (int c = 0; c < numCrossings(); ++c)
+    if (m_x.segment<3>(crossingDofOffset(c) + 3).squaredNorm() != 0.0) return false;
+  for (const auto& sg : m_segs)
+    for (int j = 0; j < m_n; ++j)
+      if (((sg.pos[j + 1] - sg.pos[j]).normalized() - sg.srcT[j]).norm() > 1e-12) return false;
+  return true;
+}
+
+std::vector<WeaveModel::CrossingForce> WeaveModel::crossingForces(int label) const {
+  if (label != kLabelA && label != kLabelB) throw std::invalid_argument("crossingForces: label must be A or B");
+  if (!sourceFramesCurrent()) {
+    WeaveModel centred(*this);
+    centred.updateSourceFrames();
+    if (!centred.sourceFramesCurrent()) throw std::logic_error("crossingForces: source frames did not update");
+    return centred.crossingForces(label);
+  }
+  const int S = numSegments();
+  std::vector<Eigen::Matrix<double, 9, 1>> gj(numCrossings(), Eigen::Matrix<double, 9, 1>::Zero());
+  std::vector<std::array<Eigen::Matrix<double, 9, 1>, 2>> perEnd(S);
+  runParallel(m_threads, [&] {
+    tbb::parallel_for(0, S, [&](int s) {
+      Eigen::Matrix<double, 7, 1> g7[2];
+      segmentEndGradients(s, g7);
+      for (int e = 0; e < 2; ++e) {
+        perEnd[s][e].setZero();
+        const SegEnd& se = m_segs[s].end[e];
+        if (se.crossing < 0 || se.label != label) continue;
+        perEnd[s][e] = jointMap(s, e).J.transpose() * g7[e];
+      }
+    });
+  });
+  for (int s = 0; s < S; ++s)
+    for (int e = 0; e < 2; ++e) {
+      const SegEnd& se = m_segs[s].end[e];
+      if (se.crossing >= 0 && se.label == label) gj[se.crossing] += perEnd[s][e];
+    }
+  const auto& crs = m_network.crossings();
+  std::vector<CrossingForce> out(numCrossings());
+  for (int c = 0; c < numCrossings(); ++c) {
+    CrossingForce& f = out[c];
+    f.force = -gj[c].head<3>();
+    f.torque = -gj[c].segment<3>(3);
+    const double sA = crs[c].type == CrossingType::AOverB ? 1.0 : -1.0;
+    const double sgn = label == kLabelA ? sA : -sA;
+    f.normal = sgn * crossingNormal(c).dot(f.force);
+    f.tangential = std::sqrt(std::max(0.0, f.force.squaredNorm() - f.normal * f.normal));
+  }
+  return out;
+}
+
 double WeaveModel::attractionEnergy() const {
   if (m_att.weight == 0) return 0;
   double E = 0;

@@ -120,6 +120,7 @@ class WeaveModel {
   // --- energies (at the current x, p)
   double energy() const;            // elastic + attraction
   double elasticEnergy() const;
+  double segmentElasticEnergy(int s) const;  // one rod's stretching + bending + twisting
   double attractionEnergy() const;
   double stretchingEnergy() const;  // parts of the elastic energy
   double bendingEnergy() const;
@@ -151,6 +152,23 @@ class WeaveModel {
   // Per ribbon: rest shape (restLengths, turningAngles = 2 atan(kappaBar/2), widths) and the
   // deformed centreline/normals, crossings with edge indices and rest arclengths; labels "R1"...
   std::vector<DesignRibbon> extractRibbons() const;
+  // --- crossing forces (reference-notes §8.1; the authors' rivetForces with skipBRods)
+  // Per crossing J and label X, E_X = sum of the elastic energies (no attraction) of the segments
+  // whose end at J is labelled X, differentiated only through that end's joint map (a segment can
+  // be A at one crossing and B at another; an end at a different crossing does not count).
+  //   force  = -dE_X/d(pos_J), torque = -dE_X/d(omega_J) at omega = 0 (about the crossing point),
+  //   normal = s_X (n . force), tangential = sqrt(|force|^2 - normal^2),
+  // with s_A = +1 for AOverB and -1 otherwise (BOverA, Passthrough), s_B = -s_A, so normal > 0
+  // means ribbon X pulls away from the other ribbon ("separation"). Evaluated at the current
+  // configuration with the source frames moved to it (as right after updateSourceFrames(); if they
+  // are not current, a copy is re-centred: the model's state is not changed). Units: force in
+  // E x length^2 (E as given), torque in E x length^3. Since the full elastic gradient at the
+  // joint is the A part plus the B part, at an equilibrium without attraction force_A = -force_B.
+  struct CrossingForce {
+    Eigen::Vector3d force = Eigen::Vector3d::Zero(), torque = Eigen::Vector3d::Zero();
+    double normal = 0, tangential = 0;
+  };
+  std::vector<CrossingForce> crossingForces(int label = kLabelA) const;
   // Crossing positions (pos DoFs) and normals n = R(omega) n_s.
   Eigen::Vector3d crossingPosition(int c) const;
   Eigen::Vector3d crossingNormal(int c) const;
@@ -207,6 +225,9 @@ class WeaveModel {
   VertexFrames vertexFrames(const Segment& sg, int i) const;
   VertexStiffness vertexStiffness(const Segment& sg, int i) const;
   double segmentEnergy(int s, int which) const;  // which: 0 all, 1 stretch, 2 bend, 3 twist
+  // dE_s/d[x_a, x_b, theta] at each joint end of segment s (elastic energy of the segment only).
+  void segmentEndGradients(int s, Eigen::Matrix<double, 7, 1> g[2]) const;
+  bool sourceFramesCurrent() const;
   void buildAssembly(bool withDesign) const;
   void assemble(bool withDesign, Eigen::VectorXd* g, Eigen::SparseMatrix<double>* H) const;
   void computeSampleWeights();
