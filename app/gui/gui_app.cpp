@@ -570,6 +570,12 @@ void GuiApp::drawParametersPanel() {
   helpMarker("Size of the target's largest extent. 0: from the width in mm, else 250 mm.");
   m_widgets.checkbox("Variable width", &m_options.variableWidth, idle);
   m_widgets.inputDouble("Young's modulus (MPa)", &m_options.youngModulus, 100, "%.0f", idle);
+  m_widgets.inputDouble("Poisson ratio", &m_options.poisson, 0.01, "%.2f", idle);
+  sectionLabel("Weights (stage I)");
+  m_widgets.inputDouble("Rest-length weight", &m_options.stage1RestLengthWeight, 0.0005, "%.4f", idle);
+  helpMarker("Regularisation towards the initial rest lengths in stage I.");
+  m_widgets.inputDouble("Smoothing weight", &m_options.stage1SmoothingWeight, 0.005, "%.4f", idle);
+  helpMarker("Smoothness of the rest curvature along each ribbon in stage I.");
   sectionLabel("Optimisation");
   m_widgets.inputInt("Resolution", &m_options.resolution, idle);
   helpMarker("Rod edges per segment between crossings (>= 5; the paper uses 20).");
@@ -581,6 +587,11 @@ void GuiApp::drawParametersPanel() {
   m_widgets.checkbox("Fixed boundary", &m_options.fixBoundary, idle);
   helpMarker("Pin the positions of the crossings of valence < 4.");
   if (m_options.resolution < 5) m_options.resolution = 5;
+  m_options.youngModulus = std::max(m_options.youngModulus, 1e-6);
+  m_options.poisson = std::clamp(m_options.poisson, 0.0, 0.499);
+  m_options.stage1RestLengthWeight = std::max(m_options.stage1RestLengthWeight, 0.0);
+  m_options.stage1SmoothingWeight = std::max(m_options.stage1SmoothingWeight, 0.0);
+  m_options.timeBudgetSeconds = std::max(m_options.timeBudgetSeconds, 0.0);
   if (m_options.threads < 0) m_options.threads = 0;
   ImGui::Spacing();
 }
