@@ -211,6 +211,7 @@ TEST_CASE("at an elastic equilibrium without attraction f_A = -f_B at every free
     if (net.crossings()[c].valence == 4) held = c;
   REQUIRE(held >= 0);
   weft::sim::EquilibriumOptions opt;
+  opt.gradientTolerance = 1e-11;  // |f_A + f_B| <= |g|: well below the bound checked
   for (int d = 0; d < 9; ++d) opt.fixedVariables.push_back(model.crossingDofOffset(held) + d);
   const auto res = weft::sim::solveEquilibrium(model, opt);
   INFO(res.status << " after " << res.iterations << " iterations, |g| = " << res.gradientNorm);

@@ -79,6 +79,59 @@ T vertexForm(const T q[5], const T& lb0, const T& lb1, const T& kbar, const Vert
   return e;
 }
 
+// vertexForm with its exact gradient and Hessian in w = [q0..q4, lb0, lb1, kbar] (closed form of
+// the small rational function; replaces forward AD in the assembly).
+double vertexFormDerivs(const double q[5], double lb0, double lb1, double kbar, const VertexStiffness& k,
+                        Eigen::Matrix<double, 8, 1>& g, Eigen::Matrix<double, 8, 8>& H) {
+  const double L = lb0 + lb1, iL = 1.0 / L, iL2 = iL * iL, iL3 = iL2 * iL, iL4 = iL2 * iL2;
+  const double a = q[0] - kbar, b = q[2] - kbar;
+  const double A0 = k.B1 * a * a + k.B2 * q[1] * q[1], A1 = k.B1 * b * b + k.B2 * q[3] * q[3];
+  const double W = lb0 * A0 + lb1 * A1;
+  const double tq = k.beta * q[4] * q[4];
+  const double E = W * iL2 + tq * iL;
+  // d/dq of the per-edge terms before the lb_j / L^2 weight
+  const double X0 = 2 * k.B1 * a, X1 = 2 * k.B2 * q[1], X2 = 2 * k.B1 * b, X3 = 2 * k.B2 * q[3];
+  const double w0 = lb0 * iL2, w1 = lb1 * iL2;
+  g[0] = w0 * X0;
+  g[1] = w0 * X1;
+  g[2] = w1 * X2;
+  g[3] = w1 * X3;
+  g[4] = 2 * k.beta * q[4] * iL;
+  g[5] = A0 * iL2 - 2 * W * iL3 - tq * iL2;
+  g[6] = A1 * iL2 - 2 * W * iL3 - tq * iL2;
+  g[7] = -(w0 * X0 + w1 * X2);
+  H.setZero();
+  H(0, 0) = 2 * k.B1 * w0;
+  H(1, 1) = 2 * k.B2 * w0;
+  H(2, 2) = 2 * k.B1 * w1;
+  H(3, 3) = 2 * k.B2 * w1;
+  H(4, 4) = 2 * k.beta * iL;
+  H(0, 7) = -2 * k.B1 * w0;
+  H(2, 7) = -2 * k.B1 * w1;
+  H(7, 7) = 2 * k.B1 * (w0 + w1);
+  // d w_j / d lb_j = 1/L^2 - 2 lb_j/L^3, d w_j / d lb_other = -2 lb_j / L^3
+  const double dw0_0 = iL2 - 2 * lb0 * iL3, dw0_1 = -2 * lb0 * iL3;
+  const double dw1_1 = iL2 - 2 * lb1 * iL3, dw1_0 = -2 * lb1 * iL3;
+  H(0, 5) = X0 * dw0_0;
+  H(0, 6) = X0 * dw0_1;
+  H(1, 5) = X1 * dw0_0;
+  H(1, 6) = X1 * dw0_1;
+  H(2, 5) = X2 * dw1_0;
+  H(2, 6) = X2 * dw1_1;
+  H(3, 5) = X3 * dw1_0;
+  H(3, 6) = X3 * dw1_1;
+  H(4, 5) = H(4, 6) = -2 * k.beta * q[4] * iL2;
+  H(5, 7) = -(X0 * dw0_0 + X2 * dw1_0);
+  H(6, 7) = -(X0 * dw0_1 + X2 * dw1_1);
+  const double t2 = 2 * tq * iL3;
+  H(5, 5) = -4 * A0 * iL3 + 6 * W * iL4 + t2;
+  H(5, 6) = -2 * (A0 + A1) * iL3 + 6 * W * iL4 + t2;
+  H(6, 6) = -4 * A1 * iL3 + 6 * W * iL4 + t2;
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < i; ++j) H(i, j) = H(j, i);
+  return E;
+}
+
 VertexStiffness selectTerms(const VertexStiffness& k, VertexTerms terms) {
   VertexStiffness s = k;
   if (terms == VertexTerms::Bend) s.beta = 0;
@@ -181,7 +234,6 @@ double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffnes
 
 double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffness& kIn, Vec14& grad,
                     Mat14& hess, VertexTerms terms) {
-  using D8 = Dual2<8>;
   const VertexStiffness k = selectTerms(kIn, terms);
   grad.setZero();
   hess.setZero();
@@ -240,16 +292,9 @@ double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffnes
   Jq(4, 7) = 1;
   Hq[4].topLeftCorner<6, 6>() = hess6(G[4]);
   // Stage 2: F(q, lb0, lb1, kbar)
-  D8 Q[5];
-  for (int i = 0; i < 5; ++i) Q[i] = D8::variable(qv[i], i);
-  const D8 F = vertexForm(Q, D8::variable(v[11], 5), D8::variable(v[12], 6), D8::variable(v[13], 7), k);
-
   Eigen::Matrix<double, 8, 1> Fg;
   Eigen::Matrix<double, 8, 8> FH;
-  for (int a = 0; a < 8; ++a) {
-    Fg[a] = F.g[a];
-    for (int b = 0; b < 8; ++b) FH(a, b) = F.hess(a, b);
-  }
+  const double Fv = vertexFormDerivs(qv, v[11], v[12], v[13], k, Fg, FH);
   // y = [t0, t1, th0, th1, lb0, lb1, kbar]
   Eigen::Matrix<double, 11, 1> gy;
   Eigen::Matrix<double, 11, 11> Hy;
@@ -267,14 +312,24 @@ double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffnes
   Hy.bottomLeftCorner<3, 8>() = Hy.topRightCorner<8, 3>().transpose();
   Hy.bottomRightCorner<3, 3>() = FH.bottomRightCorner<3, 3>();
 
-  // Stage 3: t_j = e_j / r_j. z = [e0, e1, th0, th1, lb0, lb1, kbar]
-  Eigen::Matrix<double, 11, 11> J = Eigen::Matrix<double, 11, 11>::Identity();
+  // Stage 3: t_j = e_j / r_j, dt_j/de_j = P_j / r_j with P_j = I - t_j t_j^T (symmetric).
+  // z = [e0, e1, th0, th1, lb0, lb1, kbar]
   const Eigen::Matrix3d I3 = Eigen::Matrix3d::Identity();
-  J.block<3, 3>(0, 0) = (I3 - t0 * t0.transpose()) / r0;
-  J.block<3, 3>(3, 3) = (I3 - t1 * t1.transpose()) / r1;
-  Eigen::Matrix<double, 11, 1> gz = J.transpose().lazyProduct(gy);
-  const Eigen::Matrix<double, 11, 11> JtH = J.transpose().lazyProduct(Hy);
-  Eigen::Matrix<double, 11, 11> Hz = JtH.lazyProduct(J);
+  const Eigen::Matrix3d Pr[2] = {(I3 - t0 * t0.transpose()) / r0, (I3 - t1 * t1.transpose()) / r1};
+  Eigen::Matrix<double, 11, 1> gz = gy;
+  Eigen::Matrix<double, 11, 11> Hz;
+  for (int i = 0; i < 2; ++i) {
+    gz.segment<3>(3 * i) = Pr[i] * gy.segment<3>(3 * i);
+    const Eigen::Matrix<double, 3, 5> HiR = Pr[i] * Hy.block<3, 5>(3 * i, 6);
+    Hz.block<3, 5>(3 * i, 6) = HiR;
+    Hz.block<5, 3>(6, 3 * i) = HiR.transpose();
+    for (int j = i; j < 2; ++j) {
+      const Eigen::Matrix3d B = Pr[i] * Hy.block<3, 3>(3 * i, 3 * j) * Pr[j];
+      Hz.block<3, 3>(3 * i, 3 * j) = B;
+      if (j != i) Hz.block<3, 3>(3 * j, 3 * i) = B.transpose();
+    }
+  }
+  Hz.bottomRightCorner<5, 5>() = Hy.bottomRightCorner<5, 5>();
   for (int j = 0; j < 2; ++j) {
     const Eigen::Vector3d g = gy.segment<3>(3 * j);
     const Eigen::Vector3d t = j == 0 ? t0 : t1;
@@ -284,17 +339,28 @@ double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffnes
         (3 * gt * t * t.transpose() - g * t.transpose() - t * g.transpose() - gt * I3) / (r * r);
     Hz.block<3, 3>(3 * j, 3 * j) += S;
   }
-  // Stage 4: e0 = x1 - x0, e1 = x2 - x1
-  Eigen::Matrix<double, 11, 14> D = Eigen::Matrix<double, 11, 14>::Zero();
-  D.block<3, 3>(0, 0) = -I3;
-  D.block<3, 3>(0, 3) = I3;
-  D.block<3, 3>(3, 3) = -I3;
-  D.block<3, 3>(3, 6) = I3;
-  for (int i = 0; i < 5; ++i) D(6 + i, 9 + i) = 1;
-  grad = D.transpose().lazyProduct(gz);
-  const Eigen::Matrix<double, 14, 11> DtH = D.transpose().lazyProduct(Hz);
-  hess = DtH.lazyProduct(D);
-  return F.v;
+  // Stage 4: e0 = x1 - x0, e1 = x2 - x1 (x0 -> -e0, x1 -> e0 - e1, x2 -> e1)
+  grad.segment<3>(0) = -gz.segment<3>(0);
+  grad.segment<3>(3) = gz.segment<3>(0) - gz.segment<3>(3);
+  grad.segment<3>(6) = gz.segment<3>(3);
+  grad.tail<5>() = gz.tail<5>();
+  const Eigen::Matrix3d E00 = Hz.block<3, 3>(0, 0), E01 = Hz.block<3, 3>(0, 3), E11 = Hz.block<3, 3>(3, 3);
+  const Eigen::Matrix<double, 3, 5> Z0 = Hz.block<3, 5>(0, 6), Z1 = Hz.block<3, 5>(3, 6);
+  hess.block<3, 3>(0, 0) = E00;
+  hess.block<3, 3>(0, 3) = E01 - E00;
+  hess.block<3, 3>(0, 6) = -E01;
+  hess.block<3, 3>(3, 3) = E00 - E01 - E01.transpose() + E11;
+  hess.block<3, 3>(3, 6) = E01 - E11;
+  hess.block<3, 3>(6, 6) = E11;
+  hess.block<3, 3>(3, 0) = hess.block<3, 3>(0, 3).transpose();
+  hess.block<3, 3>(6, 0) = hess.block<3, 3>(0, 6).transpose();
+  hess.block<3, 3>(6, 3) = hess.block<3, 3>(3, 6).transpose();
+  hess.block<3, 5>(0, 9) = -Z0;
+  hess.block<3, 5>(3, 9) = Z0 - Z1;
+  hess.block<3, 5>(6, 9) = Z1;
+  hess.block<5, 9>(9, 0) = hess.block<9, 5>(0, 9).transpose();
+  hess.bottomRightCorner<5, 5>() = Hz.bottomRightCorner<5, 5>();
+  return Fv;
 }
 
 }  // namespace weft::sim
