@@ -172,7 +172,9 @@ struct Stage2Context {
   Clock::time_point t0;
   nlopt_opt opt = nullptr;
   // last successful equilibrium (warm start)
+  // x's angles are relative to the model's reference frames, so a state is (frames, x)
   Eigen::VectorXd xGood, pGood, gGood;
+  std::vector<double> fGood, fBest;
   double jGood = std::numeric_limits<double>::infinity();
   Eigen::VectorXd pBest, xBest;
   double jBest = std::numeric_limits<double>::infinity();
@@ -194,8 +196,12 @@ double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
   Eigen::Map<const Eigen::VectorXd> p(pv, n);
   ++c.evaluations;
   // warm start from the last good equilibrium
-  m.setDesign(c.pGood);
-  m.setDoFs(c.xGood);
+  auto restoreGood = [&]() {
+    m.setDesign(c.pGood);
+    m.setSourceFrames(c.fGood);
+    m.setDoFs(c.xGood);
+  };
+  restoreGood();
   m.setDesign(p);
   {
     // first-order prediction of the new equilibrium, kept only if it lowers the energy
@@ -214,8 +220,7 @@ double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
   sim::EquilibriumResult er = sim::solveEquilibrium(m, eo);
   if (!er.converged || !m.getDoFs().allFinite()) {
     ++c.failures;
-    m.setDesign(c.pGood);
-    m.setDoFs(c.xGood);
+    restoreGood();
     if (grad) Eigen::Map<Eigen::VectorXd>(grad, n) = c.gGood;
     return c.jGood * 10 + 1e10;  // a failed equilibrium rejects the step, never poisons the run
   }
@@ -224,16 +229,16 @@ double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
   double J = parts.total();
   if (!std::isfinite(J) || !g.allFinite()) {
     ++c.failures;
-    m.setDesign(c.pGood);
-    m.setDoFs(c.xGood);
+    restoreGood();
     if (grad) Eigen::Map<Eigen::VectorXd>(grad, n) = c.gGood;
     return c.jGood * 10 + 1e10;
   }
   c.xGood = m.getDoFs();
+  c.fGood = m.sourceFrames();
   c.pGood = p;
   c.gGood = g;
   c.jGood = J;
-  if (J < c.jBest) { c.jBest = J; c.pBest = p; c.xBest = c.xGood; }
+  if (J < c.jBest) { c.jBest = J; c.pBest = p; c.xBest = c.xGood; c.fBest = c.fGood; }
   if (grad) Eigen::Map<Eigen::VectorXd>(grad, n) = g;
   if (c.callback && *c.callback) {
     IterationRecord r;
@@ -284,6 +289,7 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
     }
     Eigen::VectorXd p = model.getDesign();
     c.xGood = model.getDoFs();
+    c.fGood = model.sourceFrames();
     c.pGood = p;
     c.jBest = c.jGood = std::numeric_limits<double>::infinity();
     c.gGood = Eigen::VectorXd::Zero(np);
@@ -296,22 +302,40 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
       ub[model.restLengthIndex(s)] = HUGE_VAL;
     }
     for (int i = 0; i < np; ++i) p[i] = std::min(std::max(p[i], lb[i]), ub[i]);
-    nlopt_opt opt = nlopt_create(NLOPT_LD_LBFGS, (unsigned)np);
-    c.opt = opt;
-    nlopt_set_lower_bounds(opt, lb.data());
-    nlopt_set_upper_bounds(opt, ub.data());
-    nlopt_set_min_objective(opt, stage2Objective, &c);
-    nlopt_set_maxeval(opt, o.maxIterationsPerPhase);
-    nlopt_set_ftol_rel(opt, o.relativeTolerance);
-    nlopt_set_vector_storage(opt, 10);
-    double fmin = 0;
+    // L-BFGS with bounds; when it gives up (a run of failed equilibria corrupts its line search),
+    // restart it from the best design so far with a fresh memory, a few times per phase.
+    nlopt_result r = NLOPT_FAILURE;
     c.evaluations = 0;
-    nlopt_result r = nlopt_optimize(opt, p.data(), &fmin);
-    nlopt_destroy(opt);
-    c.opt = nullptr;
+    int restarts = 0;
+    const int failuresBefore = c.failures;
+    for (;;) {
+      nlopt_opt opt = nlopt_create(NLOPT_LD_LBFGS, (unsigned)np);
+      c.opt = opt;
+      nlopt_set_lower_bounds(opt, lb.data());
+      nlopt_set_upper_bounds(opt, ub.data());
+      nlopt_set_min_objective(opt, stage2Objective, &c);
+      nlopt_set_maxeval(opt, std::max(1, o.maxIterationsPerPhase - c.evaluations));
+      nlopt_set_ftol_rel(opt, o.relativeTolerance);
+      nlopt_set_vector_storage(opt, 10);
+      double fmin = 0;
+      r = nlopt_optimize(opt, p.data(), &fmin);
+      nlopt_destroy(opt);
+      c.opt = nullptr;
+      const bool failed = r < 0 && r != NLOPT_FORCED_STOP;
+      if (!failed || c.cancelled || c.outOfTime || restarts >= 3 || c.evaluations >= o.maxIterationsPerPhase ||
+          !std::isfinite(c.jBest))
+        break;
+      ++restarts;
+      p = c.pBest;
+      c.pGood = c.pBest;
+      c.xGood = c.xBest;
+      c.fGood = c.fBest;
+      c.jGood = c.jBest;
+    }
     totalIterations += c.evaluations;
     if (std::isfinite(c.jBest)) {
       model.setDesign(c.pBest);
+      model.setSourceFrames(c.fBest);
       model.setDoFs(c.xBest);
     }
     if (c.cancelled) throw Cancelled();
@@ -319,7 +343,9 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
     const bool phaseOk = r == NLOPT_SUCCESS || r == NLOPT_FTOL_REACHED || r == NLOPT_XTOL_REACHED;
     if (!phaseOk) allConverged = false;
     res.status = std::string("phase ") + c.phase + ": " +
-                 (r == NLOPT_MAXEVAL_REACHED ? "iteration limit" : phaseOk ? "converged" : "stopped (nlopt " + std::to_string((int)r) + ")");
+                 (r == NLOPT_MAXEVAL_REACHED ? "iteration limit" : phaseOk ? "converged" : "stopped (nlopt " + std::to_string((int)r) + ")") +
+                 ", " + std::to_string(c.evaluations) + " evaluations, " + std::to_string(c.failures - failuresBefore) +
+                 " rejected (equilibrium failed), " + std::to_string(restarts) + " restarts";
   }
   // final equilibrium at the last attraction weight, solved tightly so that the saved state is an
   // equilibrium to the precision a reload re-checks

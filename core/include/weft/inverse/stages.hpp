@@ -67,7 +67,7 @@ struct Stage2Options {
   bool levelWeights = true;
   int maxIterationsPerPhase = 200;
   double relativeTolerance = 1e-6;  // L-BFGS stops when J changes less than this (relative)
-  int equilibriumIterations = 25;
+  int equilibriumIterations = 50;  // per design evaluation (the authors: 25 with a 2nd-order prediction)
   double equilibriumTolerance = 1e-7;
   std::vector<int> fixedDofs;       // x indices pinned in every equilibrium
   std::vector<int> featureCrossings;
