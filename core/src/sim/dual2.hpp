@@ -139,6 +139,19 @@ inline Dual2<N> atan2(const Dual2<N>& y, const Dual2<N>& x) {
   return o;
 }
 
+// Embeds a Dual2<M> in Dual2<N> (M <= N): its variables become variables o .. o+M-1.
+template <int N, int M>
+inline Dual2<N> lift(const Dual2<M>& a, int o) {
+  Dual2<N> r(a.v);
+  for (int i = 0; i < M; ++i) r.g[o + i] = a.g[i];
+  for (int i = 0; i < M; ++i)
+    for (int j = i; j < M; ++j) {
+      const int I = o + i, J = o + j;
+      r.h[I * N - I * (I - 1) / 2 + (J - I)] = a.hess(i, j);
+    }
+  return r;
+}
+
 inline double value(double a) { return a; }
 template <int N>
 inline double value(const Dual2<N>& a) { return a.v; }

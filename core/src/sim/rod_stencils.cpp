@@ -48,14 +48,12 @@ void vertexQuantities(const V3<T>& t0, const V3<T>& t1, const T& th0, const T& t
 // Theta-free part of the vertex quantities: with f = 2/(1 + t0.t1), kb = f t0 x t1,
 // P_j = kb . r1_j, Q_j = kb . r2_j, and the reference twist psi, one has
 // kappa^j = (Q_j cos th_j - P_j sin th_j, -(P_j cos th_j + Q_j sin th_j)), m = th1 - th0 + psi.
+// Takes the transported frames r1_j = PT(ts_j -> t_j) rs_j, r2_j = t_j x r1_j from the caller (each
+// depends on one tangent only, so the caller differentiates them in 3 variables and lifts them).
 template <class T>
-void vertexGeometry(const V3<T>& t0, const V3<T>& t1, const VertexFrames& fr, T out[5]) {
+void vertexGeometryFromFrames(const V3<T>& t0, const V3<T>& t1, const V3<T>& r10, const V3<T>& r20,
+                              const V3<T>& r11, const V3<T>& r21, const VertexFrames& fr, T out[5]) {
   using std::atan2;
-  const V3<double> ts0(fr.ts0), rs0(fr.rs0), ts1(fr.ts1), rs1(fr.rs1);
-  const auto r10 = parallelTransport(ts0, t0, rs0);
-  const auto r20 = cross(t0, r10);
-  const auto r11 = parallelTransport(ts1, t1, rs1);
-  const auto r21 = cross(t1, r11);
   const auto kbs = cross(t0, t1);
   const T f = 2.0 / (1.0 + dot(t0, t1));
   out[0] = f * dot(kbs, r10);
@@ -247,7 +245,20 @@ double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffnes
   V3<D6> T0(D6::variable(t0[0], 0), D6::variable(t0[1], 1), D6::variable(t0[2], 2));
   V3<D6> T1(D6::variable(t1[0], 3), D6::variable(t1[1], 4), D6::variable(t1[2], 5));
   D6 G[5];
-  vertexGeometry(T0, T1, fr, G);
+  {
+    // the transported directors depend on one tangent each: differentiate them in 3 variables
+    using D3 = Dual2<3>;
+    V3<D6> R1[2], R2[2];
+    for (int j = 0; j < 2; ++j) {
+      const Eigen::Vector3d& tj = j == 0 ? t0 : t1;
+      const V3<D3> T(D3::variable(tj[0], 0), D3::variable(tj[1], 1), D3::variable(tj[2], 2));
+      const auto r1 = parallelTransport(V3<double>(j == 0 ? fr.ts0 : fr.ts1), T, V3<double>(j == 0 ? fr.rs0 : fr.rs1));
+      const auto r2 = cross(T, r1);
+      R1[j] = V3<D6>(lift<6>(r1.x, 3 * j), lift<6>(r1.y, 3 * j), lift<6>(r1.z, 3 * j));
+      R2[j] = V3<D6>(lift<6>(r2.x, 3 * j), lift<6>(r2.y, 3 * j), lift<6>(r2.z, 3 * j));
+    }
+    vertexGeometryFromFrames(T0, T1, R1[0], R2[0], R1[1], R2[1], fr, G);
+  }
   Eigen::Matrix<double, 5, 8> Jq = Eigen::Matrix<double, 5, 8>::Zero();
   Eigen::Matrix<double, 8, 8> Hq[5];
   for (auto& h : Hq) h.setZero();

@@ -161,6 +161,7 @@ struct WeaveModel::Assembly {
   std::vector<std::array<std::vector<int>, 2>> jointSlots;  // per segment end: 81 slots (9x9)
   std::vector<int> diagSlot;                               // per x index
   std::vector<std::array<int, 6>> sampleSlots;             // upper 3x3 of each sample vertex
+  mutable std::vector<JointMapDerivs> jm;                  // per segment end, refilled per call
 };
 
 // ----------------------------------------------------------------------------------------------
@@ -973,7 +974,8 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
   const bool wantH = HOut != nullptr;
 
   // joint maps, per segment end
-  std::vector<JointMapDerivs> jm(2 * S);
+  auto& jm = as.jm;  // kept between calls (5 KB per segment end: no allocation per assembly)
+  if (jm.size() != size_t(2 * S)) jm.resize(2 * S);
   runParallel(m_threads, [&] {
     tbb::parallel_for(0, 2 * S, [&](int q) {
       if (segmentEndIsJoint(q / 2, q % 2)) jm[q] = jointMap(q / 2, q % 2);
@@ -1342,6 +1344,16 @@ void applyDensityBasedWidths(WeaveModel& model, double s0, double s1) {
     }
     model.setEdgeWidths(int(s), widths);
   }
+}
+
+void WeaveModel::setCrossingType(int crossing, CrossingType type) {
+  if (crossing < 0 || crossing >= numCrossings()) throw std::invalid_argument("setCrossingType: no such crossing");
+  m_network.crossings()[crossing].type = type;
+  const Crossing& c = m_network.crossings()[crossing];
+  for (auto& sg : m_segs)
+    for (auto& se : sg.end)
+      if (se.crossing == crossing) se.offset = c.offsetSign(se.label) * 0.5 * m_material.thickness;
+  setDoFs(m_x);
 }
 
 }  // namespace weft::sim
