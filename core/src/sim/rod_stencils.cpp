@@ -55,12 +55,17 @@ void vertexGeometryFromFrames(const V3<T>& t0, const V3<T>& t1, const V3<T>& r10
                               const V3<T>& r11, const V3<T>& r21, const VertexFrames& fr, T out[5]) {
   using std::atan2;
   const auto kbs = cross(t0, t1);
-  const T f = 2.0 / (1.0 + dot(t0, t1));
-  out[0] = f * dot(kbs, r10);
+  const T c = dot(t0, t1);
+  const T opc = 1.0 + c;
+  const T f = 2.0 / opc;
+  const T p0 = dot(kbs, r10);
+  out[0] = f * p0;
   out[1] = f * dot(kbs, r20);
   out[2] = f * dot(kbs, r11);
   out[3] = f * dot(kbs, r21);
-  const auto u = parallelTransport(t0, t1, r10);
+  // u = PT(t0 -> t1) r10 = c r10 + kbs x r10 + (kbs . r10 / (1 + c)) kbs (parallelTransport, sharing
+  // t0 x t1, t0 . t1 and kbs . r10 with the curvature terms)
+  const auto u = scale(r10, c) + cross(kbs, r10) + scale(kbs, p0 / opc);
   T ang = atan2(dot(cross(u, r11), t1), dot(u, r11));
   const double k = std::round((fr.sourceTwist - value(ang)) / (2 * kPi));
   out[4] = ang + 2 * kPi * k;
