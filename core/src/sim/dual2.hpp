@@ -173,6 +173,24 @@ inline auto cross(const V3<T>& a, const V3<U>& b) {
   using R = decltype(a.y * b.z);
   return V3<R>(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
 }
+// a*b - c*d in one pass (the same operations, in the same order, as the two products and the
+// difference; avoids the temporaries in the cross products of the stencils).
+template <int N>
+inline Dual2<N> mulSub(const Dual2<N>& a, const Dual2<N>& b, const Dual2<N>& c, const Dual2<N>& d) {
+  Dual2<N> r(a.v * b.v - c.v * d.v);
+  for (int i = 0; i < N; ++i) r.g[i] = (a.v * b.g[i] + b.v * a.g[i]) - (c.v * d.g[i] + d.v * c.g[i]);
+  int k = 0;
+  for (int i = 0; i < N; ++i)
+    for (int j = i; j < N; ++j, ++k)
+      r.h[k] = (a.v * b.h[k] + b.v * a.h[k] + a.g[i] * b.g[j] + b.g[i] * a.g[j]) -
+               (c.v * d.h[k] + d.v * c.h[k] + c.g[i] * d.g[j] + d.g[i] * c.g[j]);
+  return r;
+}
+template <int N>
+inline V3<Dual2<N>> cross(const V3<Dual2<N>>& a, const V3<Dual2<N>>& b) {
+  return V3<Dual2<N>>(mulSub(a.y, b.z, a.z, b.y), mulSub(a.z, b.x, a.x, b.z), mulSub(a.x, b.y, a.y, b.x));
+}
+
 template <class T, class U>
 inline auto operator+(const V3<T>& a, const V3<U>& b) {
   using R = decltype(a.x + b.x);

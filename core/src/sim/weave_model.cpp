@@ -134,6 +134,7 @@ Eigen::Vector3d anyPerpendicular(const Eigen::Vector3d& t) {
 struct WeaveModel::Stencil {
   int seg = 0, kind = 0, idx = 0;  // kind 0: edge stencil j = idx, 1: vertex stencil i = idx
   int nloc = 0;
+  bool direct = false;         // every local variable is type 0 or 3 (one global, coefficient 1)
   std::array<int, 14> type{};  // 0 direct, 1 joint output, 2 rest-length list, 3 skipped
   std::array<int, 14> m{};     // direct: global-list index; joint: first of its 9; list: first
   std::array<int, 14> k{};     // joint: output index (0..6) ; list: count
@@ -909,6 +910,8 @@ void WeaveModel::buildAssembly(bool withDesign) const {
         }
         // a joint block must be contiguous: globalIndex adds the 9 DoFs in one go the first time
         st.nloc = a;
+        st.direct = true;
+        for (int q = 0; q < a; ++q) st.direct = st.direct && (st.type[q] == 0 || st.type[q] == 3);
         addPairs(st.globals);
         list.push_back(std::move(st));
       }
@@ -969,7 +972,7 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
   auto& asmPtr = withDesign ? m_asmFull.p : m_asmX.p;
   if (!asmPtr) buildAssembly(withDesign);
   const Assembly& as = *asmPtr;
-  const int n = m_n, S = numSegments();
+  const int S = numSegments();
   const int nnz = int(as.pattern.nonZeros());
   const bool wantH = HOut != nullptr;
 
@@ -1019,6 +1022,24 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
             vertexEnergy(v, vertexFrames(sg, i), vertexStiffness(sg, i), gl, Hl);
             g = gl;
             H = Hl;
+          }
+          if (st.direct) {
+            // each local variable is one global (coefficient 1): scatter directly
+            const int M = int(st.globals.size());
+            for (int a = 0; a < st.nloc; ++a) {
+              if (st.type[a] != 0) continue;
+              buf.g[st.globals[st.m[a]]] += g[a];
+              if (!wantH) continue;
+              const int* row = &st.slots[st.m[a] * M];
+              for (int b = 0; b < st.nloc; ++b) {
+                if (st.type[b] != 0) continue;
+                const double hab = H(a, b);
+                if (hab == 0.0) continue;
+                const int slot = row[st.m[b]];
+                if (slot >= 0) buf.h[slot] += hab;
+              }
+            }
+            continue;
           }
           // expansion of each local variable into (global-list index, coefficient) pairs
           int expM[14][9];
