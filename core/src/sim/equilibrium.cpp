@@ -13,8 +13,15 @@
 namespace weft::sim {
 
 struct SymmetricSolver::Impl {
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Upper> cholmod;
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper> ldlt;
+  using SpMat = Eigen::SparseMatrix<double>;
+  Eigen::CholmodSupernodalLLT<SpMat, Eigen::Upper> cholmod;
+  // SimplicialLDLT on the AMD-permuted matrix, permuted once per pattern: Eigen's own AMD variant
+  // re-permutes the whole matrix on every factorisation. Pinv/P and the permuted upper triangle
+  // are formed exactly as Eigen's SimplicialCholeskyBase does, then refilled by a value gather.
+  Eigen::SimplicialLDLT<SpMat, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt;
+  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> P, Pinv;
+  SpMat Hp;
+  std::vector<int> gather;  // Hp value k = H value gather[k]
   bool analysed = false;
 };
 
@@ -45,17 +52,37 @@ bool SymmetricSolver::factorize(const Eigen::SparseMatrix<double>& H) {
     m_impl->cholmod.factorize(H);
     return m_impl->cholmod.info() == Eigen::Success;
   }
-  if (!m_impl->analysed) m_impl->ldlt.analyzePattern(H);
-  m_impl->analysed = true;
-  m_impl->ldlt.factorize(H);
-  if (m_impl->ldlt.info() != Eigen::Success) return false;
+  Impl& I = *m_impl;
+  if (!I.analysed) {
+    {
+      Impl::SpMat C;
+      C = H.selfadjointView<Eigen::Upper>();
+      Eigen::AMDOrdering<int> amd;
+      amd(C, I.Pinv);
+    }
+    I.P = I.Pinv.inverse();
+    Impl::SpMat idx = H;
+    for (Eigen::Index k = 0; k < idx.nonZeros(); ++k) idx.valuePtr()[k] = double(k);
+    I.Hp.resize(H.rows(), H.cols());
+    I.Hp.selfadjointView<Eigen::Upper>() = idx.selfadjointView<Eigen::Upper>().twistedBy(I.P);
+    I.Hp.makeCompressed();
+    I.gather.resize(I.Hp.nonZeros());
+    for (Eigen::Index k = 0; k < I.Hp.nonZeros(); ++k) I.gather[k] = int(I.Hp.valuePtr()[k]);
+    I.ldlt.analyzePattern(I.Hp);
+    I.analysed = true;
+  }
+  for (size_t k = 0; k < I.gather.size(); ++k) I.Hp.valuePtr()[k] = H.valuePtr()[I.gather[k]];
+  I.ldlt.factorize(I.Hp);
+  if (I.ldlt.info() != Eigen::Success) return false;
   const auto& D = m_impl->ldlt.vectorD();
   return D.size() == 0 || D.minCoeff() > 0;
 }
 
 Eigen::VectorXd SymmetricSolver::solve(const Eigen::VectorXd& b) const {
   if (m_kind == LinearSolverKind::Cholmod) return m_impl->cholmod.solve(b);
-  return m_impl->ldlt.solve(b);
+  const Eigen::VectorXd pb = m_impl->P * b;
+  const Eigen::VectorXd y = m_impl->ldlt.solve(pb);
+  return m_impl->Pinv * y;
 }
 
 namespace {
