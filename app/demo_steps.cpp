@@ -16,13 +16,13 @@
 namespace weft::app {
 
 std::set<std::string> availableDesignStages(const std::string& text) {
-  // stages 3 and flip are not built yet: the demo runs what exists of what was asked
+  // stage 3 is not built yet: the demo runs what exists of what was asked
   std::set<std::string> out;
   std::stringstream ss(text);
   std::string item;
   while (std::getline(ss, item, ',')) {
-    if (item == "all") { out.insert("1"); out.insert("2"); }
-    else if (item == "1" || item == "2" || item == "none") out.insert(item);
+    if (item == "all") { out.insert("1"); out.insert("2"); out.insert("flip"); }
+    else if (item == "1" || item == "2" || item == "flip" || item == "none") out.insert(item);
   }
   if (out.empty()) out.insert("none");
   return out;

@@ -12,6 +12,7 @@
 #include "weft/errors.hpp"
 #include "weft/file_util.hpp"
 #include "weft/metrics.hpp"
+#include "weft/inverse/flipping.hpp"
 #include "weft/inverse/stages.hpp"
 #include "weft/sim/equilibrium.hpp"
 #include "weft/sim/weave_model.hpp"
@@ -197,7 +198,27 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     recordFit(run, *surface, run.stage2);
     checkpoint("stage2");
   }
-  captureModel(run, model, run.stage2.ran ? "stage2" : run.stage1.ran ? "stage1" : "equilibrium");
+  if (o.stages.count("flip")) {
+    inverse::FlipOptions fo;
+    fo.fixedDofs = fixedDofs;
+    inverse::FlipResult fr = inverse::runFlipping(model, fo, progress);
+    run.flip.ran = true;
+    run.flip.seconds = fr.stage.seconds;
+    run.flip.iterations = fr.stage.iterations;
+    run.flip.objective = fr.stage.objective;
+    run.flip.converged = fr.stage.converged;
+    run.flip.status = fr.stage.status;
+    run.flippedCrossings = fr.flipped;
+    run.separatingBefore = fr.before.separating;
+    for (int c : fr.flipped) run.network->crossings()[c].type = model.network().crossings()[c].type;
+    run.network->recheckAlternation();
+  }
+  captureModel(run, model, run.flip.ran ? "flip" : run.stage2.ran ? "stage2" : run.stage1.ran ? "stage1" : "equilibrium");
+  if (run.flip.ran) recordFit(run, *surface, run.flip);
+  inverse::SeparationSummary sep = inverse::separationForces(model);
+  for (size_t c = 0; c < sep.normalForce.size() && c < run.design.crossings.size(); ++c)
+    run.design.crossings[c].separationForce = sep.normalForce[c];
+  run.forcesComputed = true;
 }
 
 }  // namespace
@@ -276,8 +297,8 @@ DesignRun runDesign(const DesignOptions& o, Progress* progress) {
 
   bool wantsOptimisation = false;
   for (auto& s : o.stages) if (s != "none") wantsOptimisation = true;
-  if (o.stages.count("3") || o.stages.count("flip"))
-    throw InputError("--stages: stage 3 and flipping are not available in this build yet; use --stages 1,2");
+  if (o.stages.count("3"))
+    throw InputError("--stages: stage 3 (contact-force optimisation) is not available in this build yet; use --stages 1,2,flip");
   if (wantsOptimisation) runOptimisation(run, o, width, thickness, progress);
 
   run.design.parameters["width"] = width;
@@ -326,6 +347,9 @@ nlohmann::json designReportJson(const DesignRun& run) {
   j["thickness"] = run.design.thickness;
   j["mm_per_unit"] = run.design.mmPerUnit;
   j["over_under_conflicts"] = run.network->conflicts().size();
+  j["forces_computed"] = run.forcesComputed;
+  j["flipped_crossings"] = run.flippedCrossings;
+  j["separating_crossings_before_flip"] = run.separatingBefore;
   return j;
 }
 

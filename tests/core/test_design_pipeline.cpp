@@ -95,3 +95,34 @@ TEST_CASE("design: checkpoint after stage I, resume skips it; --init warm start"
   bad.initDesign = o.checkpointPath;
   CHECK_THROWS_AS(runDesign(bad, nullptr), InputError);
 }
+
+TEST_CASE("design: crossing forces are reported and kept flips are recorded in the design") {
+  auto dir = weft::test::tempDir("flip");
+  DesignOptions o = capOptions(dir);
+  o.stages = {"1", "flip"};
+  DesignRun run = runDesign(o, nullptr);
+  REQUIRE(run.flip.ran);
+  CHECK(run.forcesComputed);
+  CHECK(!run.flip.status.empty());
+  double total = 0;
+  int separating = 0;
+  for (auto& c : run.design.crossings) {
+    CHECK(std::isfinite(c.separationForce));
+    if (c.separationForce > 0) { total += c.separationForce; ++separating; }
+  }
+  // the flip stage's objective is the total separation it ended with
+  CHECK(total == Approx(run.flip.objective).margin(1e-12));
+  // kept flips changed over/under in the saved design (relative to the BFS alternation)
+  WeaveGraph g = readGraphObj(o.graphPath);
+  RibbonNetwork fresh = RibbonNetwork::build(g);
+  for (int c : run.flippedCrossings)
+    CHECK(run.design.crossings[c].type != static_cast<int>(fresh.crossings()[c].type));
+  int changed = 0;
+  for (size_t c = 0; c < fresh.crossings().size(); ++c)
+    changed += run.design.crossings[c].type != static_cast<int>(fresh.crossings()[c].type);
+  CHECK(changed == (int)run.flippedCrossings.size());
+  auto rep = designReportJson(run);
+  CHECK(rep["separating_crossings"] == separating);
+  CHECK(rep["flip"]["ran"] == true);
+  CHECK(rep["separating_crossings_before_flip"].get<int>() >= 0);
+}

@@ -83,6 +83,9 @@ struct DesignRun {
   std::vector<ConvergenceRow> convergence;
   double totalSeconds = 0;
   int threads = 1;
+  bool forcesComputed = false;        // crossing separation forces evaluated (optimised designs)
+  std::vector<int> flippedCrossings;  // over/under flips kept by the flip stage
+  int separatingBefore = 0;           // separating crossings before flipping
 };
 
 // Runs the pipeline; throws InputError on bad inputs or options. Progress may be null.

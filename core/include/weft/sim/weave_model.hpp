@@ -169,6 +169,9 @@ class WeaveModel {
     double normal = 0, tangential = 0;
   };
   std::vector<CrossingForce> crossingForces(int label = kLabelA) const;
+  // Flips (or sets) a crossing's over/under: the terminal edges of both ribbons move to their new
+  // +-thickness/2 offsets along the crossing normal (the configuration changes; re-solve after).
+  void setCrossingType(int crossing, CrossingType type);
   // Crossing positions (pos DoFs) and normals n = R(omega) n_s.
   Eigen::Vector3d crossingPosition(int c) const;
   Eigen::Vector3d crossingNormal(int c) const;
