@@ -66,7 +66,8 @@ void vertexGeometryFromFrames(const V3<T>& t0, const V3<T>& t1, const V3<T>& r10
   // u = PT(t0 -> t1) r10 = c r10 + kbs x r10 + (kbs . r10 / (1 + c)) kbs (parallelTransport, sharing
   // t0 x t1, t0 . t1 and kbs . r10 with the curvature terms)
   const auto u = scale(r10, c) + cross(kbs, r10) + scale(kbs, p0 / opc);
-  T ang = atan2(dot(cross(u, r11), t1), dot(u, r11));
+  // (u x r11) . t1 = -u . (t1 x r11) = -u . r21 (triple product)
+  T ang = atan2(-dot(u, r21), dot(u, r11));
   const double k = std::round((fr.sourceTwist - value(ang)) / (2 * kPi));
   out[4] = ang + 2 * kPi * k;
 }
