@@ -179,7 +179,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
   } else {
     sim::solveEquilibrium(model, eo);
   }
-  if (o.stages.count("2") && !skip2) {
+  auto stage2Options = [&]() {
     inverse::Stage2Options s2;
     s2.fixedDofs = fixedDofs;
     s2.featureCrossings = o.featureCrossings;
@@ -187,6 +187,10 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     s2.jointWeight = att.jointWeight;
     s2.maxIterationsPerPhase = o.stage2MaxIterationsPerPhase;
     s2.timeBudgetSeconds = o.timeBudgetSeconds;
+    return s2;
+  };
+  if (o.stages.count("2") && !skip2) {
+    inverse::Stage2Options s2 = stage2Options();
     inverse::StageResult r = inverse::runStage2(model, surface, targets, s2, record, progress);
     run.stage2.ran = true;
     run.stage2.seconds = r.seconds;
@@ -202,6 +206,19 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     inverse::FlipOptions fo;
     fo.fixedDofs = fixedDofs;
     inverse::FlipResult fr = inverse::runFlipping(model, fo, progress);
+    if (!fr.flipped.empty() && o.stages.count("2")) {
+      // as the authors do after flipping: a short single-phase stage II at the final attraction
+      // weight, so the rest shapes follow the new over/under
+      inverse::Stage2Options s2 = stage2Options();
+      s2.attractionSchedule = {1e-5};
+      s2.maxIterationsPerPhase = std::min(50, o.stage2MaxIterationsPerPhase);
+      inverse::StageResult r = inverse::runStage2(model, surface, targets, s2, record, progress);
+      fr.stage.seconds += r.seconds;
+      inverse::SeparationSummary after = inverse::separationForces(model);
+      fr.stage.status += "; re-optimised (stage II, final phase, " + std::to_string(r.iterations) +
+                         " evaluations): separating crossings " + std::to_string(after.separating);
+      fr.stage.objective = after.total;
+    }
     run.flip.ran = true;
     run.flip.seconds = fr.stage.seconds;
     run.flip.iterations = fr.stage.iterations;
