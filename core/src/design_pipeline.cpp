@@ -162,6 +162,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     inverse::Stage1Options s1;
     s1.restLengthWeight = o.stage1RestLengthWeight;
     s1.smoothingWeight = o.stage1SmoothingWeight;
+    s1.maxIterations = o.stage1MaxIterations;
     s1.extraFixedDofs = fixedDofs;
     inverse::StageResult r = inverse::runStage1(model, s1, record, progress);
     // release the pins: the true equilibrium of the stage-I design

@@ -36,6 +36,7 @@ struct DesignOptions {
   double featureJointWeight = 0.01;   // crossing share of the target fit when features are used
   std::string initialDesign = "surface";  // stage-I start: "surface" (projected, geodesic) or "straight"
   double stage1RestLengthWeight = 0.001, stage1SmoothingWeight = 0.01;
+  int stage1MaxIterations = 500;
   int stage2MaxIterationsPerPhase = 200;
   double timeBudgetSeconds = 0;  // stage II budget (0 = none)
   // Checkpointing: after every stage the current design is written here (atomically); with

@@ -1,0 +1,56 @@
+// Hard reference models (Klein bottle: 540 crossings and variable width; pseudosphere and Costa:
+// open boundaries; the biaxial duck) run for a few iterations at low resolution: the state stays
+// finite and the objectives decrease. Skipped without ../shared.
+#include <catch2/catch.hpp>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "test_support.hpp"
+#include "weft/design_pipeline.hpp"
+
+using namespace weft;
+
+TEST_CASE("hard cases: a few iterations of stages I and II stay finite and descend", "[hard]") {
+  WEFT_REQUIRE_REFERENCE(dir);
+  nlohmann::json models;
+  std::ifstream(dir / "models.json") >> models;
+  for (const char* name : {"kleinbottle_projected_1", "small_pseudo_sphere_1", "costa_1", "bob_quad_1"}) {
+    INFO(name);
+    nlohmann::json m;
+    for (auto& x : models["models"]) if (x["name"] == name) m = x;
+    REQUIRE(!m.is_null());
+    DesignOptions o;
+    o.targetPath = (dir / name / "surface.obj").string();
+    o.graphPath = (dir / name / "graph.obj").string();
+    o.resolution = 5;
+    o.width = m["ribbon_width"];
+    o.thickness = m["ribbon_thickness"];
+    o.variableWidth = m["variable_width"];
+    if (o.variableWidth) { o.widthScale[0] = m["width_scale_range"][0]; o.widthScale[1] = m["width_scale_range"][1]; }
+    o.stages = {"1", "2"};
+    o.stage1MaxIterations = 6;
+    o.stage2MaxIterationsPerPhase = 4;
+    DesignRun run = runDesign(o, nullptr);
+    CHECK(run.stage1.ran);
+    CHECK(run.stage2.ran);
+    for (double v : run.design.x) REQUIRE(std::isfinite(v));
+    for (double v : run.design.p) REQUIRE(std::isfinite(v));
+    CHECK(std::isfinite(run.design.metrics["sim_fit"]));
+    std::vector<double> s1;
+    std::map<std::string, std::vector<double>> s2;
+    for (auto& r : run.convergence) {
+      REQUIRE(std::isfinite(r.objective));
+      if (r.stage == "1") s1.push_back(r.objective);
+      if (r.stage == "2") s2[r.phase].push_back(r.objective);
+    }
+    REQUIRE(s1.size() >= 2);
+    CHECK(s1.back() < s1.front());
+    // stage II: in some phase L-BFGS found a strictly lower J than the phase's starting design
+    bool progress = false;
+    for (auto& [phase, v] : s2)
+      if (v.size() >= 2 && *std::min_element(v.begin() + 1, v.end()) < v.front()) progress = true;
+    CHECK(progress);
+    // an honest status: a capped run does not claim convergence
+    CHECK(!run.stage2.status.empty());
+  }
+}
