@@ -10,7 +10,51 @@
 #include <string>
 #include <vector>
 
+#include "weft/mesh_io.hpp"
+#include "weft/sim/weave_model.hpp"
+
 namespace weft::test {
+
+// Small networks shared by the simulation suites: a planar-ish nx x ny grid (valences 2-4, open
+// ribbons) and a periodic m x k grid on a torus (valence 4, closed rings), both validated.
+inline weft::WeaveGraph gridGraph(int nx, int ny) {
+  weft::WeaveGraph g;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i)
+      g.nodes.emplace_back(0.3 * i, 0.3 * j, 0.05 * std::sin(1.3 * i) * std::cos(0.7 * j));
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      if (i + 1 < nx) g.edges.push_back({{j * nx + i, j * nx + i + 1}});
+      if (j + 1 < ny) g.edges.push_back({{j * nx + i, (j + 1) * nx + i}});
+    }
+  weft::validateAndMergeGraph(g, "grid");
+  return g;
+}
+
+inline weft::WeaveGraph torusGraph(int m, int k) {
+  const double pi = 3.14159265358979323846;
+  weft::WeaveGraph g;
+  const double R = 1.0, r = 0.45;
+  for (int j = 0; j < k; ++j)
+    for (int i = 0; i < m; ++i) {
+      const double u = 2 * pi * i / m, v = 2 * pi * j / k;
+      g.nodes.emplace_back((R + r * std::cos(v)) * std::cos(u), (R + r * std::cos(v)) * std::sin(u), r * std::sin(v));
+    }
+  for (int j = 0; j < k; ++j)
+    for (int i = 0; i < m; ++i) {
+      g.edges.push_back({{j * m + i, j * m + (i + 1) % m}});
+      g.edges.push_back({{j * m + i, ((j + 1) % k) * m + i}});
+    }
+  weft::validateAndMergeGraph(g, "torus");
+  return g;
+}
+
+inline weft::sim::WeaveMaterial material(double width) {
+  weft::sim::WeaveMaterial m;
+  m.width = width;
+  m.thickness = 0.07 * width;
+  return m;
+}
 
 struct FdResult {
   double analytic = 0;   // norm of the analytic directional derivative

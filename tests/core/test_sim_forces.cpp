@@ -19,48 +19,13 @@
 
 using weft::test::fdCheck;
 using weft::test::scalarVec;
+using weft::test::gridGraph;
+using weft::test::material;
+using weft::test::torusGraph;
 using CF = weft::sim::WeaveModel::CrossingForce;
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 
-weft::WeaveGraph gridGraph(int nx, int ny) {
-  weft::WeaveGraph g;
-  for (int j = 0; j < ny; ++j)
-    for (int i = 0; i < nx; ++i)
-      g.nodes.emplace_back(0.3 * i, 0.3 * j, 0.05 * std::sin(1.3 * i) * std::cos(0.7 * j));
-  for (int j = 0; j < ny; ++j)
-    for (int i = 0; i < nx; ++i) {
-      if (i + 1 < nx) g.edges.push_back({{j * nx + i, j * nx + i + 1}});
-      if (j + 1 < ny) g.edges.push_back({{j * nx + i, (j + 1) * nx + i}});
-    }
-  weft::validateAndMergeGraph(g, "grid");
-  return g;
-}
-
-weft::WeaveGraph torusGraph(int m, int k) {
-  weft::WeaveGraph g;
-  const double R = 1.0, r = 0.45;
-  for (int j = 0; j < k; ++j)
-    for (int i = 0; i < m; ++i) {
-      const double u = 2 * kPi * i / m, v = 2 * kPi * j / k;
-      g.nodes.emplace_back((R + r * std::cos(v)) * std::cos(u), (R + r * std::cos(v)) * std::sin(u), r * std::sin(v));
-    }
-  for (int j = 0; j < k; ++j)
-    for (int i = 0; i < m; ++i) {
-      g.edges.push_back({{j * m + i, j * m + (i + 1) % m}});
-      g.edges.push_back({{j * m + i, ((j + 1) % k) * m + i}});
-    }
-  weft::validateAndMergeGraph(g, "torus");
-  return g;
-}
-
-weft::sim::WeaveMaterial material(double width) {
-  weft::sim::WeaveMaterial m;
-  m.width = width;
-  m.thickness = 0.07 * width;
-  return m;
-}
 
 void perturbDesign(weft::sim::WeaveModel& model, std::mt19937& rng, double amp) {
   std::uniform_real_distribution<double> U(-1, 1);
