@@ -169,6 +169,19 @@ class WeaveModel {
     double normal = 0, tangential = 0;
   };
   std::vector<CrossingForce> crossingForces(int label = kLabelA) const;
+  // --- derivatives of the crossing forces (the stage-III contact objective, reference-notes §8.2;
+  // defined in crossing_force_derivs.cpp)
+  // G_J = dE_X/dq_J, the 9 values per crossing on its joint DoFs [pos, omega, alpha, lenA, lenB],
+  // in the model's current rotation parametrisation (no re-centring; at omega = 0, -G_J[0..2] and
+  // -G_J[3..5] are crossingForces(X)'s force and torque). Elastic energy only.
+  std::vector<Eigen::Matrix<double, 9, 1>> crossingGradients(int label = kLabelA) const;
+  // out = d/dz sum_J w_J . G_J(x, p) for z = [x (numSimDofs); p (numDesignDofs)]: the X-masked
+  // mixed Hessian (x and p rows) applied to the per-crossing vectors w_J on the joint DoFs, with
+  // the joint-map second derivatives (for each end labelled X at J: d/dz of w_J . J_e^T dE_s/dy_e).
+  // Exact at any state for the current source frames; w.size() == numCrossings().
+  Eigen::VectorXd crossingGradientsDerivative(int label, const std::vector<Eigen::Matrix<double, 9, 1>>& w) const;
+  // dn/domega (3 x 3) of the crossing normal n = R(omega) n_s at the current omega.
+  Eigen::Matrix3d crossingNormalDerivative(int crossing) const;
   // Flips (or sets) a crossing's over/under: the terminal edges of both ribbons move to their new
   // +-thickness/2 offsets along the crossing normal (the configuration changes; re-solve after).
   void setCrossingType(int crossing, CrossingType type);
