@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "design_phase.hpp"
 #include "weft/inverse/regularization.hpp"
 #include "weft/inverse/stages.hpp"
 #include "weft/metrics.hpp"
@@ -71,7 +72,7 @@ DesignObjectiveParts DesignObjective::evaluate(const sim::WeaveModel& model, Eig
                                                Eigen::VectorXd* gp) const {
   DesignObjectiveParts parts;
   const Eigen::VectorXd& p = model.getDesign();
-  parts.elastic = model.energy() / m_E0;
+  parts.elastic = m_elasticWeight * model.energy() / m_E0;
   const double bt = m_targetWeight / (m_l0 * m_l0);
   double T = 0;
   std::vector<Eigen::Vector3d> pts(m_samples.size());
@@ -83,11 +84,16 @@ DesignObjectiveParts DesignObjective::evaluate(const sim::WeaveModel& model, Eig
   parts.target = bt * T;
   parts.restLength = m_restLengthWeight / m_rl0 * m_reg->restLengthSum(p);
   parts.smoothing = m_smoothingWeight * m_reg->smoothing(p);
+  const bool withContact = m_contact && m_contactWeight != 0;
+  Eigen::VectorXd ccx, ccp;
+  if (withContact)
+    parts.contact = m_contactWeight * m_contact->evaluate(model, gx ? &ccx : nullptr, gp ? &ccp : nullptr);
   if (gx || gp) {
     Eigen::VectorXd ex, ep;
     model.gradient(ex, &ep);
     if (gx) {
-      *gx = ex / m_E0;
+      *gx = (m_elasticWeight / m_E0) * ex;
+      if (withContact) *gx += m_contactWeight * ccx;
       // envelope theorem: d/dx 1/2 |x - P(x)|^2 = x - P(x)
       for (size_t i = 0; i < pts.size() && m_surface; ++i) {
         int d = model.vertexDof(m_samples[i].first, m_samples[i].second);
@@ -97,7 +103,8 @@ DesignObjectiveParts DesignObjective::evaluate(const sim::WeaveModel& model, Eig
         gx->segment<3>(model.crossingDofOffset(c)) += bt * m_crossingWeight[c] * (model.crossingPosition(c) - m_targets[c]);
     }
     if (gp) {
-      *gp = ep / m_E0;
+      *gp = (m_elasticWeight / m_E0) * ep;
+      if (withContact) *gp += m_contactWeight * ccp;
       m_reg->restLengthSumGradient(*gp, m_restLengthWeight / m_rl0);
       m_reg->smoothingGradient(p, *gp, m_smoothingWeight);
     }
@@ -168,7 +175,7 @@ struct Stage2Context {
   const IterationCallback* callback = nullptr;
   Progress* progress = nullptr;
   std::shared_ptr<const SurfaceQuery> surface;
-  std::string phase;
+  std::string stage, phase;
   Clock::time_point t0;
   nlopt_opt opt = nullptr;
   // last successful equilibrium (warm start)
@@ -242,31 +249,109 @@ double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
   if (grad) Eigen::Map<Eigen::VectorXd>(grad, n) = g;
   if (c.callback && *c.callback) {
     IterationRecord r;
-    r.stage = "2"; r.phase = c.phase; r.iteration = c.evaluations; r.seconds = since(c.t0);
+    r.stage = c.stage; r.phase = c.phase; r.iteration = c.evaluations; r.seconds = since(c.t0);
     r.objective = J; r.elastic = parts.elastic; r.target = parts.target; r.regularization = parts.restLength;
-    r.smoothing = parts.smoothing; r.gradientNorm = g.norm();
+    r.smoothing = parts.smoothing; r.contact = parts.contact; r.gradientNorm = g.norm();
     (*c.callback)(r);
   }
-  if (c.progress) c.progress->report("stage 2", -1, "phase " + c.phase + " evaluation " + std::to_string(c.evaluations));
+  if (c.progress)
+    c.progress->report("stage " + c.stage, -1, "phase " + c.phase + " evaluation " + std::to_string(c.evaluations));
   return J;
 }
 
 }  // namespace
 
+std::string detail::PhaseResult::describe() const {
+  const std::string how = iterationLimit ? "iteration limit"
+                          : success      ? "converged"
+                          : outOfTime    ? "time budget reached"
+                                         : "stopped (nlopt " + std::to_string(nloptResult) + ")";
+  return how + ", " + std::to_string(evaluations) + " evaluations, " + std::to_string(failures) +
+         " rejected (equilibrium failed), " + std::to_string(restarts) + " restarts";
+}
+
+detail::PhaseResult detail::optimiseDesignPhase(sim::WeaveModel& model, DesignObjective& objective,
+                                                const Stage2Options& o, int maxEvaluations, const std::string& stage,
+                                                const std::string& phase, Clock::time_point t0,
+                                                const IterationCallback& callback, Progress* progress) {
+  Stage2Context c;
+  c.model = &model;
+  c.objective = &objective;
+  c.options = &o;
+  c.callback = &callback;
+  c.progress = progress;
+  c.stage = stage;
+  c.phase = phase;
+  c.t0 = t0;
+  const int np = model.numDesignDofs();
+  Eigen::VectorXd p = model.getDesign();
+  c.xGood = model.getDoFs();
+  c.fGood = model.sourceFrames();
+  c.pGood = p;
+  c.jBest = c.jGood = std::numeric_limits<double>::infinity();
+  c.gGood = Eigen::VectorXd::Zero(np);
+  // bounds: |kappa| <= 2 pi, L >= 0.125 min L (recomputed per phase)
+  std::vector<double> lb(np, -2 * M_PI), ub(np, 2 * M_PI);
+  double minL = std::numeric_limits<double>::infinity();
+  for (int s = 0; s < model.numSegments(); ++s) minL = std::min(minL, p[model.restLengthIndex(s)]);
+  for (int s = 0; s < model.numSegments(); ++s) {
+    lb[model.restLengthIndex(s)] = 0.125 * minL;
+    ub[model.restLengthIndex(s)] = HUGE_VAL;
+  }
+  for (int i = 0; i < np; ++i) p[i] = std::min(std::max(p[i], lb[i]), ub[i]);
+  // L-BFGS with bounds; when it gives up (a run of failed equilibria corrupts its line search),
+  // restart it from the best design so far with a fresh memory, a few times per phase.
+  nlopt_result r = NLOPT_FAILURE;
+  c.evaluations = 0;
+  int restarts = 0;
+  for (;;) {
+    nlopt_opt opt = nlopt_create(NLOPT_LD_LBFGS, (unsigned)np);
+    c.opt = opt;
+    nlopt_set_lower_bounds(opt, lb.data());
+    nlopt_set_upper_bounds(opt, ub.data());
+    nlopt_set_min_objective(opt, stage2Objective, &c);
+    nlopt_set_maxeval(opt, std::max(1, maxEvaluations - c.evaluations));
+    nlopt_set_ftol_rel(opt, o.relativeTolerance);
+    nlopt_set_vector_storage(opt, 10);
+    double fmin = 0;
+    r = nlopt_optimize(opt, p.data(), &fmin);
+    nlopt_destroy(opt);
+    c.opt = nullptr;
+    const bool failed = r < 0 && r != NLOPT_FORCED_STOP;
+    if (!failed || c.cancelled || c.outOfTime || restarts >= 3 || c.evaluations >= maxEvaluations ||
+        !std::isfinite(c.jBest))
+      break;
+    ++restarts;
+    p = c.pBest;
+    c.pGood = c.pBest;
+    c.xGood = c.xBest;
+    c.fGood = c.fBest;
+    c.jGood = c.jBest;
+  }
+  if (std::isfinite(c.jBest)) {
+    model.setDesign(c.pBest);
+    model.setSourceFrames(c.fBest);
+    model.setDoFs(c.xBest);
+  }
+  PhaseResult pr;
+  pr.nloptResult = (int)r;
+  pr.evaluations = c.evaluations;
+  pr.failures = c.failures;
+  pr.restarts = restarts;
+  pr.cancelled = c.cancelled;
+  pr.outOfTime = c.outOfTime;
+  pr.success = r == NLOPT_SUCCESS || r == NLOPT_FTOL_REACHED || r == NLOPT_XTOL_REACHED;
+  pr.iterationLimit = r == NLOPT_MAXEVAL_REACHED;
+  pr.foundGood = std::isfinite(c.jBest);
+  return pr;
+}
+
 StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
                       const std::vector<Eigen::Vector3d>& targets, const Stage2Options& o,
                       const IterationCallback& callback, Progress* progress) {
   StageResult res;
-  Stage2Context c;
-  c.model = &model;
-  c.options = &o;
-  c.callback = &callback;
-  c.progress = progress;
-  c.surface = surface;
-  c.t0 = Clock::now();
+  const Clock::time_point t0 = Clock::now();
   DesignObjective objective(model, surface, targets, o);
-  c.objective = &objective;
-  const int np = model.numDesignDofs();
   sim::EquilibriumOptions eo;
   eo.gradientTolerance = o.equilibriumTolerance;
   eo.maxIterations = 200;
@@ -274,10 +359,10 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
   bool allConverged = true;
   int totalIterations = 0;
   for (size_t phase = 0; phase < o.attractionSchedule.size(); ++phase) {
-    c.phase = std::to_string(phase + 1);
+    const std::string phaseName = std::to_string(phase + 1);
     model.setAttractionWeight(o.attractionSchedule[phase]);
     sim::EquilibriumResult er = sim::solveEquilibrium(model, eo);
-    if (!er.converged) { res.status = "equilibrium failed at the start of phase " + c.phase; allConverged = false; }
+    if (!er.converged) { res.status = "equilibrium failed at the start of phase " + phaseName; allConverged = false; }
     if (o.levelWeights) {
       DesignObjectiveParts v = objective.evaluate(model, nullptr, nullptr);
       std::vector<Eigen::Vector3d> pts = allRodPoints(model);
@@ -287,65 +372,13 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
       if (v.target > 0 && v.elastic > v.target && maxDist > 0.03 * l0) objective.targetWeight() *= v.elastic / v.target, v.target *= v.elastic / v.target;
       if (v.target > 0 && v.restLength + v.smoothing > v.target) objective.targetWeight() *= (v.restLength + v.smoothing) / v.target;
     }
-    Eigen::VectorXd p = model.getDesign();
-    c.xGood = model.getDoFs();
-    c.fGood = model.sourceFrames();
-    c.pGood = p;
-    c.jBest = c.jGood = std::numeric_limits<double>::infinity();
-    c.gGood = Eigen::VectorXd::Zero(np);
-    // bounds: |kappa| <= 2 pi, L >= 0.125 min L (recomputed per phase)
-    std::vector<double> lb(np, -2 * M_PI), ub(np, 2 * M_PI);
-    double minL = std::numeric_limits<double>::infinity();
-    for (int s = 0; s < model.numSegments(); ++s) minL = std::min(minL, p[model.restLengthIndex(s)]);
-    for (int s = 0; s < model.numSegments(); ++s) {
-      lb[model.restLengthIndex(s)] = 0.125 * minL;
-      ub[model.restLengthIndex(s)] = HUGE_VAL;
-    }
-    for (int i = 0; i < np; ++i) p[i] = std::min(std::max(p[i], lb[i]), ub[i]);
-    // L-BFGS with bounds; when it gives up (a run of failed equilibria corrupts its line search),
-    // restart it from the best design so far with a fresh memory, a few times per phase.
-    nlopt_result r = NLOPT_FAILURE;
-    c.evaluations = 0;
-    int restarts = 0;
-    const int failuresBefore = c.failures;
-    for (;;) {
-      nlopt_opt opt = nlopt_create(NLOPT_LD_LBFGS, (unsigned)np);
-      c.opt = opt;
-      nlopt_set_lower_bounds(opt, lb.data());
-      nlopt_set_upper_bounds(opt, ub.data());
-      nlopt_set_min_objective(opt, stage2Objective, &c);
-      nlopt_set_maxeval(opt, std::max(1, o.maxIterationsPerPhase - c.evaluations));
-      nlopt_set_ftol_rel(opt, o.relativeTolerance);
-      nlopt_set_vector_storage(opt, 10);
-      double fmin = 0;
-      r = nlopt_optimize(opt, p.data(), &fmin);
-      nlopt_destroy(opt);
-      c.opt = nullptr;
-      const bool failed = r < 0 && r != NLOPT_FORCED_STOP;
-      if (!failed || c.cancelled || c.outOfTime || restarts >= 3 || c.evaluations >= o.maxIterationsPerPhase ||
-          !std::isfinite(c.jBest))
-        break;
-      ++restarts;
-      p = c.pBest;
-      c.pGood = c.pBest;
-      c.xGood = c.xBest;
-      c.fGood = c.fBest;
-      c.jGood = c.jBest;
-    }
-    totalIterations += c.evaluations;
-    if (std::isfinite(c.jBest)) {
-      model.setDesign(c.pBest);
-      model.setSourceFrames(c.fBest);
-      model.setDoFs(c.xBest);
-    }
-    if (c.cancelled) throw Cancelled();
-    if (c.outOfTime) { res.status = "time budget reached in phase " + c.phase; allConverged = false; break; }
-    const bool phaseOk = r == NLOPT_SUCCESS || r == NLOPT_FTOL_REACHED || r == NLOPT_XTOL_REACHED;
-    if (!phaseOk) allConverged = false;
-    res.status = std::string("phase ") + c.phase + ": " +
-                 (r == NLOPT_MAXEVAL_REACHED ? "iteration limit" : phaseOk ? "converged" : "stopped (nlopt " + std::to_string((int)r) + ")") +
-                 ", " + std::to_string(c.evaluations) + " evaluations, " + std::to_string(c.failures - failuresBefore) +
-                 " rejected (equilibrium failed), " + std::to_string(restarts) + " restarts";
+    detail::PhaseResult pr = detail::optimiseDesignPhase(model, objective, o, o.maxIterationsPerPhase, "2", phaseName,
+                                                         t0, callback, progress);
+    totalIterations += pr.evaluations;
+    if (pr.cancelled) throw Cancelled();
+    if (pr.outOfTime) { res.status = "time budget reached in phase " + phaseName; allConverged = false; break; }
+    if (!pr.success) allConverged = false;
+    res.status = "phase " + phaseName + ": " + pr.describe();
   }
   // final equilibrium at the last attraction weight, solved tightly so that the saved state is an
   // equilibrium to the precision a reload re-checks
@@ -356,7 +389,7 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
   res.converged = allConverged;
   res.iterations = totalIterations;
   res.objective = objective.evaluate(model, nullptr, nullptr).total();
-  res.seconds = since(c.t0);
+  res.seconds = since(t0);
   return res;
 }
 

@@ -11,14 +11,7 @@
 
 namespace weft::inverse {
 
-struct SeparationSummary {
-  std::vector<double> normalForce;  // per crossing (0 for boundary crossings)
-  double total = 0;                 // sum of the positive parts (interior crossings)
-  double max = 0;                   // largest positive part (0 if none)
-  int separating = 0;               // interior crossings with normal force > 0
-};
-
-SeparationSummary separationForces(const sim::WeaveModel& model);
+// SeparationSummary and separationForces(model): weft/inverse/stages.hpp.
 
 struct FlipOptions {
   int maxFlips = 10;      // accepted flips at most

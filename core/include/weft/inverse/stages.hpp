@@ -8,6 +8,10 @@
 //           at equilibrium x*(p); exact adjoint gradient; NLopt L-BFGS with bounds; equilibria
 //           warm-started by the first-order prediction from the stored factorisation; the
 //           equilibrium attraction weight scheduled [100, 10^-1.5, 1e-5] with weight levelling.
+// Stage III minimises J(p) + w_c C(x*(p), p) (C the contact objective of weft/inverse/contact.hpp)
+//           with a fresh objective (new E0, l0, rl0), the same adjoint and L-BFGS setup, the
+//           attraction weight 1e-5 and the contact-weight levelling of reference-notes §8.3; it
+//           runs only if an interior crossing separates after stage II.
 // Units: model units; objectives are dimensionless after the normalisations.
 #pragma once
 #include <Eigen/Core>
@@ -19,6 +23,7 @@
 #include "weft/progress.hpp"
 #include "weft/sim/equilibrium.hpp"
 #include "weft/sim/weave_model.hpp"
+#include "weft/inverse/contact.hpp"
 #include "weft/inverse/regularization.hpp"
 #include "weft/surface_query.hpp"
 
@@ -83,7 +88,8 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
 // derivatives with respect to x and p (not the total derivative).
 struct DesignObjectiveParts {
   double elastic = 0, target = 0, restLength = 0, smoothing = 0;
-  double total() const { return elastic + target + restLength + smoothing; }
+  double contact = 0;  // weighted contact term (stage III only; 0 otherwise)
+  double total() const { return elastic + target + restLength + smoothing + contact; }
 };
 
 class DesignObjective {
@@ -98,7 +104,14 @@ class DesignObjective {
   // factorisation (empty vector if there is none).
   Eigen::VectorXd predictStateChange(const Eigen::VectorXd& dp) const;
   double& targetWeight() { return m_targetWeight; }
+  double& elasticWeight() { return m_elasticWeight; }  // multiplies E / E0 (1 unless levelled)
   double e0() const { return m_E0; }
+  // Stage III: adds weight x C(x, p) to the objective (value, partial gradients and so the adjoint).
+  void setContact(std::shared_ptr<const ContactObjective> contact, double weight) {
+    m_contact = std::move(contact);
+    m_contactWeight = weight;
+  }
+  double& contactWeight() { return m_contactWeight; }
 
  private:
   std::shared_ptr<const SurfaceQuery> m_surface;
@@ -108,6 +121,9 @@ class DesignObjective {
   double m_sampleWeight = 0;
   double m_E0 = 1, m_l0 = 1, m_rl0 = 1;
   double m_targetWeight = 5e5, m_restLengthWeight = 0.1, m_smoothingWeight = 10;
+  double m_elasticWeight = 1;
+  std::shared_ptr<const ContactObjective> m_contact;
+  double m_contactWeight = 0;
   std::shared_ptr<DesignRegularization> m_reg;
   // kept between calls: the symbolic analysis is reused, and the last factorisation serves the
   // warm-start prediction of the next equilibrium
@@ -116,5 +132,37 @@ class DesignObjective {
   mutable bool m_factorised = false;
   mutable std::vector<int> m_fixed;
 };
+
+// Separation forces of the interior crossings (reference-notes §8.1; defined in flipping.cpp).
+struct SeparationSummary {
+  std::vector<double> normalForce;  // per crossing (0 for boundary crossings)
+  double total = 0;                 // sum of the positive parts (interior crossings)
+  double max = 0;                   // largest positive part (0 if none)
+  int separating = 0;               // interior crossings with normal force > 0
+};
+SeparationSummary separationForces(const sim::WeaveModel& model);
+
+struct Stage3Options {
+  // weights of J, equilibrium settings, fixed DoFs, features, time budget (attractionSchedule and
+  // maxIterationsPerPhase are not used)
+  Stage2Options design;
+  double attractionWeight = 1e-5;
+  double contactWeight = 5e6;  // w_c before levelling
+  ContactWeights contact;      // normal 10, tangential 1, torque 0; boundary 0
+  bool automaticThreshold = true;  // eps = contactThreshold(separation forces), else contact.threshold
+  bool levelWeights = true;
+  int maxIterations = 200;
+};
+
+struct Stage3Result {
+  StageResult stage;  // status "skipped: no separating crossings" when it did not run
+  bool skipped = false;
+  SeparationSummary before, after;
+  double threshold = 0, contactWeight = 0;
+};
+
+Stage3Result runStage3(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
+                       const std::vector<Eigen::Vector3d>& crossingTargets, const Stage3Options& options,
+                       const IterationCallback& callback, Progress* progress);
 
 }  // namespace weft::inverse

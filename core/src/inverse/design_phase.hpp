@@ -1,0 +1,32 @@
+// Internal: one L-BFGS run of a design objective at equilibrium (the phase loop shared by stages
+// II and III; reference-notes.md §7.2-§7.3). Bounds |kappa| <= 2 pi and L >= 0.125 min L
+// (recomputed per call), warm-started equilibria with the first-order prediction, a failed
+// equilibrium rejects the step (the objective returns a large value with the last good gradient),
+// up to 3 restarts from the best design when NLopt gives up. Leaves the model at the best design
+// and its equilibrium. Not installed.
+#pragma once
+#include <chrono>
+#include <string>
+
+#include "weft/inverse/stages.hpp"
+
+namespace weft::inverse::detail {
+
+struct PhaseResult {
+  int nloptResult = 0;
+  int evaluations = 0, failures = 0, restarts = 0;
+  bool cancelled = false, outOfTime = false;
+  bool success = false;         // NLopt stopped on a tolerance
+  bool iterationLimit = false;  // maxeval reached
+  bool foundGood = false;       // at least one successful equilibrium
+  std::string describe() const;
+};
+
+// `options` supplies the equilibrium settings, fixed DoFs, relative tolerance and time budget
+// (measured from t0); `maxEvaluations` bounds the objective evaluations.
+PhaseResult optimiseDesignPhase(sim::WeaveModel& model, DesignObjective& objective, const Stage2Options& options,
+                                int maxEvaluations, const std::string& stage, const std::string& phase,
+                                std::chrono::steady_clock::time_point t0, const IterationCallback& callback,
+                                Progress* progress);
+
+}  // namespace weft::inverse::detail

@@ -1,0 +1,93 @@
+// Stage III: contact-force optimisation at equilibrium (Ren, Panetta et al. 2021 §5.3;
+// reference-notes.md §8.2-§8.3, the authors' contact_optimization / level_contact_weight).
+// After stage II (and flipping) the separation forces of the interior crossings are computed; if
+// none separates (f_n > 0), the stage is skipped ("only where separation is detected", as the
+// paper says; the authors' driver runs it unconditionally). Otherwise a fresh stage-II objective
+// (new E0, l0, rl0, target weight 5e5 unlevelled) plus w_c C is minimised over the design with the
+// stage-II adjoint and L-BFGS (design_phase.hpp) at attraction weight 1e-5, after levelling:
+//   if E > C or T > C: the E and T weights are multiplied by C / max(E, T);
+//   if R + S > C:      w_c is multiplied by (R + S) / C   (weighted term values).
+// eps = the 75th percentile of the separation forces (boundary crossings as 0) clamped to <= 0.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+
+#include "design_phase.hpp"
+#include "weft/inverse/contact.hpp"
+#include "weft/inverse/stages.hpp"
+
+namespace weft::inverse {
+namespace {
+std::string fmt(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", v);
+  return b;
+}
+}  // namespace
+
+Stage3Result runStage3(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
+                       const std::vector<Eigen::Vector3d>& targets, const Stage3Options& o,
+                       const IterationCallback& callback, Progress* progress) {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point t0 = Clock::now();
+  auto since = [&]() { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+  Stage3Result res;
+  sim::EquilibriumOptions eo;
+  eo.gradientTolerance = o.design.equilibriumTolerance;
+  eo.maxIterations = 200;
+  eo.fixedVariables = o.design.fixedDofs;
+  model.setAttractionWeight(o.attractionWeight);
+  sim::EquilibriumResult er0 = sim::solveEquilibrium(model, eo);
+  res.before = separationForces(model);
+  res.after = res.before;
+  if (res.before.separating == 0) {
+    res.skipped = true;
+    res.stage.converged = true;
+    res.stage.status = "skipped: no separating crossings";
+    res.stage.seconds = since();
+    return res;
+  }
+  if (progress && progress->cancelled()) throw Cancelled();
+  res.threshold = o.automaticThreshold ? contactThreshold(res.before.normalForce) : o.contact.threshold;
+  ContactWeights cw = o.contact;
+  cw.threshold = res.threshold;
+  DesignObjective objective(model, surface, targets, o.design);
+  objective.setContact(std::make_shared<ContactObjective>(model, cw), o.contactWeight);
+  std::string levelled;
+  if (o.levelWeights) {
+    DesignObjectiveParts v = objective.evaluate(model, nullptr, nullptr);
+    if (v.contact > 0) {
+      if (v.elastic > v.contact || v.target > v.contact) {
+        const double f = v.contact / std::max(v.elastic, v.target);
+        objective.elasticWeight() *= f;
+        objective.targetWeight() *= f;
+        levelled += "E, T weights x " + fmt(f);
+      }
+      if (v.restLength + v.smoothing > v.contact) {
+        const double f = (v.restLength + v.smoothing) / v.contact;
+        objective.contactWeight() *= f;
+        levelled += std::string(levelled.empty() ? "" : ", ") + "contact weight x " + fmt(f);
+      }
+    }
+  }
+  res.contactWeight = objective.contactWeight();
+  detail::PhaseResult pr =
+      detail::optimiseDesignPhase(model, objective, o.design, o.maxIterations, "3", "1", t0, callback, progress);
+  if (pr.cancelled) throw Cancelled();
+  eo.gradientTolerance = std::min(eo.gradientTolerance, 1e-9);
+  sim::EquilibriumResult er = sim::solveEquilibrium(model, eo);
+  if (!er.converged && er.gradientNorm < 1e-7) er.converged = true;  // stalled at the energy's precision
+  res.after = separationForces(model);
+  res.stage.iterations = pr.evaluations;
+  res.stage.converged = pr.success && er.converged && pr.foundGood;
+  res.stage.objective = objective.evaluate(model, nullptr, nullptr).total();
+  res.stage.status = pr.describe() + (er0.converged ? "" : "; start equilibrium: " + er0.status) +
+                     (er.converged ? "" : "; final equilibrium: " + er.status) + "; eps " + fmt(res.threshold) +
+                     (levelled.empty() ? "" : "; levelled: " + levelled) + "; separating crossings " +
+                     std::to_string(res.before.separating) + " -> " + std::to_string(res.after.separating) +
+                     ", max separation " + fmt(res.before.max) + " -> " + fmt(res.after.max);
+  res.stage.seconds = since();
+  return res;
+}
+
+}  // namespace weft::inverse

@@ -1,0 +1,251 @@
+// Stage III (Ren, Panetta et al. 2021 §5.3; reference-notes §8.2-§8.3) on a small woven cap:
+//  * the adjoint gradient of the full stage-III objective J + w_c C at x*(p) matches central
+//    differences of it (relative error <= 1e-6 at the best step, O(h^2) seen), with the normal
+//    activation on at several crossings;
+//  * on a weave with separating crossings, runStage3 lowers the total separation force and keeps
+//    the centreline fit within a factor 1.5 of its start (+ 0.2% of the bounding-box diagonal);
+//  * without separating crossings it is skipped and leaves the design alone.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <random>
+#include <sstream>
+
+#include "fixtures.hpp"
+#include "weft/builtin_targets.hpp"
+#include "weft/inverse/contact.hpp"
+#include "weft/inverse/stages.hpp"
+#include "weft/ribbon_network.hpp"
+#include "weft/sim/equilibrium.hpp"
+#include "weft/sim/weave_model.hpp"
+#include "weft/surface_query.hpp"
+
+using namespace weft;
+
+namespace {
+
+RibbonNetwork capNetwork() {
+  WeaveGraph g = weft::test::planarGridGraph(3, 0.35);
+  for (auto& p : g.nodes) p = Eigen::Vector3d(p.x() - 0.525, p.y() - 0.525, 1.0).normalized();
+  validateAndMergeGraph(g, "cap");
+  return RibbonNetwork::build(g);
+}
+
+struct CapScene {
+  RibbonNetwork net = capNetwork();
+  std::shared_ptr<SurfaceQuery> surface = std::make_shared<SurfaceQuery>(makeIcosphere(4));
+  std::vector<Eigen::Vector3d> targets;
+  std::unique_ptr<sim::WeaveModel> model;
+  explicit CapScene(int resolution, double attraction = 1.0) {
+    sim::WeaveMaterial mat;
+    mat.width = 0.35 / 3;
+    mat.thickness = 0.07 * mat.width;
+    model = std::make_unique<sim::WeaveModel>(net, resolution, mat);
+    sim::AttractionSettings att;
+    att.weight = attraction;
+    model->setTarget(surface, att);
+    for (auto& c : net.crossings()) targets.push_back(net.graph().nodes[c.node]);
+    model->setCrossingTargets(targets);
+  }
+};
+
+void tightEquilibrium(sim::WeaveModel& m) {
+  sim::EquilibriumOptions eo;
+  eo.gradientTolerance = 1e-11;
+  eo.maxIterations = 100;
+  auto r = sim::solveEquilibrium(m, eo);
+  INFO("equilibrium: " << r.status << ", |g| " << r.gradientNorm << " after " << r.iterations);
+  REQUIRE((r.converged || r.gradientNorm < 1e-8));
+}
+
+std::vector<double> normalForces(const sim::WeaveModel& m) {
+  const auto G = m.crossingGradients(kLabelA);
+  std::vector<double> fn;
+  for (int c = 0; c < m.numCrossings(); ++c) {
+    const double s = m.network().crossings()[c].type == CrossingType::AOverB ? 1.0 : -1.0;
+    fn.push_back(-s * m.crossingNormal(c).dot(G[c].head<3>()));
+  }
+  return fn;
+}
+
+// the middle of the widest gap between consecutive sorted values in the middle half
+double thresholdInGap(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  size_t best = v.size() / 2;
+  double gap = -1;
+  for (size_t k = v.size() / 4; k + 1 < v.size() && k <= 3 * v.size() / 4; ++k)
+    if (v[k + 1] - v[k] > gap) {
+      gap = v[k + 1] - v[k];
+      best = k;
+    }
+  return 0.5 * (v[best] + v[best + 1]);
+}
+
+double centrelineFit(const sim::WeaveModel& m, const SurfaceQuery& s) {
+  std::vector<Eigen::Vector3d> pts;
+  for (int k = 0; k < m.numSegments(); ++k)
+    for (auto& p : m.segmentPoints(k)) pts.push_back(p);
+  return s.maxDistance(pts);
+}
+
+}  // namespace
+
+TEST_CASE("stage III adjoint gradient of J + w_c C matches central differences, error O(h^2)", "[stage3]") {
+  CapScene sc(6);
+  sim::WeaveModel& m = *sc.model;
+  std::mt19937 rng(19);
+  std::normal_distribution<double> N01;
+  Eigen::VectorXd p = m.getDesign();
+  for (int s = 0; s < m.numSegments(); ++s) {
+    for (int i = 1; i <= m.resolution() - 1; ++i) p[m.restKappaIndex(s, i)] += 0.05 * N01(rng);
+    p[m.restLengthIndex(s)] *= 1.0 + 0.02 * N01(rng);
+  }
+  m.setDesign(p);
+  tightEquilibrium(m);
+  m.updateSourceFrames();
+  inverse::Stage2Options o;
+  inverse::DesignObjective J(m, sc.surface, sc.targets, o);
+  inverse::ContactWeights cw;
+  // torque weight 0 as in the authors' driver: the torque, unlike the force, depends on the
+  // rotation parametrisation at first order (tau(omega) = J_l(omega)^T tau_centred), so J + C with
+  // w_tau != 0 is exact only at fixed frames (test_contact.cpp checks that)
+  cw.boundaryNormal = 2;  // boundary crossings too: more active terms
+  cw.boundaryTangential = 0.5;
+  const std::vector<double> fn = normalForces(m);
+  cw.threshold = thresholdInGap(fn);
+  int active = 0;
+  for (double v : fn) active += v > cw.threshold;
+  INFO(active << " of " << fn.size() << " crossings active");
+  REQUIRE(active >= 3);
+  REQUIRE(active < int(fn.size()));
+  auto contact = std::make_shared<inverse::ContactObjective>(m, cw);
+  const double C0 = contact->evaluate(m, nullptr, nullptr);
+  REQUIRE(C0 > 0);
+  const double J0 = J.evaluate(m, nullptr, nullptr).total();
+  J.setContact(contact, 0.2 * J0 / C0);  // the contact part a fifth of the stage-II part
+  const Eigen::VectorXd x0 = m.getDoFs();
+  inverse::DesignObjectiveParts parts;
+  Eigen::VectorXd g = J.adjointGradient(m, &parts, {});
+  REQUIRE(parts.contact == Approx(0.2 * J0).epsilon(1e-9));
+  REQUIRE(g.allFinite());
+  // the contact term matters in the gradient: the stage-II part alone differs
+  J.contactWeight() = 0;
+  Eigen::VectorXd g2 = J.adjointGradient(m, nullptr, {});
+  J.contactWeight() = 0.2 * J0 / C0;
+  REQUIRE((g - g2).norm() > 1e-3 * g.norm());
+  Eigen::VectorXd d(p.size());
+  for (int i = 0; i < d.size(); ++i) d[i] = N01(rng);
+  d /= d.norm();
+  const double exact = g.dot(d);
+  REQUIRE(std::abs(exact) > 1e-10);
+  auto Jat = [&](double h) {
+    m.setDoFs(x0);
+    m.setDesign(p + h * d);
+    tightEquilibrium(m);
+    m.updateSourceFrames();
+    return J.evaluate(m, nullptr, nullptr).total();
+  };
+  std::vector<double> hs = {1e-2, 5e-3, 2.5e-3, 1.25e-3, 6.25e-4, 3.125e-4, 1.5625e-4, 7.8125e-5, 3.90625e-5};
+  std::vector<double> err;
+  for (double h : hs) err.push_back(std::abs((Jat(h) - Jat(-h)) / (2 * h) - exact) / std::abs(exact));
+  const double best = *std::min_element(err.begin(), err.end());
+  std::ostringstream errs;
+  for (double e : err) errs << e << " ";
+  INFO("relative errors: " << errs.str());
+  CHECK(best <= 1e-6);
+  bool secondOrder = false;
+  for (size_t k = 0; k + 1 < err.size(); ++k)
+    if (err[k] > 30 * best && err[k] / err[k + 1] > 3.0 && err[k] / err[k + 1] < 5.0) secondOrder = true;
+  CHECK(secondOrder);
+}
+
+TEST_CASE("stage III lowers the total separation force and keeps the fit", "[stage3]") {
+  CapScene sc(6);
+  sim::WeaveModel& m = *sc.model;
+  inverse::initializeDesignFromSurface(m, *sc.surface);
+  m.setAttractionWeight(1e-5);
+  inverse::Stage1Options s1;
+  s1.restLengthWeight = 0.1;
+  s1.smoothingWeight = 10;
+  inverse::runStage1(m, s1, {}, nullptr);
+  sim::solveEquilibrium(m, {});
+  inverse::Stage2Options s2;
+  s2.attractionSchedule = {1e-5};
+  s2.maxIterationsPerPhase = 20;
+  inverse::runStage2(m, sc.surface, sc.targets, s2, {}, nullptr);
+  // make the weave separate: a ribbon under tension (rest lengths 4% short) pulls away from the
+  // ribbons lying on it where it passes under them; try the ribbons in turn
+  inverse::SeparationSummary sep = inverse::separationForces(m);
+  const Eigen::VectorXd pStage2 = m.getDesign();
+  const Eigen::VectorXd xStage2 = m.getDoFs();
+  const std::vector<double> fStage2 = m.sourceFrames();
+  for (size_t rb = 0; rb < sc.net.ribbons().size() && sep.separating == 0; ++rb) {
+    Eigen::VectorXd p = pStage2;
+    for (int s : sc.net.ribbons()[rb].segments) p[m.restLengthIndex(s)] *= 0.96;
+    m.setSourceFrames(fStage2);
+    m.setDoFs(xStage2);
+    m.setDesign(p);
+    sim::solveEquilibrium(m, {});
+    sep = inverse::separationForces(m);
+  }
+  INFO("separating " << sep.separating << ", total " << sep.total << ", max " << sep.max);
+  REQUIRE(sep.separating > 0);
+  const double fitBefore = centrelineFit(m, *sc.surface);
+  const double diag = 2.0 * std::sqrt(3.0) * 0.35;  // a length scale of the cap
+  inverse::Stage3Options s3;
+  s3.maxIterations = 40;
+  std::vector<double> J, Cv;
+  auto r = inverse::runStage3(m, sc.surface, sc.targets, s3,
+                              [&](const inverse::IterationRecord& it) {
+                                CHECK(it.stage == "3");
+                                J.push_back(it.objective);
+                                Cv.push_back(it.contact);
+                              },
+                              nullptr);
+  INFO(r.stage.status);
+  INFO(r.stage.status << "; fit " << fitBefore << " -> " << centrelineFit(m, *sc.surface));
+  CHECK(!r.skipped);
+  REQUIRE(J.size() >= 2);
+  CHECK(*std::min_element(J.begin(), J.end()) < J.front());
+  CHECK(Cv.front() > 0);
+  CHECK(r.before.total == Approx(sep.total).epsilon(1e-6));
+  CHECK(r.after.total < r.before.total);
+  CHECK(r.after.max <= r.before.max);
+  const double fitAfter = centrelineFit(m, *sc.surface);
+  INFO("fit " << fitBefore << " -> " << fitAfter);
+  CHECK(fitAfter <= 1.5 * fitBefore + 0.002 * diag);
+  CHECK(m.getDoFs().allFinite());
+  CHECK(m.getDesign().allFinite());
+}
+
+TEST_CASE("stage III is skipped when no interior crossing separates", "[stage3]") {
+  // a single grid cell on the sphere: four valence-2 crossings, none interior
+  WeaveGraph g = weft::test::planarGridGraph(1, 0.35);
+  for (auto& q : g.nodes) q = Eigen::Vector3d(q.x() - 0.175, q.y() - 0.175, 1.0).normalized();
+  validateAndMergeGraph(g, "cell");
+  RibbonNetwork net = RibbonNetwork::build(g);
+  sim::WeaveMaterial mat;
+  mat.width = 0.35 / 3;
+  mat.thickness = 0.07 * mat.width;
+  sim::WeaveModel m(net, 6, mat);
+  auto surface = std::make_shared<SurfaceQuery>(makeIcosphere(3));
+  sim::AttractionSettings att;
+  att.weight = 1e-5;
+  m.setTarget(surface, att);
+  std::vector<Eigen::Vector3d> targets;
+  for (auto& c : net.crossings()) targets.push_back(net.graph().nodes[c.node]);
+  m.setCrossingTargets(targets);
+  Eigen::VectorXd p0 = m.getDesign();
+  for (int s = 0; s < m.numSegments(); ++s) p0[m.restKappaIndex(s, 2)] = 0.3;  // stressed, forces != 0
+  m.setDesign(p0);
+  sim::solveEquilibrium(m, {});
+  double maxForce = 0;
+  for (auto& f : m.crossingForces()) maxForce = std::max(maxForce, f.force.norm());
+  REQUIRE(maxForce > 0);
+  auto r = inverse::runStage3(m, surface, targets, {}, {}, nullptr);
+  CHECK(r.skipped);
+  CHECK(r.stage.status == "skipped: no separating crossings");
+  CHECK(r.stage.iterations == 0);
+  CHECK(r.before.separating == 0);
+  CHECK(m.getDesign() == p0);
+}
