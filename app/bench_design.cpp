@@ -149,6 +149,33 @@ int runTradeoffBench(const DesignBenchArgs& a) {
     std::fflush(stdout);
     if (!a.out.empty()) writeFileAtomically(a.out, out.dump(1) + "\n");
   }
+  // The automatic choice: --accuracy A picks the resolution from the graph's curvature; compared
+  // with the finest sweep point (resolution 20): sim_fit ratio and time ratio.
+  const json& fine = out["runs"].back();
+  out["accuracy_runs"] = json::array();
+  std::printf("%-10s %10s %10s %10s %10s %10s\n", "accuracy", "resolution", "seconds", "sim_fit", "fit/fit20", "t/t20");
+  for (double acc : {1e-3, 2.5e-4}) {
+    DesignOptions o = optionsFor(*m, a.data, a);
+    o.accuracy = acc;
+    DesignRun run = runDesign(o, nullptr);
+    json r = designReportJson(run);
+    const double fitRatio = r.value("sim_fit", 0.0) / std::max(1e-300, fine.value("sim_fit", 0.0));
+    const double timeRatio = r.value("total_seconds", 0.0) / std::max(1e-300, fine.value("seconds", 0.0));
+    json row = {{"accuracy", acc},
+                {"resolution", r["resolution"]},
+                {"predicted_error", r["resolution_choice"]["predicted_error"]},
+                {"discretisation_error", r["discretisation_error"]},
+                {"seconds", r["total_seconds"]},
+                {"sim_fit", r["sim_fit"]},
+                {"sim_fit_ratio_to_resolution_20", fitRatio},
+                {"time_ratio_to_resolution_20", timeRatio},
+                {"converged", r["stage2"].value("converged", false)}};
+    out["accuracy_runs"].push_back(row);
+    std::printf("%-10.1e %10d %10.1f %10.4f %10.2f %10.2f\n", acc, r["resolution"].get<int>(),
+                r.value("total_seconds", 0.0), r.value("sim_fit", 0.0), fitRatio, timeRatio);
+    std::fflush(stdout);
+    if (!a.out.empty()) writeFileAtomically(a.out, out.dump(1) + "\n");
+  }
   if (!a.out.empty()) {
     // seconds (x, log) vs sim_fit (y) plot
     const int W = 640, H = 420, L = 70, B = 50;

@@ -17,6 +17,7 @@ namespace {
 struct DesignCli {
   DesignOptions opts;
   std::string width, thickness, size, stages = "all", out;
+  bool resolutionGiven = false;
 };
 
 std::set<std::string> parseStages(const std::string& text) {
@@ -66,6 +67,7 @@ int runDesignCommand(DesignCli& c) {
   if (t.physical && !w.physical && !s.given && !w.given)
     ;  // scale from the default: thickness mm is converted with the size-derived scale
   c.opts.stages = parseStages(c.stages);
+  if (!c.resolutionGiven && c.opts.accuracy == 0) c.opts.accuracy = kDefaultAccuracy;
   ensureOutputDir(c.out);
   c.opts.checkpointPath = c.out + "/checkpoint.json";
   ConsoleProgress progress;
@@ -98,7 +100,11 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--target", c->opts.targetPath, "Target surface (OBJ triangle mesh)")->required();
   sub->add_option("--graph", c->opts.graphPath, "Weaving topology graph (OBJ v/l)")->required();
   sub->add_option("--out", c->out, "Output folder (design.json, report.json, convergence.csv, weave.obj)")->required();
-  sub->add_option("--resolution", c->opts.resolution, "Rod edges per segment (>= 5)")->capture_default_str();
+  auto* resOpt = sub->add_option("--resolution", c->opts.resolution, "Rod edges per segment (>= 5); default: chosen by --accuracy");
+  sub->add_option("--accuracy", c->opts.accuracy,
+                  "Choose the resolution instead: the lowest (5..40) whose rod discretisation sag is at most "
+                  "this fraction of the bounding-box diagonal (the unit of sim_fit); default 2.5e-4")
+      ->excludes(resOpt);
   sub->add_option("--width", c->width, "Ribbon width: model units (0.118) or physical (12mm); default a third of the median graph edge");
   sub->add_option("--thickness", c->thickness, "Ribbon thickness: model units or physical (0.8mm); default 0.07 x width");
   sub->add_option("--size", c->size, "Physical size of the target's largest extent (e.g. 250mm); default from --width in mm, else 250mm");
@@ -109,7 +115,10 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_flag("--fix-boundary", c->opts.fixBoundary, "Pin the positions of boundary crossings (valence < 4)");
   sub->add_option("--initial-design", c->opts.initialDesign, "Stage-I start: surface (projected, geodesic curvature) or straight")->capture_default_str();
   sub->add_option("--time-budget", c->opts.timeBudgetSeconds, "Stage-II time budget in seconds (0 = none)");
-  sub->callback([c, &run] { run = [c] { return runDesignCommand(*c); }; });
+  sub->callback([c, &run, resOpt] {
+    c->resolutionGiven = resOpt->count() > 0;
+    run = [c] { return runDesignCommand(*c); };
+  });
 }
 
 }  // namespace weft::app

@@ -7,6 +7,7 @@
 #include "weft/errors.hpp"
 #include "weft/file_util.hpp"
 #include "weft/mesh_io.hpp"
+#include "weft/resolution.hpp"
 #include "weft/ribbon_network.hpp"
 
 namespace weft::app {
@@ -48,6 +49,8 @@ int runInspect(const InspectOptions& o) {
   for (auto& c : net.conflicts())
     conflicts.push_back({{"crossing0", c.crossing0}, {"crossing1", c.crossing1}, {"segment", c.segment}});
   j["over_under_conflicts"] = conflicts;
+  const double sag = predictedDiscretisationError(net, o.resolution);
+  j["discretisation_error"] = sag;
 
   std::printf("target    %s: %lld vertices, %lld triangles, bbox diagonal %.6g\n", o.target.c_str(),
               (long long)surface.V.rows(), (long long)surface.F.rows(), diag);
@@ -57,6 +60,8 @@ int runInspect(const InspectOptions& o) {
   std::printf("crossings %d\nribbons   %d (%d closed, %d open)\nsegments  %d\n", st.crossings, st.ribbons,
               st.closedRibbons, st.openRibbons, st.segments);
   std::printf("dofs      sim %lld, design %lld at resolution %d\n", st.simDofs, st.designDofs, o.resolution);
+  std::printf("sag       %.2e of the diagonal at resolution %d (rod chords vs the ribbons' curvature; "
+              "weft design --accuracy picks the resolution from it)\n", sag, o.resolution);
   if (net.conflicts().empty()) {
     std::printf("over/under alternates at every crossing\n");
   } else {

@@ -244,7 +244,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
 nlohmann::json designOptionsJson(const DesignOptions& o) {
   nlohmann::json st = nlohmann::json::array();
   for (auto& x : o.stages) st.push_back(x);
-  return {{"resolution", o.resolution}, {"width", o.width}, {"thickness", o.thickness}, {"width_mm", o.widthMm},
+  return {{"resolution", o.resolution}, {"accuracy", o.accuracy}, {"width", o.width}, {"thickness", o.thickness}, {"width_mm", o.widthMm},
           {"thickness_mm", o.thicknessMm}, {"size_mm", o.sizeMm}, {"stages", st}, {"threads", o.threads},
           {"young_modulus", o.youngModulus}, {"poisson", o.poisson}, {"variable_width", o.variableWidth},
           {"width_scale", {o.widthScale[0], o.widthScale[1]}}, {"fix_boundary", o.fixBoundary},
@@ -274,8 +274,10 @@ std::vector<Eigen::Vector3d> ribbonSurfaceCorners(const Design& d) {
   return out;
 }
 
-DesignRun runDesign(const DesignOptions& o, Progress* progress) {
+DesignRun runDesign(const DesignOptions& options, Progress* progress) {
   const double t0 = now();
+  DesignOptions o = options;  // the resolution may be chosen from the accuracy below
+  if (o.accuracy < 0 || !std::isfinite(o.accuracy)) throw InputError("--accuracy: must be a positive number");
   if (o.resolution < 5) throw InputError("--resolution: must be at least 5 edges per segment");
   for (auto& s : o.stages)
     if (s != "1" && s != "2" && s != "3" && s != "flip" && s != "none")
@@ -288,6 +290,10 @@ DesignRun runDesign(const DesignOptions& o, Progress* progress) {
   run.target = std::make_shared<TriangleMesh>(readSurfaceObj(o.targetPath));
   WeaveGraph graph = readGraphObj(o.graphPath);
   run.network = std::make_shared<RibbonNetwork>(RibbonNetwork::build(graph, o.graphPath));
+  if (o.accuracy > 0) {
+    run.resolutionChoice = chooseResolution(*run.network, o.accuracy, 5, 40);
+    o.resolution = run.resolutionChoice.resolution;
+  }
 
   TopologyDesignOptions to;
   to.resolution = o.resolution;
@@ -326,6 +332,8 @@ DesignRun runDesign(const DesignOptions& o, Progress* progress) {
   FitMetrics fit = computeFit(*run.target, ribbonSurfaceCorners(run.design), to.bboxDiagonal);
   run.design.metrics["sim_fit"] = fit.maxRelative;
   run.design.metrics["mean_fit"] = fit.meanRelative;
+  run.discretisationError = designDiscretisationError(run.design);
+  run.design.metrics["discretisation_error"] = run.discretisationError;
   run.totalSeconds = now() - t0;
   return run;
 }
@@ -350,6 +358,11 @@ nlohmann::json designReportJson(const DesignRun& run) {
   j["sim_dofs"] = st.simDofs;
   j["design_dofs"] = st.designDofs;
   j["resolution"] = run.design.resolution;
+  j["discretisation_error"] = run.discretisationError;
+  if (run.resolutionChoice.accuracy > 0)
+    j["resolution_choice"] = {{"accuracy", run.resolutionChoice.accuracy},
+                              {"predicted_error", run.resolutionChoice.predictedError},
+                              {"met", run.resolutionChoice.met}};
   j["threads"] = run.threads;
   j["sim_fit"] = metric("sim_fit");
   j["mean_fit"] = metric("mean_fit");

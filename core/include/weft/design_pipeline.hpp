@@ -11,6 +11,7 @@
 #include "weft/design.hpp"
 #include "weft/mesh_io.hpp"
 #include "weft/progress.hpp"
+#include "weft/resolution.hpp"
 #include "weft/ribbon_network.hpp"
 
 namespace weft {
@@ -19,6 +20,9 @@ struct DesignOptions {
   std::string targetPath;      // target surface OBJ
   std::string graphPath;       // topology graph OBJ
   int resolution = 20;         // rod edges per segment (>= 5)
+  // > 0: choose the resolution instead: the lowest in [5, 40] whose predicted discretisation sag
+  // (weft/resolution.hpp; a fraction of the bbox diagonal, like sim_fit) is <= accuracy.
+  double accuracy = 0;
   double width = 0;            // model units; 0 = default (a third of the median graph edge)
   double thickness = 0;        // model units; 0 = 0.07 x width
   double widthMm = 0;          // physical ribbon width (mm); sets the scale when sizeMm = 0
@@ -81,6 +85,8 @@ struct DesignRun {
   std::shared_ptr<RibbonNetwork> network;
   std::shared_ptr<TriangleMesh> target;
   StageReport stage1, stage2, stage3, flip;
+  ResolutionChoice resolutionChoice;  // accuracy = 0 when the resolution was given
+  double discretisationError = 0;     // measured sag of the final centrelines / bbox diagonal
   std::vector<ConvergenceRow> convergence;
   double totalSeconds = 0;
   int threads = 1;
