@@ -41,6 +41,8 @@ struct BenchOptions {
   int threads = 0;
   int maxIterations = 200;
   std::string solver = "auto";
+  std::string ordering = "default";
+  double shiftDecrease = 2;
   std::string out;
   std::string model;           // tradeoff: the one model
   std::string stages = "1,2";  // design, tradeoff: stages to run
@@ -109,7 +111,13 @@ int runEquilibrium(const BenchOptions& o) {
   sim::LinearSolverKind kind = sim::LinearSolverKind::Auto;
   if (o.solver == "cholmod") kind = sim::LinearSolverKind::Cholmod;
   else if (o.solver == "ldlt") kind = sim::LinearSolverKind::SimplicialLDLT;
-  else if (o.solver != "auto") throw InputError("--solver: expected auto, cholmod or ldlt");
+  else if (o.solver == "cholmod-simplicial") kind = sim::LinearSolverKind::CholmodSimplicial;
+  else if (o.solver != "auto") throw InputError("--solver: expected auto, cholmod, cholmod-simplicial or ldlt");
+  sim::SparseOrdering ordering = sim::SparseOrdering::Default;
+  if (o.ordering == "amd") ordering = sim::SparseOrdering::Amd;
+  else if (o.ordering == "metis") ordering = sim::SparseOrdering::Metis;
+  else if (o.ordering == "nesdis") ordering = sim::SparseOrdering::Nesdis;
+  else if (o.ordering != "default") throw InputError("--ordering: expected default, amd, metis or nesdis");
 
   for (const auto& name : names) {
     bool found = false;
@@ -157,6 +165,8 @@ int runEquilibrium(const BenchOptions& o) {
     eo.gradientTolerance = 1e-8;
     eo.maxIterations = o.maxIterations;
     eo.solver = kind;
+    eo.ordering = ordering;
+    eo.shiftDecrease = o.shiftDecrease;
     if (entry->value("fix_boundary", false))
       for (int c = 0; c < model.numCrossings(); ++c)
         if (net.crossings()[c].valence < 4)
@@ -174,6 +184,14 @@ int runEquilibrium(const BenchOptions& o) {
     row["cpu_seconds"] = cpu;  // process CPU time of the solve (all threads; robust to machine load)
     row["assembly_seconds"] = r.assemblySeconds;
     row["factor_seconds"] = r.factorSeconds;
+    row["solve_seconds"] = r.solveSeconds;
+    row["line_search_seconds"] = r.lineSearchSeconds;
+    row["frame_update_seconds"] = r.frameSeconds;
+    row["norm_estimate_seconds"] = r.normSeconds;
+    row["factorizations"] = r.factorizations;
+    row["factor_nonzeros"] = r.factorNonZeros;
+    row["failed_factorizations"] = r.failedFactorizations;
+    row["energy_evaluations"] = r.energyEvaluations;
     row["energy"] = r.energy;
     row["gradient_norm"] = r.gradientNorm;
     row["converged"] = r.converged;
@@ -183,7 +201,8 @@ int runEquilibrium(const BenchOptions& o) {
     nlohmann::json hist = nlohmann::json::array();
     for (const auto& h : r.history)
       hist.push_back({{"iteration", h.iteration}, {"energy", h.energy}, {"gradient_norm", h.gradientNorm},
-                      {"step", h.stepLength}, {"seconds", h.seconds}, {"shift", h.shift}});
+                      {"step", h.stepLength}, {"seconds", h.seconds}, {"shift", h.shift},
+                      {"factorizations", h.factorizations}, {"energy_evaluations", h.energyEvaluations}});
     row["history"] = hist;
     out["models"].push_back(row);
     std::printf("%-26s %8d %6d %9.3f %9.3f %13.6e %10.2e %5s %8.0f\n", name.c_str(), model.numSimDofs(),
@@ -212,7 +231,9 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--resolution", opts->resolution, "Rod edges per segment (>= 5)")->capture_default_str();
   sub->add_option("--threads", opts->threads, "Worker threads (0 = all cores)")->capture_default_str();
   sub->add_option("--max-iterations", opts->maxIterations, "Newton iteration limit")->capture_default_str();
-  sub->add_option("--solver", opts->solver, "Sparse solver: auto, cholmod, ldlt")->capture_default_str();
+  sub->add_option("--solver", opts->solver, "Sparse solver: auto, cholmod, cholmod-simplicial, ldlt")->capture_default_str();
+  sub->add_option("--shift-decrease", opts->shiftDecrease, "equilibrium: tau divisor after a shifted Newton step")->capture_default_str();
+  sub->add_option("--ordering", opts->ordering, "Fill-reducing ordering: default, amd, metis, nesdis")->capture_default_str();
   sub->add_option("--out", opts->out, "Write results as JSON here");
   sub->add_option("--model", opts->model, "tradeoff: the model to sweep");
   sub->add_option("--stages", opts->stages, "design, tradeoff: stages to run")->capture_default_str();

@@ -1,29 +1,17 @@
 // Newton equilibrium solver; see equilibrium.hpp for the method and reference-notes §5.
 #include "weft/sim/equilibrium.hpp"
 
+#include <cholmod.h>
 #include <dlfcn.h>
 
-#include <Eigen/CholmodSupport>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numeric>
 
 namespace weft::sim {
-
-struct SymmetricSolver::Impl {
-  using SpMat = Eigen::SparseMatrix<double>;
-  Eigen::CholmodSupernodalLLT<SpMat, Eigen::Upper> cholmod;
-  // SimplicialLDLT on the AMD-permuted matrix, permuted once per pattern: Eigen's own AMD variant
-  // re-permutes the whole matrix on every factorisation. Pinv/P and the permuted upper triangle
-  // are formed exactly as Eigen's SimplicialCholeskyBase does, then refilled by a value gather.
-  Eigen::SimplicialLDLT<SpMat, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt;
-  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> P, Pinv;
-  SpMat Hp;
-  std::vector<int> gather;  // Hp value k = H value gather[k]
-  bool analysed = false;
-};
 
 namespace {
 // CHOLMOD's supernodal BLAS calls are small here; OpenBLAS worker threads only spin (measured:
@@ -36,29 +24,111 @@ void limitBlasThreads() {
   }();
   (void)done;
 }
+
+int cholmodOrdering(SparseOrdering o) {
+  switch (o) {
+    case SparseOrdering::Amd: return CHOLMOD_AMD;
+    case SparseOrdering::Metis: return CHOLMOD_METIS;
+    case SparseOrdering::Nesdis: return CHOLMOD_NESDIS;
+    default: return CHOLMOD_AMD;
+  }
+}
 }  // namespace
 
-SymmetricSolver::SymmetricSolver(LinearSolverKind kind) : m_kind(kind), m_impl(std::make_unique<Impl>()) {
+struct SymmetricSolver::Impl {
+  using SpMat = Eigen::SparseMatrix<double>;
+  // CHOLMOD (supernodal LL^T or simplicial LDL^T), driven through its C interface so that the
+  // ordering is chosen by us, the symbolic analysis runs once per pattern and a failed (indefinite)
+  // supernodal factorisation stops at the first non-positive pivot block.
+  cholmod_common cm;
+  cholmod_factor* L = nullptr;
+  cholmod_dense* X = nullptr;  // solve workspace (cholmod_solve2)
+  cholmod_dense* Y = nullptr;
+  cholmod_dense* E = nullptr;
+  // Eigen SimplicialLDLT on the permuted matrix, permuted once per pattern. Pinv/P and the permuted
+  // upper triangle are formed exactly as Eigen's SimplicialCholeskyBase does, then refilled by a
+  // value gather on every factorisation.
+  Eigen::SimplicialLDLT<SpMat, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt;
+  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> P, Pinv;
+  SpMat Hp;
+  std::vector<int> gather;  // Hp value k = H value gather[k]
+  bool analysed = false;
+  Impl() { cholmod_start(&cm); cm.print = 0; }  // the core never prints; failures are return values
+  ~Impl() {
+    if (L) cholmod_free_factor(&L, &cm);
+    cholmod_free_dense(&X, &cm);
+    cholmod_free_dense(&Y, &cm);
+    cholmod_free_dense(&E, &cm);
+    cholmod_finish(&cm);
+  }
+  static cholmod_sparse view(const SpMat& H) {
+    cholmod_sparse A{};
+    A.nrow = A.ncol = size_t(H.rows());
+    A.nzmax = size_t(H.nonZeros());
+    A.p = const_cast<int*>(H.outerIndexPtr());
+    A.i = const_cast<int*>(H.innerIndexPtr());
+    A.x = const_cast<double*>(H.valuePtr());
+    A.stype = 1;  // upper triangle stored
+    A.itype = CHOLMOD_INT;
+    A.xtype = CHOLMOD_REAL;
+    A.dtype = CHOLMOD_DOUBLE;
+    A.sorted = 1;
+    A.packed = 1;
+    return A;
+  }
+};
+
+SymmetricSolver::SymmetricSolver(LinearSolverKind kind, SparseOrdering ordering)
+    : m_kind(kind), m_ordering(ordering), m_impl(std::make_unique<Impl>()) {
   if (m_kind == LinearSolverKind::Auto) m_kind = LinearSolverKind::Cholmod;
   if (m_kind == LinearSolverKind::Cholmod) limitBlasThreads();
-  m_impl->cholmod.cholmod().print = 0;  // the core never prints; failures are return values
 }
 SymmetricSolver::~SymmetricSolver() = default;
 
 bool SymmetricSolver::factorize(const Eigen::SparseMatrix<double>& H) {
-  if (m_kind == LinearSolverKind::Cholmod) {
-    if (!m_impl->analysed) m_impl->cholmod.analyzePattern(H);
-    m_impl->analysed = true;
-    m_impl->cholmod.factorize(H);
-    return m_impl->cholmod.info() == Eigen::Success;
-  }
   Impl& I = *m_impl;
+  if (m_kind == LinearSolverKind::Cholmod || m_kind == LinearSolverKind::CholmodSimplicial) {
+    cholmod_sparse A = Impl::view(H);
+    if (!I.analysed) {
+      I.cm.nmethods = 1;
+      I.cm.method[0].ordering = cholmodOrdering(m_ordering == SparseOrdering::Default ? SparseOrdering::Metis : m_ordering);
+      I.cm.postorder = 1;
+      I.cm.supernodal = m_kind == LinearSolverKind::Cholmod ? CHOLMOD_SUPERNODAL : CHOLMOD_SIMPLICIAL;
+      I.cm.final_ll = 0;
+      I.L = cholmod_analyze(&A, &I.cm);
+      if (!I.L) return false;
+      I.analysed = true;
+    }
+    cholmod_factorize(&A, I.L, &I.cm);
+    if (I.cm.status != CHOLMOD_OK || I.L->minor < I.L->n) return false;
+    if (m_kind == LinearSolverKind::CholmodSimplicial) {
+      // simplicial LDL^T does not stop on negative pivots: check D
+      const int* Lp = static_cast<const int*>(I.L->p);
+      const double* Lx = static_cast<const double*>(I.L->x);
+      for (size_t j = 0; j < I.L->n; ++j)
+        if (!(Lx[Lp[j]] > 0)) return false;
+    }
+    return true;
+  }
   if (!I.analysed) {
-    {
+    if (m_ordering == SparseOrdering::Default || m_ordering == SparseOrdering::Amd) {
       Impl::SpMat C;
       C = H.selfadjointView<Eigen::Upper>();
       Eigen::AMDOrdering<int> amd;
       amd(C, I.Pinv);
+    } else {
+      // the fill-reducing ordering CHOLMOD computes (METIS / NESDIS), used by the Eigen factorisation
+      cholmod_sparse A = Impl::view(H);
+      I.cm.nmethods = 1;
+      I.cm.method[0].ordering = cholmodOrdering(m_ordering);
+      I.cm.postorder = 1;
+      I.cm.supernodal = CHOLMOD_SIMPLICIAL;
+      cholmod_factor* Ls = cholmod_analyze(&A, &I.cm);
+      if (!Ls) return false;
+      I.Pinv.resize(int(H.rows()));
+      const int* perm = static_cast<const int*>(Ls->Perm);
+      for (Eigen::Index k = 0; k < H.rows(); ++k) I.Pinv.indices()[k] = perm[k];
+      cholmod_free_factor(&Ls, &I.cm);
     }
     I.P = I.Pinv.inverse();
     Impl::SpMat idx = H;
@@ -74,15 +144,55 @@ bool SymmetricSolver::factorize(const Eigen::SparseMatrix<double>& H) {
   for (size_t k = 0; k < I.gather.size(); ++k) I.Hp.valuePtr()[k] = H.valuePtr()[I.gather[k]];
   I.ldlt.factorize(I.Hp);
   if (I.ldlt.info() != Eigen::Success) return false;
-  const auto& D = m_impl->ldlt.vectorD();
+  const auto& D = I.ldlt.vectorD();
   return D.size() == 0 || D.minCoeff() > 0;
 }
 
 Eigen::VectorXd SymmetricSolver::solve(const Eigen::VectorXd& b) const {
-  if (m_kind == LinearSolverKind::Cholmod) return m_impl->cholmod.solve(b);
-  const Eigen::VectorXd pb = m_impl->P * b;
-  const Eigen::VectorXd y = m_impl->ldlt.solve(pb);
-  return m_impl->Pinv * y;
+  Impl& I = *m_impl;
+  if (m_kind == LinearSolverKind::Cholmod || m_kind == LinearSolverKind::CholmodSimplicial) {
+    cholmod_dense B{};
+    B.nrow = size_t(b.size());
+    B.ncol = 1;
+    B.nzmax = B.nrow;
+    B.d = B.nrow;
+    B.x = const_cast<double*>(b.data());
+    B.xtype = CHOLMOD_REAL;
+    B.dtype = CHOLMOD_DOUBLE;
+    cholmod_solve2(CHOLMOD_A, I.L, &B, nullptr, &I.X, nullptr, &I.Y, &I.E, &I.cm);
+    Eigen::VectorXd x(b.size());
+    if (!I.X) return Eigen::VectorXd::Constant(b.size(), std::numeric_limits<double>::quiet_NaN());
+    std::copy_n(static_cast<const double*>(I.X->x), b.size(), x.data());
+    return x;
+  }
+  const Eigen::VectorXd pb = I.P * b;
+  const Eigen::VectorXd y = I.ldlt.solve(pb);
+  return I.Pinv * y;
+}
+
+size_t SymmetricSolver::factorNonZeros() const {
+  const Impl& I = *m_impl;
+  if (m_kind == LinearSolverKind::SimplicialLDLT) {
+    if (!I.analysed) return 0;
+    const auto& Lm = I.ldlt.matrixL();
+    return size_t(Lm.nestedExpression().nonZeros());
+  }
+  if (!I.L) return 0;
+  if (I.L->is_super) {
+    // supernodal: sum over supernodes of (rows x columns) in the lower trapezoid
+    size_t nz = 0;
+    const int* super = static_cast<const int*>(I.L->super);
+    const int* pi = static_cast<const int*>(I.L->pi);
+    for (size_t s = 0; s < I.L->nsuper; ++s) {
+      const size_t nc = size_t(super[s + 1] - super[s]), nr = size_t(pi[s + 1] - pi[s]);
+      nz += nc * nr - nc * (nc - 1) / 2;
+    }
+    return nz;
+  }
+  const int* Lnz = static_cast<const int*>(I.L->nz);
+  size_t nz = 0;
+  for (size_t j = 0; j < I.L->n; ++j) nz += size_t(Lnz[j]);
+  return nz;
 }
 
 namespace {
@@ -115,8 +225,10 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
   LinearSolverKind kind = opt.solver;
   if (kind == LinearSolverKind::Auto)
     kind = N >= opt.autoCholmodMinSize ? LinearSolverKind::Cholmod : LinearSolverKind::SimplicialLDLT;
-  res.solver = kind == LinearSolverKind::Cholmod ? "cholmod" : "simplicial_ldlt";
-  SymmetricSolver solver(kind);
+  res.solver = kind == LinearSolverKind::Cholmod             ? "cholmod"
+               : kind == LinearSolverKind::CholmodSimplicial ? "cholmod_simplicial"
+                                                             : "simplicial_ldlt";
+  SymmetricSolver solver(kind, opt.ordering);
 
   // bounds and fixed variables
   Eigen::VectorXd lower = Eigen::VectorXd::Constant(N, -std::numeric_limits<double>::infinity());
@@ -144,9 +256,11 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
   Eigen::VectorXd M;
 
   for (int it = 0;; ++it) {
+    const auto tu = Clock::now();
     model.updateSourceFrames();
     Eigen::VectorXd x = model.getDoFs();
     const double E = model.energy();
+    res.frameSeconds += since(tu);
     const auto ta = Clock::now();
     model.derivativesXX(g, H);
     res.assemblySeconds += since(ta);
@@ -201,8 +315,10 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
     if (M.size() == 0) M = model.lumpedMassDiagonal();  // the metric, once per solve
     const double tr = H.diagonal().sum();
     if (normH == 0 || std::abs(tr - traceH) > 0.5 * std::abs(traceH)) {
+      const auto tn = Clock::now();
       normH = spectralNormEstimate(H);
       traceH = tr;
+      res.normSeconds += since(tn);
     }
     if (normM == 0) normM = M.maxCoeff();
     const double scale = normH / normM;
@@ -218,21 +334,28 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
       for (int c = 0; c < N; ++c) H.valuePtr()[diagSlot[c]] = base[c] + (frozen[c] ? 0.0 : tau * scale * M[c]);
     }
     ok = solver.factorize(H);
+    ++rep.factorizations;
     while (!ok) {
       tau = std::max(4 * tau, betaShift);
       if (tau > 1e80) break;
       for (int c = 0; c < N; ++c) H.valuePtr()[diagSlot[c]] = base[c] + (frozen[c] ? 0.0 : tau * scale * M[c]);
       ok = solver.factorize(H);
+      ++rep.factorizations;
     }
     res.factorSeconds += since(tf);
+    if (res.factorNonZeros == 0) res.factorNonZeros = solver.factorNonZeros();
+    res.factorizations += rep.factorizations;
+    res.failedFactorizations += rep.factorizations - (ok ? 1 : 0);
     if (!ok) {
       res.status = "Hessian modification failed";
       break;
     }
     lastIndefinite = tau > 0;
-    if (tau > 0) betaShift = std::max(tau / 2, std::min(opt.beta, 1e-10));
+    if (tau > 0) betaShift = std::max(tau / opt.shiftDecrease, std::min(opt.beta, 1e-10));
     rep.shift = tau;
+    const auto ts = Clock::now();
     Eigen::VectorXd d = solver.solve(-gf);
+    res.solveSeconds += since(ts);
     for (int i = 0; i < N; ++i)
       if (frozen[i]) d[i] = 0;
     if (!d.allFinite() || gf.dot(d) >= 0) d = -gf.cwiseQuotient(M);  // safeguard
@@ -242,6 +365,8 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
       for (int i = 0; i < N; ++i) z[i] = std::max(z[i], lower[i]);
       return z;
     };
+    const auto tl = Clock::now();
+    const double roundOff = 16 * std::numeric_limits<double>::epsilon() * std::abs(E);
     double alpha = 1.0;
     bool accepted = false;
     for (int attempt = 0; attempt <= opt.gradientFallbackSteps && !accepted; ++attempt) {
@@ -256,13 +381,18 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
         const Eigen::VectorXd xt = project(x + alpha * d);
         model.setDoFs(xt);
         const double Et = model.energy();
-        if (std::isfinite(Et) && Et <= E + opt.armijo * g.dot(xt - x)) {
+        ++rep.energyEvaluations;
+        // Armijo, with a round-off allowance of a few ulps of E: near convergence the predicted
+        // decrease falls below the accuracy of the energy sum and an exact test rejects good steps
+        if (std::isfinite(Et) && Et <= E + opt.armijo * g.dot(xt - x) + roundOff) {
           accepted = true;
           break;
         }
         alpha *= 0.5;
       }
     }
+    res.lineSearchSeconds += since(tl);
+    res.energyEvaluations += rep.energyEvaluations;
     if (!accepted) {
       model.setDoFs(x);
       rep.seconds = since(t0);

@@ -5,7 +5,6 @@
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
 
 #include <Eigen/Dense>
@@ -142,24 +141,25 @@ struct WeaveModel::Stencil {
   std::vector<int> rlM;
   std::vector<double> rlC;
   std::vector<int> globals;
-  std::vector<int> slots;  // M*M, slot of the upper entry of (globals[a], globals[b])
+  // M*M: where the upper entry of (globals[a], globals[b]) goes: >= 0 a CSC value slot owned by this
+  // segment alone, -1 nowhere (lower triangle), <= -2 entry -2 - slot of the segment's private
+  // accumulator for slots other segments also touch (joint blocks, shared design variables).
+  std::vector<int> slots;
+  std::vector<int> gidx;  // M: gradient index (owned) or -1 - k (private accumulator entry k)
 };
-
-namespace {
-struct ThreadBuffers {
-  Eigen::VectorXd g;
-  std::vector<double> h;
-};
-}  // namespace
 
 struct WeaveModel::Assembly {
-  // thread-local accumulators, kept between calls (no page faults per assembly)
-  mutable tbb::enumerable_thread_specific<ThreadBuffers> tls;
   bool withDesign = false;
   int n = 0;  // matrix size
   Eigen::SparseMatrix<double> pattern;
   std::vector<std::vector<Stencil>> segStencils;          // per segment
-  std::vector<std::array<std::vector<int>, 2>> jointSlots;  // per segment end: 81 slots (9x9)
+  std::vector<std::array<std::vector<int>, 2>> jointSlots;  // per segment end: 81 slots (9x9), encoded as Stencil::slots
+  // Per segment: the CSC slots / gradient indices it shares with other segments, and private
+  // accumulators for them, summed into the result serially (segment order) after the parallel
+  // pass. Every other slot is written by exactly one segment, directly into the result: no
+  // thread-local copies of the matrix, and a result independent of the thread count.
+  std::vector<std::vector<int>> sharedSlots, sharedGrad;
+  mutable std::vector<std::vector<double>> privH, privG;
   std::vector<int> diagSlot;                               // per x index
   std::vector<std::array<int, 6>> sampleSlots;             // upper 3x3 of each sample vertex
   mutable std::vector<JointMapDerivs> jm;                  // per segment end, refilled per call
@@ -620,18 +620,19 @@ double WeaveModel::segmentEnergy(int s, int which) const {
 }
 
 namespace {
+// Sum of f(s) over the segments: evaluated in parallel, summed in segment order, so the value does
+// not depend on the thread count or the scheduling (the line search compares energies that differ
+// by little more than round-off near convergence).
 template <class F>
 double reduceSegments(int threads, int S, F&& f) {
-  double E = 0;
+  std::vector<double> parts(size_t(S), 0.0);
   runParallel(threads, [&] {
-    E = tbb::parallel_reduce(
-        tbb::blocked_range<int>(0, S, 4), 0.0,
-        [&](const tbb::blocked_range<int>& r, double acc) {
-          for (int s = r.begin(); s < r.end(); ++s) acc += f(s);
-          return acc;
-        },
-        [](double a, double b) { return a + b; });
+    tbb::parallel_for(tbb::blocked_range<int>(0, S, 4), [&](const tbb::blocked_range<int>& r) {
+      for (int s = r.begin(); s < r.end(); ++s) parts[size_t(s)] = f(s);
+    });
   });
+  double E = 0;
+  for (double v : parts) E += v;
   return E;
 }
 }  // namespace
@@ -956,6 +957,64 @@ void WeaveModel::buildAssembly(bool withDesign) const {
         for (int b = 0; b < 9; ++b) js[a * 9 + b] = findSlot(as->pattern, o + a, o + b);
     }
   }
+  // ownership: a slot (gradient index) touched by the stencils/joint blocks of one segment only is
+  // written directly; the others go through the segments' private accumulators
+  {
+    const int nnz = int(as->pattern.nonZeros());
+    std::vector<int> ownerH(nnz, -1), ownerG(as->n, -1);
+    auto claim = [](std::vector<int>& owner, int i, int s) {
+      if (owner[i] == -1) owner[i] = s;
+      else if (owner[i] != s) owner[i] = -2;
+    };
+    for (int s = 0; s < S; ++s) {
+      for (const auto& st : as->segStencils[s]) {
+        for (int sl : st.slots)
+          if (sl >= 0) claim(ownerH, sl, s);
+        for (int gi : st.globals) claim(ownerG, gi, s);
+      }
+      for (int e = 0; e < 2; ++e)
+        for (int sl : as->jointSlots[s][e]) claim(ownerH, sl, s);
+    }
+    as->sharedSlots.assign(S, {});
+    as->sharedGrad.assign(S, {});
+    for (int s = 0; s < S; ++s) {
+      std::map<int, int> hIndex, gIndex;
+      auto privSlot = [&](int sl) {
+        if (sl < 0 || ownerH[sl] != -2) return sl;
+        auto it = hIndex.find(sl);
+        if (it == hIndex.end()) {
+          it = hIndex.emplace(sl, int(as->sharedSlots[s].size())).first;
+          as->sharedSlots[s].push_back(sl);
+        }
+        return -2 - it->second;
+      };
+      for (auto& st : as->segStencils[s]) {
+        for (int& sl : st.slots) sl = privSlot(sl);
+        st.gidx.resize(st.globals.size());
+        for (size_t m = 0; m < st.globals.size(); ++m) {
+          const int gi = st.globals[m];
+          if (ownerG[gi] != -2) {
+            st.gidx[m] = gi;
+            continue;
+          }
+          auto it = gIndex.find(gi);
+          if (it == gIndex.end()) {
+            it = gIndex.emplace(gi, int(as->sharedGrad[s].size())).first;
+            as->sharedGrad[s].push_back(gi);
+          }
+          st.gidx[m] = -1 - it->second;
+        }
+      }
+      for (int e = 0; e < 2; ++e)
+        for (int& sl : as->jointSlots[s][e]) sl = privSlot(sl);
+    }
+    as->privH.resize(S);
+    as->privG.resize(S);
+    for (int s = 0; s < S; ++s) {
+      as->privH[s].assign(as->sharedSlots[s].size(), 0.0);
+      as->privG[s].assign(as->sharedGrad[s].size(), 0.0);
+    }
+  }
   as->diagSlot.resize(m_nx);
   for (int i = 0; i < m_nx; ++i) as->diagSlot[i] = findSlot(as->pattern, i, i);
   as->sampleSlots.resize(m_samples.size());
@@ -985,42 +1044,51 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
     });
   });
 
-  auto& tls = as.tls;
-  for (auto& b : tls) {
-    b.g.setZero();
-    if (wantH) std::fill(b.h.begin(), b.h.end(), 0.0);
-  }
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(as.n);
+  if (wantH && (HOut->rows() != as.n || HOut->nonZeros() != nnz || !HOut->isCompressed())) *HOut = as.pattern;
+  double* h = wantH ? HOut->valuePtr() : nullptr;
+  if (wantH) std::fill(h, h + nnz, 0.0);
+  double* gp = g.data();
 
   runParallel(m_threads, [&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, S, 2), [&](const tbb::blocked_range<int>& range) {
-      ThreadBuffers& buf = tls.local();
-      if (buf.g.size() != as.n) buf.g = Eigen::VectorXd::Zero(as.n);
-      if (wantH && buf.h.size() != size_t(nnz)) buf.h.assign(nnz, 0.0);
       using MatL = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 14, 14>;
       for (int s = range.begin(); s < range.end(); ++s) {
         const Segment& sg = m_segs[s];
+        double* ph = as.privH[s].data();
+        double* pg = as.privG[s].data();
+        std::fill(as.privH[s].begin(), as.privH[s].end(), 0.0);
+        std::fill(as.privG[s].begin(), as.privG[s].end(), 0.0);
+        auto addH = [&](int slot, double v) {
+          if (slot >= 0) h[slot] += v;
+          else if (slot < -1) ph[-2 - slot] += v;
+        };
+        auto addG = [&](int gi, double v) {
+          if (gi >= 0) gp[gi] += v;
+          else pg[-1 - gi] += v;
+        };
         Eigen::Matrix<double, 7, 1> gEnd[2];
         gEnd[0].setZero();
         gEnd[1].setZero();
         for (const Stencil& st : as.segStencils[s]) {
           MatL H;
-          Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 14, 1> g;
+          Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 14, 1> gl;
           if (st.kind == 0) {
             const int j = st.idx;
-            Vec7 v, gl;
+            Vec7 v, g7;
             Mat7 Hl;
             v << sg.pos[j], sg.pos[j + 1], sg.restLen[j];
-            stretchEnergy(v, sg.stiff[j].stretch, sg.rho[j], gl, Hl);
-            g = gl;
+            stretchEnergy(v, sg.stiff[j].stretch, sg.rho[j], g7, Hl);
+            gl = g7;
             H = Hl;
           } else {
             const int i = st.idx;
-            Vec14 v, gl;
+            Vec14 v, g14;
             Mat14 Hl;
             v << sg.pos[i - 1], sg.pos[i], sg.pos[i + 1], sg.theta[i - 1], sg.theta[i], sg.restLen[i - 1],
                 sg.restLen[i], sg.restKappa[i];
-            vertexEnergy(v, vertexFrames(sg, i), vertexStiffness(sg, i), gl, Hl);
-            g = gl;
+            vertexEnergy(v, vertexFrames(sg, i), vertexStiffness(sg, i), g14, Hl);
+            gl = g14;
             H = Hl;
           }
           if (st.direct) {
@@ -1028,15 +1096,14 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
             const int M = int(st.globals.size());
             for (int a = 0; a < st.nloc; ++a) {
               if (st.type[a] != 0) continue;
-              buf.g[st.globals[st.m[a]]] += g[a];
+              addG(st.gidx[st.m[a]], gl[a]);
               if (!wantH) continue;
               const int* row = &st.slots[st.m[a] * M];
               for (int b = 0; b < st.nloc; ++b) {
                 if (st.type[b] != 0) continue;
                 const double hab = H(a, b);
                 if (hab == 0.0) continue;
-                const int slot = row[st.m[b]];
-                if (slot >= 0) buf.h[slot] += hab;
+                addH(row[st.m[b]], hab);
               }
             }
             continue;
@@ -1061,7 +1128,7 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
                   expM[a][expN[a]] = st.m[a] + d;
                   expC[a][expN[a]++] = c;
                 }
-                gEnd[st.end[a]][st.k[a]] += g[a];
+                gEnd[st.end[a]][st.k[a]] += gl[a];
                 break;
               }
               case 2:
@@ -1075,7 +1142,7 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
           }
           const int M = int(st.globals.size());
           for (int a = 0; a < st.nloc; ++a)
-            for (int q = 0; q < expN[a]; ++q) buf.g[st.globals[expM[a][q]]] += expC[a][q] * g[a];
+            for (int q = 0; q < expN[a]; ++q) addG(st.gidx[expM[a][q]], expC[a][q] * gl[a]);
           if (wantH) {
             for (int a = 0; a < st.nloc; ++a)
               for (int b = 0; b < st.nloc; ++b) {
@@ -1084,10 +1151,7 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
                 for (int qa = 0; qa < expN[a]; ++qa) {
                   const double ca = expC[a][qa] * hab;
                   const int* row = &st.slots[expM[a][qa] * M];
-                  for (int qb = 0; qb < expN[b]; ++qb) {
-                    const int slot = row[expM[b][qb]];
-                    if (slot >= 0) buf.h[slot] += ca * expC[b][qb];
-                  }
+                  for (int qb = 0; qb < expN[b]; ++qb) addH(row[expM[b][qb]], ca * expC[b][qb]);
                 }
               }
           }
@@ -1099,19 +1163,16 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
             for (int k = 0; k < 7; ++k) Hj += gEnd[e][k] * jm[2 * s + e].H[k];
             const auto& js = as.jointSlots[s][e];
             for (int a = 0; a < 9; ++a)
-              for (int b = a; b < 9; ++b) buf.h[js[a * 9 + b]] += Hj(a, b);
+              for (int b = a; b < 9; ++b) addH(js[a * 9 + b], Hj(a, b));
           }
       }
     });
   });
-  Eigen::VectorXd g = Eigen::VectorXd::Zero(as.n);
-  if (wantH && (HOut->rows() != as.n || HOut->nonZeros() != nnz || !HOut->isCompressed())) *HOut = as.pattern;
-  double* h = wantH ? HOut->valuePtr() : nullptr;
-  if (wantH) std::fill(h, h + nnz, 0.0);
-  for (auto& b : tls) {
-    g += b.g;
-    if (wantH && b.h.size() == size_t(nnz))
-      for (int i = 0; i < nnz; ++i) h[i] += b.h[i];
+  // shared entries, in segment order (deterministic)
+  for (int s = 0; s < S; ++s) {
+    for (size_t k = 0; k < as.sharedGrad[s].size(); ++k) gp[as.sharedGrad[s][k]] += as.privG[s][k];
+    if (wantH)
+      for (size_t k = 0; k < as.sharedSlots[s].size(); ++k) h[as.sharedSlots[s][k]] += as.privH[s][k];
   }
   // attraction
   if (m_att.weight != 0) {

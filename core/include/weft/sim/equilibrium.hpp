@@ -18,7 +18,12 @@
 
 namespace weft::sim {
 
-enum class LinearSolverKind { Auto, Cholmod, SimplicialLDLT };
+// Cholmod: CHOLMOD supernodal LL^T; CholmodSimplicial: CHOLMOD simplicial LDL^T; SimplicialLDLT:
+// Eigen's. Auto picks by size (EquilibriumOptions::autoCholmodMinSize).
+enum class LinearSolverKind { Auto, Cholmod, SimplicialLDLT, CholmodSimplicial };
+// Fill-reducing ordering, computed once per pattern. Default: METIS for CHOLMOD, Eigen's AMD for
+// SimplicialLDLT (METIS/NESDIS orderings for it come from CHOLMOD's analysis).
+enum class SparseOrdering { Default, Amd, Metis, Nesdis };
 
 struct EquilibriumIteration {
   int iteration = 0;
@@ -27,12 +32,16 @@ struct EquilibriumIteration {
   double stepLength = 0;    // line-search alpha accepted (0 if none)
   double seconds = 0;       // since the start of the solve
   double shift = 0;         // tau used (0 = Hessian was positive definite)
+  int factorizations = 0;   // numeric factorisations this iteration (1 + failed shift attempts)
+  int energyEvaluations = 0;  // line-search trial energies this iteration
 };
 
 struct EquilibriumOptions {
   double gradientTolerance = 1e-8;  // on ||g_free||_2 (the authors' standalone setting)
   int maxIterations = 200;
   double beta = 1e-8;               // initial relative shift for indefinite Hessians
+  // After a shifted iteration the next starts from tau / shiftDecrease (the authors: 2).
+  double shiftDecrease = 2;
   // After an indefinite iteration whose halved shift is still above this, the next iteration
   // starts at that shift instead of first trying the unshifted Hessian (1e300 = always try it).
   double skipUnshiftedAbove = 1e-3;
@@ -43,6 +52,7 @@ struct EquilibriumOptions {
   double lengthBoundFactor = 0.01;  // lenA/lenB >= factor * model.initialMinRestLength()
   std::vector<int> fixedVariables;  // x indices held at their current values
   LinearSolverKind solver = LinearSolverKind::Auto;
+  SparseOrdering ordering = SparseOrdering::Default;
   // Auto: CHOLMOD (supernodal) at or above this many DoFs, else Eigen's SimplicialLDLT. Measured
   // on this 2-core machine with the real Hessians: LDLT factorises faster up to the 37k-DoF
   // models (regular_torus_1: 12 s vs 21 s of factorisation over 98 Newton iterations).
@@ -56,24 +66,32 @@ struct EquilibriumResult {
   int iterations = 0;
   double energy = 0, gradientNorm = 0, seconds = 0;
   std::string solver;  // "cholmod" or "simplicial_ldlt"
-  double factorSeconds = 0, assemblySeconds = 0;
+  // wall seconds inside the solve: gradient+Hessian assembly, numeric factorisations (all shift
+  // attempts), triangular solves, line search (setDoFs + energy), source-frame updates, ||H|| estimates
+  double factorSeconds = 0, assemblySeconds = 0, solveSeconds = 0, lineSearchSeconds = 0;
+  double frameSeconds = 0, normSeconds = 0;
+  int factorizations = 0, failedFactorizations = 0, energyEvaluations = 0;
+  size_t factorNonZeros = 0;  // entries of the Cholesky factor (fill of the ordering)
   std::vector<EquilibriumIteration> history;
 };
 
 // Sparse symmetric factorisation behind one interface (no header mentions CHOLMOD).
 class SymmetricSolver {
  public:
-  explicit SymmetricSolver(LinearSolverKind kind);
+  explicit SymmetricSolver(LinearSolverKind kind, SparseOrdering ordering = SparseOrdering::Default);
   ~SymmetricSolver();
   // H: upper triangle. The first call analyses the pattern; later calls must keep it.
   // Returns false if H is not (numerically) positive definite.
   bool factorize(const Eigen::SparseMatrix<double>& H);
   Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
   LinearSolverKind kind() const { return m_kind; }
+  // Entries of the factor L after the analysis (0 before; supernodal: the stored trapezoids).
+  size_t factorNonZeros() const;
 
  private:
   struct Impl;
   LinearSolverKind m_kind;
+  SparseOrdering m_ordering;
   std::unique_ptr<Impl> m_impl;
 };
 
