@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -21,6 +22,18 @@
 namespace weft::app {
 namespace {
 using nlohmann::json;
+
+// CPU seconds of this process (user + system): on a shared machine the fairer time measure.
+double cpuSeconds() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_utime.tv_sec + ru.ru_stime.tv_sec + 1e-6 * (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+}
+
+double loadAverage() {
+  double l[1] = {0};
+  return getloadavg(l, 1) == 1 ? l[0] : -1;
+}
 
 double peakRssMb() {
   rusage ru{};
@@ -80,8 +93,11 @@ DesignOptions optionsFor(const json& m, const std::string& data, const DesignBen
 
 json runOne(const json& m, const std::string& data, const DesignBenchArgs& a) {
   DesignOptions o = optionsFor(m, data, a);
+  const double cpu0 = cpuSeconds();
   DesignRun run = runDesign(o, nullptr);
   json r = designReportJson(run);
+  r["cpu_seconds"] = cpuSeconds() - cpu0;
+  r["load_average"] = loadAverage();
   r["name"] = m.at("name");
   r["paper_seconds"] = m.at("paper_seconds");
   r["paper_sim_fit"] = m.at("paper_sim_fit");
@@ -135,16 +151,18 @@ int runTradeoffBench(const DesignBenchArgs& a) {
   out["model"] = a.model;
   out["runs"] = json::array();
   std::vector<std::array<double, 3>> pts;  // resolution, seconds, sim_fit
-  std::printf("%-10s %10s %10s %10s\n", "resolution", "seconds", "sim_fit", "converged");
+  std::printf("%-10s %10s %10s %10s %10s\n", "resolution", "seconds", "cpu s", "sim_fit", "converged");
   for (int res : {5, 8, 12, 20}) {
     DesignBenchArgs b = a;
     b.resolution = res;
     json r = runOne(*m, a.data, b);
-    json row = {{"resolution", res}, {"seconds", r["total_seconds"]}, {"sim_fit", r["sim_fit"]},
+    json row = {{"resolution", res}, {"seconds", r["total_seconds"]}, {"cpu_seconds", r["cpu_seconds"]},
+                {"load_average", r["load_average"]}, {"sim_fit", r["sim_fit"]},
                 {"converged", r["stage2"].value("converged", false)}, {"sim_dofs", r["sim_dofs"]}};
     out["runs"].push_back(row);
     pts.push_back({(double)res, r.value("total_seconds", 0.0), r.value("sim_fit", 0.0)});
-    std::printf("%-10d %10.1f %10.4f %10s\n", res, r.value("total_seconds", 0.0), r.value("sim_fit", 0.0),
+    std::printf("%-10d %10.1f %10.1f %10.4f %10s\n", res, r.value("total_seconds", 0.0), r.value("cpu_seconds", 0.0),
+                r.value("sim_fit", 0.0),
                 row["converged"].get<bool>() ? "yes" : "no");
     std::fflush(stdout);
     if (!a.out.empty()) writeFileAtomically(a.out, out.dump(1) + "\n");
@@ -153,22 +171,27 @@ int runTradeoffBench(const DesignBenchArgs& a) {
   // with the finest sweep point (resolution 20): sim_fit ratio and time ratio.
   const json& fine = out["runs"].back();
   out["accuracy_runs"] = json::array();
-  std::printf("%-10s %10s %10s %10s %10s %10s\n", "accuracy", "resolution", "seconds", "sim_fit", "fit/fit20", "t/t20");
+  std::printf("%-10s %10s %10s %10s %10s %10s\n", "accuracy", "resolution", "seconds", "sim_fit", "fit/fit20", "cpu/cpu20");
   for (double acc : {1e-3, 2.5e-4}) {
     DesignOptions o = optionsFor(*m, a.data, a);
     o.accuracy = acc;
+    const double cpu0 = cpuSeconds();
     DesignRun run = runDesign(o, nullptr);
     json r = designReportJson(run);
+    const double cpu = cpuSeconds() - cpu0;
     const double fitRatio = r.value("sim_fit", 0.0) / std::max(1e-300, fine.value("sim_fit", 0.0));
-    const double timeRatio = r.value("total_seconds", 0.0) / std::max(1e-300, fine.value("seconds", 0.0));
+    // CPU time ratio: wall time on a shared machine varies with the load
+    const double timeRatio = cpu / std::max(1e-300, fine.value("cpu_seconds", 0.0));
     json row = {{"accuracy", acc},
                 {"resolution", r["resolution"]},
                 {"predicted_error", r["resolution_choice"]["predicted_error"]},
                 {"discretisation_error", r["discretisation_error"]},
                 {"seconds", r["total_seconds"]},
+                {"cpu_seconds", cpu},
+                {"load_average", loadAverage()},
                 {"sim_fit", r["sim_fit"]},
                 {"sim_fit_ratio_to_resolution_20", fitRatio},
-                {"time_ratio_to_resolution_20", timeRatio},
+                {"cpu_time_ratio_to_resolution_20", timeRatio},
                 {"converged", r["stage2"].value("converged", false)}};
     out["accuracy_runs"].push_back(row);
     std::printf("%-10.1e %10d %10.1f %10.4f %10.2f %10.2f\n", acc, r["resolution"].get<int>(),
