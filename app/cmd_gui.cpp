@@ -22,7 +22,7 @@ void addGuiCommand(CLI::App& app, CommandRunner& run) {
   auto* sub = app.add_subcommand("gui", "The desktop UI (a window when a display exists; --headless renders off-screen)");
   sub->add_flag("--headless", c->args.headless, "Draw the UI off-screen through OSMesa (no display needed)");
   sub->add_option("--script", c->args.script,
-                  "UI.json: {\"actions\": [...]} with load, load_design, output, set, click, wait, screenshot");
+                  "UI.json: {\"actions\": [...]} with load, load_design, output, set, click, wait, screenshot, flip_crossing, click_view, dump_state");
   sub->add_option("--screenshot", c->args.screenshot, "Write a PNG of the UI after the script (or the first frames)");
   sub->add_option("--size", c->size, "Window / framebuffer size WIDTHxHEIGHT in pixels")->capture_default_str();
   sub->callback([c, &run] {

@@ -14,6 +14,7 @@
 
 #include "weft/auto_graph.hpp"
 #include "weft/builtin_targets.hpp"
+#include "weft/design_edit.hpp"
 #include "weft/errors.hpp"
 #include "weft/file_util.hpp"
 #include "weft/mesh_io.hpp"
@@ -157,8 +158,14 @@ void GuiApp::poll() {
   std::string message;
   std::string title = m_job->title();
   double secs = m_job->status().seconds;
+  std::vector<ConvergenceRow> live = m_job->rows();
+  if (!live.empty()) m_liveRows = live.size();
   Job::Outcome o = m_job->finish(message);
   m_job.reset();
+  // the live rows carry the sim_fit the pipeline evaluated for the plot; keep it in the final plot
+  if (o == Job::Outcome::Ok && !live.empty() && live.size() == m_convergence.size())
+    for (size_t i = 0; i < live.size(); ++i)
+      if (!(m_convergence[i].simFit > 0) && live[i].simFit > 0) m_convergence[i].simFit = live[i].simFit;
   if (o == Job::Outcome::Ok) log(0, title + ": done in " + fmt("%.1f s", secs));
   else if (o == Job::Outcome::Cancelled) log(1, title + ": cancelled");
   else {
@@ -174,6 +181,10 @@ void GuiApp::setDesign(std::shared_ptr<const Design> design) {
     m_geometry = std::make_unique<render::DesignGeometry>(render::buildDesignGeometry(*m_design));
   m_viewDirty = true;
   m_fab.reset();
+  m_undoDesign.reset();
+  m_hasLastFlip = false;
+  m_hoverCrossing = -1;
+  if (!m_design || m_selectedCrossing >= (int)m_design->crossings.size()) m_selectedCrossing = -1;
   if (m_design) {
     std::ostringstream s;
     s << m_design->ribbons.size() << " ribbons, " << m_design->crossings.size() << " crossings, stage "
@@ -252,12 +263,13 @@ void GuiApp::startLoad() {
   DesignOptions o = m_options;
   start("Load model", [this, o](Job& job) -> Job::Apply {
     Loaded l = loadTopology(o, job);
-    return [this, l] {
+    return [this, l, o] {
       m_target = l.target;
       m_convergence.clear();
       m_stageReports.clear();
       m_designSavedPath.clear();
       setDesign(l.design);
+      m_designGraphPath = o.graphPath;
       if (!l.design) {
         m_spacing = 0.25 * maxExtent(*l.target);
         m_modelSummary = std::to_string(l.target->F.rows()) + " triangles, no graph yet";
@@ -316,6 +328,7 @@ void GuiApp::startGenerateGraph() {
       m_stageReports.clear();
       m_designSavedPath.clear();
       setDesign(l.design);
+      m_designGraphPath = graphPath;
       log(0, "graph: " + std::to_string(st.crossings) + " crossings, " + std::to_string(st.ribbons) + " ribbons, " +
                  std::to_string(st.singularities) + " singularities -> " + graphPath);
     };
@@ -333,19 +346,25 @@ void GuiApp::startDesign(const std::set<std::string>& stages, bool warm) {
   }
   if (warm) o.initDesign = m_designSavedPath;
   std::string dir = m_outDir + "/design";
+  m_liveRows = 0;
+  m_liveFrames = 0;
   start("Run design", [this, o, dir](Job& job) -> Job::Apply {
     if (o.targetPath.empty() || o.graphPath.empty())
       throw InputError("Model: load a target and a graph (or generate one) first");
-    auto run = std::make_shared<DesignRun>(runDesign(o, &job));
+    DesignOptions live = o;
+    live.onIteration = [&job](const ConvergenceRow& row) { job.addRow(row); };
+    auto run = std::make_shared<DesignRun>(runDesign(live, &job));
     job.report("write", -1, "writing " + dir);
     writeDesignOutputs(*run, dir);
     bool cancelled = job.cancelled();
-    return [this, run, dir, cancelled] {
+    std::string graphPath = o.graphPath;
+    return [this, run, dir, cancelled, graphPath] {
       m_target = run->target;
       m_convergence = run->convergence;
       m_stageReports = {run->stage1, run->stage2, run->stage3, run->flip};
       m_lastRunSeconds = run->totalSeconds;
       setDesign(std::make_shared<Design>(run->design));
+      m_designGraphPath = graphPath;
       m_designSavedPath = dir + "/design.json";
       auto sf = run->design.metrics.find("sim_fit");
       log(cancelled ? 1 : 0, std::string(cancelled ? "design (cancelled, partial result)" : "design") +
@@ -382,6 +401,7 @@ void GuiApp::startLoadDesign(const std::string& path) {
       m_convergence.clear();
       m_stageReports.clear();
       setDesign(d);
+      m_designGraphPath = graphPath;
       m_designSavedPath = path;
       if (!target) log(1, "design loaded without its target surface (distance colours unavailable)");
     };
@@ -446,6 +466,177 @@ void GuiApp::startGuide() {
       log(0, "guide -> " + out + "/guide/guide.pdf");
     };
   });
+}
+
+namespace {
+int separatingCount(const Design& d) {
+  int n = 0;
+  for (const auto& c : d.crossings) n += c.separationForce > 0;
+  return n;
+}
+double simFitOf(const Design& d) {
+  auto it = d.metrics.find("sim_fit");
+  return it == d.metrics.end() ? -1.0 : it->second;
+}
+std::string ribbonLabelOf(const Design& d, int ribbonId) {
+  for (const auto& r : d.ribbons)
+    if (r.id == ribbonId) return r.label;
+  return "R?";
+}
+// "R3 over R5" for crossing index c
+std::string overUnderText(const Design& d, int c) {
+  const DesignCrossing& x = d.crossings[c];
+  std::string a = ribbonLabelOf(d, x.ribbonA), b = ribbonLabelOf(d, x.ribbonB);
+  if (x.type == 0) return a + " / " + b + " (passthrough)";
+  return x.type > 0 ? a + " over " + b : b + " over " + a;
+}
+}  // namespace
+
+void GuiApp::flipCrossing(int id) {
+  if (!m_design) throw InputError("flip_crossing: no design loaded");
+  if (id < 0 || id >= (int)m_design->crossings.size())
+    throw InputError("flip_crossing: no crossing " + std::to_string(id) + " (the design has " +
+                     std::to_string(m_design->crossings.size()) + ")");
+  m_selectedCrossing = id;
+  startFlip({id});
+}
+
+void GuiApp::startFlip(const std::vector<int>& ids) {
+  if (!m_design || busy() || ids.empty()) return;
+  if (!designIsEditable(*m_design)) {
+    std::string msg = "flip: the design has no optimised state (run stage I first)";
+    log(2, msg);
+    m_failure = msg;
+    return;
+  }
+  auto before = m_design;
+  DesignEditInputs in;
+  in.graphPath = m_designGraphPath;
+  in.target = m_target;
+  in.threads = m_options.threads;
+  std::string dir = m_outDir + "/design";
+  std::string title = ids.size() == 1 ? "Flip crossing " + std::to_string(ids[0]) : "Flip crossings";
+  start(title, [this, before, ids, in, dir](Job& job) -> Job::Apply {
+    auto res = std::make_shared<CrossingEditResult>(flipCrossingsAndSolve(*before, ids, in, &job));
+    job.report("write", -1, "writing " + dir + "/design.json");
+    ensureOutputDir(dir);
+    saveDesign(res->design, dir + "/design.json");
+    return [this, before, res, dir] {
+      std::string was;
+      if (res->flipped.size() == 1 && res->flipped[0] < (int)before->crossings.size())
+        was = " (" + overUnderText(*before, res->flipped[0]) + " -> " + overUnderText(res->design, res->flipped[0]) + ")";
+      setDesign(std::make_shared<Design>(res->design));
+      m_designSavedPath = dir + "/design.json";
+      m_undoDesign = before;
+      m_lastFlip = FlipInfo{res->flipped, res->converged, res->status, simFitOf(*before), simFitOf(res->design),
+                            separatingCount(*before), res->separating, res->seconds};
+      m_hasLastFlip = true;
+      std::string ids;
+      for (int c : res->flipped) ids += (ids.empty() ? "" : ", ") + std::to_string(c);
+      log(res->converged ? 0 : 1, "flipped crossing " + ids + was + ": " + res->status + ", sim_fit " +
+                                      fmt("%.4f", m_lastFlip.simFitBefore) + " -> " + fmt("%.4f", m_lastFlip.simFitAfter) +
+                                      ", separating crossings " + std::to_string(m_lastFlip.separatingBefore) + " -> " +
+                                      std::to_string(res->separating));
+    };
+  });
+}
+
+void GuiApp::startFlipSeparating() {
+  if (!m_design || busy()) return;
+  if (!designIsEditable(*m_design)) {
+    std::string msg = "flip: the design has no optimised state (run stage I first)";
+    log(2, msg);
+    m_failure = msg;
+    return;
+  }
+  auto before = m_design;
+  DesignEditInputs in;
+  in.graphPath = m_designGraphPath;
+  in.target = m_target;
+  in.threads = m_options.threads;
+  std::string dir = m_outDir + "/design";
+  start("Flip separating crossings", [this, before, in, dir](Job& job) -> Job::Apply {
+    auto res = std::make_shared<CrossingEditResult>(flipSeparatingCrossings(*before, in, &job));
+    ensureOutputDir(dir);
+    saveDesign(res->design, dir + "/design.json");
+    return [this, before, res, dir] {
+      setDesign(std::make_shared<Design>(res->design));
+      m_designSavedPath = dir + "/design.json";
+      if (!res->flipped.empty()) m_undoDesign = before;
+      m_lastFlip = FlipInfo{res->flipped, res->converged, res->status, simFitOf(*before), simFitOf(res->design),
+                            separatingCount(*before), res->separating, res->seconds};
+      m_hasLastFlip = true;
+      log(0, "flip separating crossings: " + res->status + ", sim_fit " + fmt("%.4f", m_lastFlip.simFitAfter));
+    };
+  });
+}
+
+void GuiApp::undoFlip() {
+  if (!m_undoDesign || busy()) return;
+  auto d = m_undoDesign;
+  std::string dir = m_outDir + "/design";
+  start("Undo flip", [this, d, dir](Job&) -> Job::Apply {
+    ensureOutputDir(dir);
+    saveDesign(*d, dir + "/design.json");
+    return [this, d, dir] {
+      FlipInfo undone = m_lastFlip;
+      setDesign(d);
+      m_designSavedPath = dir + "/design.json";
+      std::string ids;
+      for (int c : undone.crossings) ids += (ids.empty() ? "" : ", ") + std::to_string(c);
+      log(0, "undid the flip of crossing " + ids + " (sim_fit " + fmt("%.4f", simFitOf(*d)) + ")");
+    };
+  });
+}
+
+nlohmann::json GuiApp::stateJson() const {
+  nlohmann::json j;
+  j["busy"] = busy();
+  j["job"] = busyTitle();
+  j["output"] = m_outDir;
+  j["design_saved_path"] = m_designSavedPath;
+  if (m_design) {
+    nlohmann::json d;
+    d["stage"] = m_design->stage;
+    d["crossings"] = m_design->crossings.size();
+    d["ribbons"] = m_design->ribbons.size();
+    d["editable"] = designIsEditable(*m_design);
+    d["sim_fit"] = simFitOf(*m_design);
+    d["separating"] = separatingCount(*m_design);
+    nlohmann::json types = nlohmann::json::array();
+    for (const auto& c : m_design->crossings) types.push_back(c.type);
+    d["crossing_types"] = types;
+    j["design"] = d;
+  }
+  j["view"] = {{"x", m_viewPos.x}, {"y", m_viewPos.y}, {"width", m_viewSize.x}, {"height", m_viewSize.y}};
+  // projected crossings (UI pixels) and whether each is visible in the last render
+  nlohmann::json proj = nlohmann::json::array();
+  if (m_design && m_viewHasCamera && m_viewSize.x > 0) {
+    const int vw = (int)m_viewSize.x, vh = (int)m_viewSize.y;
+    for (size_t c = 0; c < m_design->crossings.size(); ++c) {
+      Eigen::Vector2d px;
+      double depth;
+      if (!m_viewCamera.project(m_design->crossings[c].position, vw, vh, px, depth)) continue;
+      int picked = pickCrossing(float(px.x()), float(px.y()), float(vw), float(vh));
+      proj.push_back({{"id", m_design->crossings[c].id}, {"x", m_viewPos.x + px.x()}, {"y", m_viewPos.y + px.y()},
+                      {"pickable", picked == (int)c}});
+    }
+  }
+  j["view"]["crossings"] = proj;
+  j["hover_crossing"] = m_hoverCrossing;
+  j["selected_crossing"] = m_selectedCrossing;
+  j["undo_available"] = m_undoDesign != nullptr;
+  if (m_hasLastFlip)
+    j["last_flip"] = {{"crossings", m_lastFlip.crossings}, {"converged", m_lastFlip.converged},
+                      {"status", m_lastFlip.status},     {"sim_fit_before", m_lastFlip.simFitBefore},
+                      {"sim_fit", m_lastFlip.simFitAfter}, {"separating_before", m_lastFlip.separatingBefore},
+                      {"separating", m_lastFlip.separatingAfter}, {"seconds", m_lastFlip.seconds}};
+  size_t simFitPoints = 0;
+  for (const auto& r : m_convergence) simFitPoints += r.simFit > 0;
+  j["plot"] = {{"rows", m_convergence.size()}, {"sim_fit_points", simFitPoints}, {"live_rows", m_liveRows},
+               {"live_frames", m_liveFrames}};
+  if (m_fab) j["fab"] = {{"pieces", m_fab->pieces.size()}, {"sheets", m_fab->sheets.size()}};
+  return j;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -729,12 +920,19 @@ void GuiApp::renderViewport(int width, int height) {
     o.showTarget = m_showTarget && m_target;
     o.ribbonLabels = m_labels;
     o.legend = true;
+    o.readDepth = !m_dragging;  // for picking crossings (hidden ones are not pickable)
     std::vector<Eigen::Vector3d> pts = m_geometry->allPoints();
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
     for (auto& p : pts) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
     o.camera = zoomCamera(render::designCamera(*m_geometry, dir, aspect, o.color, o.legend), (hi - lo).norm());
     img = render::renderDesign(*m_renderer, *m_design, o, &m_viewStats);
+    m_viewCamera = *o.camera;
+    m_viewHasCamera = true;
+    m_viewDepth = img.depth;
+    m_viewDepthW = img.width;
+    m_viewDepthH = img.height;
   } else if (m_target) {
+    m_viewHasCamera = false;
     render::Scene scene;
     render::MeshBuffer mesh = render::targetMesh(*m_target, Eigen::Vector4f(0.78f, 0.80f, 0.84f, 1.0f));
     mesh.translucent = false;
@@ -755,6 +953,40 @@ void GuiApp::renderViewport(int width, int height) {
   m_viewTexture.upload(img.pixels.data(), img.width, img.height);
   m_viewMs = 1000 * (nowSeconds() - t0);
   m_viewDirty = false;
+}
+
+namespace {
+constexpr float kPickRadius = 10.0f;  // pixels
+}
+
+int GuiApp::pickCrossing(float vx, float vy, float vw, float vh) const {
+  if (!m_design || !m_viewHasCamera || vw < 1 || vh < 1) return -1;
+  const int w = (int)vw, h = (int)vh;
+  const double tol = m_geometry ? std::max(2 * m_geometry->thickness, 0.3 * m_geometry->meanWidth) : 0.0;
+  int best = -1;
+  double bestD2 = double(kPickRadius) * kPickRadius;
+  for (size_t c = 0; c < m_design->crossings.size(); ++c) {
+    Eigen::Vector2d px;
+    double depth;
+    if (!m_viewCamera.project(m_design->crossings[c].position, w, h, px, depth)) continue;
+    double d2 = (px - Eigen::Vector2d(vx, vy)).squaredNorm();
+    if (d2 > bestD2) continue;
+    // visible: the rendered surface around it is not much nearer than the crossing itself
+    if (!m_viewDepth.empty() && m_viewDepthW > 2 && m_viewDepthH > 2) {
+      int x = (int)std::floor(px.x() * m_viewDepthW / vw), y = (int)std::floor(px.y() * m_viewDepthH / vh);
+      if (x < 1 || y < 1 || x >= m_viewDepthW - 1 || y >= m_viewDepthH - 1) continue;
+      double pointDist = m_viewCamera.linearDepth(depth), farthest = 0;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          float d = m_viewDepth[size_t(y + dy) * m_viewDepthW + (x + dx)];
+          farthest = std::max(farthest, d >= 1.0f ? 1e300 : m_viewCamera.linearDepth(d));
+        }
+      if (farthest < pointDist - tol) continue;
+    }
+    best = (int)c;
+    bestD2 = d2;
+  }
+  return best;
 }
 
 void GuiApp::drawViewPanel(const ImVec2& size) {
@@ -797,16 +1029,55 @@ void GuiApp::drawViewPanel(const ImVec2& size) {
   ImGui::SameLine();
   ImGui::SetNextItemWidth(90);
   if (m_widgets.sliderFloat("Zoom", &m_zoom, 0.3f, 6.0f, "%.2fx")) m_viewDirty = true;
+  // over/under: flips of the current design
+  const bool editable = m_design && designIsEditable(*m_design);
+  if (m_widgets.button("Flip separating crossings", !busy() && editable)) startFlipSeparating();
+  helpMarker("Greedy flipping (the design's flip stage): flip the most separating crossing, re-solve, keep the flip "
+             "only if the total separation force drops; repeat.");
+  ImGui::SameLine();
+  if (m_widgets.button("Undo flip", !busy() && m_undoDesign != nullptr)) undoFlip();
+  helpMarker("Restore the design from before the last flip.");
+  ImGui::SameLine(0, 14);
+  {
+    std::string line;
+    if (!m_design) line = "";
+    else if (!editable) line = "Run stage I to flip crossings by clicking them.";
+    else if (m_hasLastFlip) {
+      std::string ids;
+      for (int c : m_lastFlip.crossings) ids += (ids.empty() ? "#" : ", #") + std::to_string(c);
+      if (ids.empty()) ids = "nothing flipped";
+      line = "Last flip " + ids + ": " + (m_lastFlip.converged ? "converged" : "NOT converged") + ", sim_fit " +
+             fmt("%.4f", m_lastFlip.simFitBefore) + " -> " + fmt("%.4f", m_lastFlip.simFitAfter) + ", separating " +
+             std::to_string(m_lastFlip.separatingBefore) + " -> " + std::to_string(m_lastFlip.separatingAfter);
+    } else
+      line = "Click a crossing to flip its over/under (Colour: Force shows the separating ones).";
+    ImGui::AlignTextToFramePadding();
+    ImGui::TextColored(m_hasLastFlip && !m_lastFlip.converged ? kWarn : kMuted, "%s", line.c_str());
+  }
 
   ImVec2 avail = ImGui::GetContentRegionAvail();
   avail.x = std::max(avail.x, 64.0f);
   avail.y = std::max(avail.y, 64.0f);
   ImVec2 p0 = ImGui::GetCursorScreenPos();
-  ImGui::InvisibleButton("##viewport", avail);
+  m_viewPos = p0;
+  m_viewSize = avail;
+  const bool released = ImGui::InvisibleButton("##viewport", avail);
   const bool hovered = ImGui::IsItemHovered(), active = ImGui::IsItemActive();
+  if (ImGui::IsItemActivated()) m_pressDragged = false;
   ImGuiIO& io = ImGui::GetIO();
   bool wasDragging = m_dragging;
   m_dragging = active && (io.MouseDelta.x != 0 || io.MouseDelta.y != 0 || m_dragging) && ImGui::IsMouseDragging(0);
+  if (m_dragging) m_pressDragged = true;
+  // crossing under the mouse (not while orbiting); a click (press and release without orbiting) flips it
+  m_hoverCrossing = -1;
+  if (hovered && !m_dragging && m_design && m_viewTexture.valid())
+    m_hoverCrossing = pickCrossing(io.MousePos.x - p0.x, io.MousePos.y - p0.y, avail.x, avail.y);
+  if (released && !m_pressDragged && m_hoverCrossing >= 0) {
+    m_selectedCrossing = m_hoverCrossing;
+    if (busy()) log(1, "busy: wait for " + busyTitle() + " to finish before flipping");
+    else if (!designIsEditable(*m_design)) log(1, "run stage I first: a topology design has no equilibrium to re-solve");
+    else startFlip({m_design->crossings[m_hoverCrossing].id});
+  }
   if (m_dragging) {
     m_azimuth = std::fmod(m_azimuth - io.MouseDelta.x * 0.4f + 540.0f, 360.0f) - 180.0f;
     m_elevation = std::clamp(m_elevation + io.MouseDelta.y * 0.4f, -89.0f, 89.0f);
@@ -817,7 +1088,7 @@ void GuiApp::drawViewPanel(const ImVec2& size) {
     m_zoom = std::clamp(m_zoom * std::pow(1.12f, io.MouseWheel), 0.3f, 6.0f);
     m_viewDirty = true;
   }
-  if (hovered && ImGui::IsMouseDoubleClicked(0)) {
+  if (hovered && m_hoverCrossing < 0 && ImGui::IsMouseDoubleClicked(0)) {
     m_zoom = 1;
     m_viewDirty = true;
   }
@@ -837,9 +1108,37 @@ void GuiApp::drawViewPanel(const ImVec2& size) {
     dl->AddText(ImVec2(p0.x + (avail.x - ts.x) * 0.5f, p0.y + (avail.y - ts.y) * 0.5f),
                 ImGui::GetColorU32(kMuted), msg);
   }
+  // hovered / selected crossing rings, and what the hovered one is
+  if (m_design && m_viewHasCamera && !m_dragging) {
+    auto ring = [&](int c, ImU32 col, float r) {
+      Eigen::Vector2d px;
+      double depth;
+      if (c < 0 || c >= (int)m_design->crossings.size()) return;
+      if (!m_viewCamera.project(m_design->crossings[c].position, (int)avail.x, (int)avail.y, px, depth)) return;
+      ImVec2 at(p0.x + float(px.x()), p0.y + float(px.y()));
+      dl->AddCircle(at, r + 1.5f, IM_COL32(0, 0, 0, 200), 24, 4.0f);
+      dl->AddCircle(at, r, col, 24, 2.0f);
+    };
+    ring(m_selectedCrossing, ImGui::GetColorU32(kAccent), 9);
+    ring(m_hoverCrossing, IM_COL32(255, 255, 255, 255), 12);
+    if (m_hoverCrossing >= 0) {
+      const DesignCrossing& c = m_design->crossings[m_hoverCrossing];
+      ImGui::BeginTooltip();
+      ImGui::Text("Crossing %d: %s", c.id, overUnderText(*m_design, m_hoverCrossing).c_str());
+      if (c.separationForce != 0)
+        ImGui::TextColored(c.separationForce > 0 ? kWarn : kMuted, "separation force f_n %.3g (%s)", c.separationForce,
+                           c.separationForce > 0 ? "pulling apart" : "pressed together");
+      else
+        ImGui::TextColored(kMuted, "separation force: not computed (boundary crossing or topology design)");
+      ImGui::TextColored(kMuted, "%s", designIsEditable(*m_design) ? "click: flip over/under and re-solve"
+                                                                  : "run stage I to flip crossings");
+      ImGui::EndTooltip();
+    }
+  }
   if (m_design || m_target) {
     char info[160];
-    std::snprintf(info, sizeof info, "drag: orbit   wheel: zoom   double-click: reset   |   %.0f ms", m_viewMs);
+    std::snprintf(info, sizeof info, "drag: orbit   wheel: zoom   click a crossing: flip   double-click: reset   |   %.0f ms",
+                  m_viewMs);
     ImVec2 ts = ImGui::CalcTextSize(info);
     dl->AddText(ImVec2(p1.x - ts.x - 10, p0.y + 8), IM_COL32(70, 74, 82, 255), info);
   }
@@ -861,6 +1160,15 @@ void GuiApp::drawConvergencePlot(const ImVec2& size) {
   ImVec2 p0 = ImGui::GetCursorScreenPos(), p1(p0.x + size.x, p0.y + size.y);
   ImGui::InvisibleButton("##plot", size);
   dl->AddRectFilled(p0, p1, IM_COL32(24, 26, 30, 255), 4);
+  if (m_job) {
+    // live: the rows the pipeline reports per iteration (DesignOptions::onIteration)
+    std::vector<ConvergenceRow> rows = m_job->rows();
+    if (!rows.empty()) {
+      ++m_liveFrames;
+      drawRows(rows, p0, p1, true);
+      return;
+    }
+  }
   if (m_convergence.empty() && m_job) {
     // live: the gradient norm that stage I reports through Progress
     auto tr = m_job->trace();
@@ -889,12 +1197,17 @@ void GuiApp::drawConvergencePlot(const ImVec2& size) {
     }
   }
   if (m_convergence.empty()) {
-    const char* msg = busy() ? "Running: the objective terms are plotted when the run finishes."
+    const char* msg = busy() ? "Running: waiting for the first iteration."
                              : "Run design to see the objective terms per iteration.";
     ImVec2 ts = ImGui::CalcTextSize(msg);
     dl->AddText(ImVec2(p0.x + (size.x - ts.x) * 0.5f, p0.y + (size.y - ts.y) * 0.5f), ImGui::GetColorU32(kMuted), msg);
     return;
   }
+  drawRows(m_convergence, p0, p1, false);
+}
+
+void GuiApp::drawRows(const std::vector<ConvergenceRow>& rows, const ImVec2& p0, const ImVec2& p1, bool live) {
+  ImDrawList* dl = ImGui::GetWindowDrawList();
   struct Series {
     const char* name;
     double ConvergenceRow::*field;
@@ -911,7 +1224,7 @@ void GuiApp::drawConvergencePlot(const ImVec2& size) {
   std::vector<bool> present;
   for (const Series& s : series) {
     bool any = false;
-    for (const auto& r : m_convergence) {
+    for (const auto& r : rows) {
       double v = r.*(s.field);
       if (v > 0 && std::isfinite(v)) {
         lo = std::min(lo, std::log10(v));
@@ -926,7 +1239,7 @@ void GuiApp::drawConvergencePlot(const ImVec2& size) {
   hi = std::ceil(hi);
   if (hi - lo < 1) hi = lo + 1;
   const float left = p0.x + 56, right = p1.x - 150, top = p0.y + 12, bottom = p1.y - 26;
-  const int n = (int)m_convergence.size();
+  const int n = (int)rows.size();
   auto X = [&](int i) { return left + (right - left) * (n > 1 ? float(i) / (n - 1) : 0.5f); };
   auto Y = [&](double v) { return bottom - (bottom - top) * float((std::log10(v) - lo) / (hi - lo)); };
   for (int e = (int)lo; e <= (int)hi; ++e) {
@@ -938,16 +1251,17 @@ void GuiApp::drawConvergencePlot(const ImVec2& size) {
   }
   // stage boundaries
   for (int i = 1; i < n; ++i)
-    if (m_convergence[i].stage != m_convergence[i - 1].stage || m_convergence[i].phase != m_convergence[i - 1].phase) {
+    if (rows[i].stage != rows[i - 1].stage || rows[i].phase != rows[i - 1].phase) {
       dl->AddLine(ImVec2(X(i), top), ImVec2(X(i), bottom), IM_COL32(255, 255, 255, 40));
-      std::string t = stageCaption(m_convergence[i]);
+      std::string t = stageCaption(rows[i]);
       dl->AddText(ImVec2(X(i) + 3, top), IM_COL32(150, 155, 165, 255), t.c_str());
     }
   if (n > 0) {
-    std::string t = stageCaption(m_convergence[0]);
+    std::string t = stageCaption(rows[0]);
     dl->AddText(ImVec2(left + 3, top), IM_COL32(150, 155, 165, 255), t.c_str());
   }
-  dl->AddText(ImVec2(left, bottom + 6), IM_COL32(150, 155, 165, 255), "iteration");
+  dl->AddText(ImVec2(left, bottom + 6), IM_COL32(150, 155, 165, 255),
+              live ? "iteration   (live; sim_fit sampled twice a second)" : "iteration");
   char cnt[32];
   std::snprintf(cnt, sizeof cnt, "%d", n);
   dl->AddText(ImVec2(right - ImGui::CalcTextSize(cnt).x, bottom + 6), IM_COL32(150, 155, 165, 255), cnt);
@@ -957,7 +1271,7 @@ void GuiApp::drawConvergencePlot(const ImVec2& size) {
     const Series& s = series[k];
     std::vector<ImVec2> pts;
     for (int i = 0; i < n; ++i) {
-      double v = m_convergence[i].*(s.field);
+      double v = rows[i].*(s.field);
       if (v > 0 && std::isfinite(v)) pts.push_back(ImVec2(X(i), Y(v)));
     }
     if (pts.size() == 1) dl->AddCircleFilled(pts[0], 3, s.color);

@@ -3,7 +3,8 @@
 // Sections of gui_app.cpp:
 //   1. look (fonts, colours)          2. jobs: load, built-in target, graph, design, fab, guide
 //   3. panels: Model, Parameters, Run, Fabrication (left column)
-//   4. View (viewport, orbit/zoom, colour modes) and the bottom tabs (convergence plot, sheets, log)
+//   4. View (viewport, orbit/zoom, colour modes, crossing picking and over/under flips) and the
+//      bottom tabs (convergence plot, live during a run; sheets; log)
 // The UI edits weft::DesignOptions and weft::fab::FabOptions directly (STYLE.md: the UI edits the
 // same struct the CLI fills); a job receives a copy taken when it starts. All GL work (viewport
 // renders through weft::render::Renderer) happens on the UI thread, in the context that draws the
@@ -55,6 +56,12 @@ class GuiApp {
   void loadInputs(const std::string& target, const std::string& graph);
   void loadDesignFile(const std::string& path);
   void setOutputDir(const std::string& dir);
+  // Flips crossing `id` and re-solves the equilibrium (a background job), as a click on it does.
+  void flipCrossing(int id);
+  int hoveredCrossing() const { return m_hoverCrossing; }
+  // UI state as JSON for scripted tests (dump_state): design, crossing types, view rectangle and
+  // projected crossings, hover/selection, last flip, convergence plot data.
+  nlohmann::json stateJson() const;
   // The message of a job that failed since the last call ("" if none).
   std::string takeFailure();
 
@@ -76,7 +83,15 @@ class GuiApp {
   void startLoadDesign(const std::string& path);
   void startFab(bool templates);
   void startGuide();
+  // over/under edits of the current design (design_edit.hpp), undo of the last one
+  void startFlip(const std::vector<int>& ids);
+  void startFlipSeparating();
+  void undoFlip();
+  void startSaveDesign(std::shared_ptr<const Design> design, const std::string& title);
   void setDesign(std::shared_ptr<const Design> design);
+  // crossing under the viewport-local pixel (vx, vy) of a viewport of size vw x vh (-1: none):
+  // the visible crossing whose projection is nearest, within kPickRadius pixels
+  int pickCrossing(float vx, float vy, float vw, float vh) const;
 
   // panels
   void drawTopBar(float height);
@@ -88,6 +103,7 @@ class GuiApp {
   void drawBottomTabs(const ImVec2& size);
   void drawStatusBar(float height);
   void drawConvergencePlot(const ImVec2& size);
+  void drawRows(const std::vector<ConvergenceRow>& rows, const ImVec2& p0, const ImVec2& p1, bool live);
   void drawSheetPreview(const ImVec2& size);
   void renderViewport(int width, int height);
 
@@ -115,7 +131,10 @@ class GuiApp {
   std::string m_designSavedPath;  // design.json of m_design on disk ("" = not saved yet)
   std::unique_ptr<render::DesignGeometry> m_geometry;
   std::string m_modelSummary;
+  std::string m_designGraphPath;   // graph OBJ of m_design (for over/under edits)
   std::vector<ConvergenceRow> m_convergence;
+  size_t m_liveRows = 0;           // rows the last run reported live (DesignOptions::onIteration)
+  int m_liveFrames = 0;            // frames that drew the live plot during the last run
   std::vector<StageReport> m_stageReports;  // stage1, stage2, stage3, flip of the last run
   double m_lastRunSeconds = 0;
   std::shared_ptr<const fab::FabResult> m_fab;
@@ -130,6 +149,24 @@ class GuiApp {
   float m_azimuth = 45, m_elevation = 30, m_zoom = 1;
   bool m_dragging = false;
   render::DesignRenderStats m_viewStats;
+  render::Camera m_viewCamera;        // camera of the last viewport render
+  std::vector<float> m_viewDepth;     // its depth image (m_viewDepthW x m_viewDepthH)
+  int m_viewDepthW = 0, m_viewDepthH = 0;
+  bool m_viewHasCamera = false;
+  ImVec2 m_viewPos{0, 0}, m_viewSize{0, 0};  // viewport rectangle in UI pixels (last frame)
+  bool m_pressDragged = false;        // the current press has orbited (not a click)
+  int m_hoverCrossing = -1, m_selectedCrossing = -1;
+  // the last flip: the design before it (undo) and what it did
+  std::shared_ptr<const Design> m_undoDesign;
+  struct FlipInfo {
+    std::vector<int> crossings;
+    bool converged = false;
+    std::string status;
+    double simFitBefore = -1, simFitAfter = -1;
+    int separatingBefore = -1, separatingAfter = -1;
+    double seconds = 0;
+  } m_lastFlip;
+  bool m_hasLastFlip = false;
   double m_viewMs = 0;
   int m_bottomTab = 0;
 };

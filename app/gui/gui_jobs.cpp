@@ -65,6 +65,21 @@ std::vector<std::pair<double, double>> Job::trace() const {
   return m_trace;
 }
 
+void Job::addRow(const ConvergenceRow& row) {
+  std::lock_guard<std::mutex> lock(m_mutex);
+  if (m_rows.size() < 200000) m_rows.push_back(row);
+}
+
+std::vector<ConvergenceRow> Job::rows() const {
+  std::lock_guard<std::mutex> lock(m_mutex);
+  return m_rows;
+}
+
+size_t Job::rowCount() const {
+  std::lock_guard<std::mutex> lock(m_mutex);
+  return m_rows.size();
+}
+
 Job::Status Job::status() const {
   std::lock_guard<std::mutex> lock(m_mutex);
   Status s = m_status;

@@ -13,6 +13,7 @@
 #include <thread>
 #include <vector>
 
+#include "weft/design_pipeline.hpp"
 #include "weft/progress.hpp"
 
 namespace weft::gui {
@@ -36,8 +37,13 @@ class Job : public Progress {
   };
   Status status() const;
   // Live trace for the plot: (seconds, value) of every "|g| <number>" a phase reported (stage I
-  // reports its gradient norm this way; runDesign has no structured live callback yet).
+  // reports its gradient norm this way): the plot's fallback before the first structured row.
   std::vector<std::pair<double, double>> trace() const;
+  // Live convergence rows (DesignOptions::onIteration, called on the worker thread): addRow stores
+  // one (thread-safe, at most 200000 kept), rows() copies them for the UI thread.
+  void addRow(const ConvergenceRow& row);
+  std::vector<ConvergenceRow> rows() const;
+  size_t rowCount() const;
   const std::string& title() const { return m_title; }
   bool finished() const { return m_finished.load(); }
 
@@ -51,6 +57,7 @@ class Job : public Progress {
   mutable std::mutex m_mutex;
   Status m_status;
   std::vector<std::pair<double, double>> m_trace;
+  std::vector<ConvergenceRow> m_rows;
   double m_t0 = 0;
   std::atomic<bool> m_finished{false};
   Apply m_apply;

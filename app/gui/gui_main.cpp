@@ -19,6 +19,7 @@
 
 #include "gui/gui_app.hpp"
 #include "weft/errors.hpp"
+#include "weft/file_util.hpp"
 #include "weft/render/image.hpp"
 
 namespace weft::gui {
@@ -49,6 +50,13 @@ class ScriptRunner {
   bool finished() const { return m_next >= m_actions.size(); }
   // PNG to write after the coming frame ("" = none).
   const std::string& captureAfterFrame() const { return m_capture; }
+  // Scripted mouse for the coming frame (click_view): overrides the real/absent mouse when active.
+  struct Mouse {
+    bool active = false;
+    float x = 0, y = 0;
+    bool down = false;
+  };
+  const Mouse& mouse() const { return m_mouse; }
 
   void beforeFrame(GuiApp& app) {
     m_capture.clear();
@@ -60,6 +68,33 @@ class ScriptRunner {
       m_frames = 0;
     }
     ++m_frames;
+    m_mouse.active = false;
+    if (a.action == "flip_crossing") {
+      if (app.busy()) return waitCheck(a, app, 3600);
+      try {
+        app.flipCrossing(a.fields["id"].get<int>());
+      } catch (const InputError& e) {
+        throw InputError(m_file, 0, where() + ": " + e.what());
+      }
+      return advance();
+    }
+    if (a.action == "click_view") {
+      // frame 1 hover, frame 2 press, frame 3 release (once nothing runs: the click flips)
+      if (app.busy() && m_frames == 1) {
+        m_frames = 0;
+        return waitCheck(a, app, 3600);
+      }
+      m_mouse.active = true;
+      m_mouse.x = a.fields["x"].get<float>();
+      m_mouse.y = a.fields["y"].get<float>();
+      m_mouse.down = m_frames == 2;
+      return;
+    }
+    if (a.action == "dump_state") {
+      if (m_frames < 2) return;
+      writeFileAtomically(a.str("path"), app.stateJson().dump(1) + "\n");
+      return advance();
+    }
     if (a.action == "load" || a.action == "load_design" || a.action == "output") {
       if (app.busy()) return waitCheck(a, app, 3600);
       if (a.action == "load") app.loadInputs(a.str("target"), a.str("graph"));
@@ -91,6 +126,15 @@ class ScriptRunner {
     if (a.action == "screenshot") {
       if (!m_capture.empty()) advance();
       return;
+    }
+    if (a.action == "click_view") {
+      if (m_frames == 1) m_clickHit = app.hoveredCrossing();
+      if (m_frames < 3) return;
+      if (m_clickHit < 0)
+        throw InputError(m_file, 0,
+                         where() + ": no crossing under pixel (" + a.fields["x"].dump() + ", " + a.fields["y"].dump() +
+                             ") (none visible within 10 px in the 3D view)");
+      return advance();
     }
     if (a.action != "set" && a.action != "click") return;
     ScriptedWidgets& w = app.widgets();
@@ -136,6 +180,8 @@ class ScriptRunner {
   double m_t0 = 0;
   int m_frames = 0;
   std::string m_capture;
+  Mouse m_mouse;
+  int m_clickHit = -1;
 };
 
 void writeScreenshot(int width, int height, const std::string& path) {
@@ -177,6 +223,10 @@ int runHeadless(const GuiArgs& args, std::unique_ptr<ScriptRunner> script) {
       last = now;
       io.MousePos = ImVec2(-FLT_MAX, -FLT_MAX);
       for (bool& b : io.MouseDown) b = false;
+      if (script && script->mouse().active) {
+        io.MousePos = ImVec2(script->mouse().x, script->mouse().y);
+        io.MouseDown[0] = script->mouse().down;
+      }
       io.MouseWheel = 0;
       app.poll();
       ImGui::NewFrame();
@@ -238,6 +288,11 @@ int runWindowed(const GuiArgs& args, std::unique_ptr<ScriptRunner> script) {
       if (script) script->beforeFrame(app);
       app.poll();
       ImGui_ImplGlfw_NewFrame();
+      if (script && script->mouse().active) {
+        ImGuiIO& io = ImGui::GetIO();
+        io.MousePos = ImVec2(script->mouse().x, script->mouse().y);
+        io.MouseDown[0] = script->mouse().down;
+      }
       ImGui::NewFrame();
       app.widgets().beginFrame();
       app.draw();

@@ -29,7 +29,8 @@ std::vector<ScriptAction> loadScript(const std::string& path) {
   static const std::map<std::string, std::vector<const char*>> required = {
       {"load", {"target", "graph"}}, {"load_design", {"path"}}, {"output", {"path"}},
       {"set", {"label"}},            {"click", {"label"}},      {"wait", {}},
-      {"screenshot", {"path"}}};
+      {"screenshot", {"path"}},      {"flip_crossing", {}},      {"click_view", {}},
+      {"dump_state", {"path"}}};
   std::vector<ScriptAction> out;
   int index = 0;
   for (const auto& a : j["actions"]) {
@@ -42,12 +43,19 @@ std::vector<ScriptAction> loadScript(const std::string& path) {
     if (it == required.end())
       throw InputError(path, 0,
                        where + ": unknown action '" + name +
-                           "' (use load, load_design, output, set, click, wait, screenshot)");
+                           "' (use load, load_design, output, set, click, wait, screenshot, flip_crossing, click_view, dump_state)");
     for (const char* key : it->second)
       if (!a.contains(key) || !a[key].is_string())
         throw InputError(path, 0, where + " (" + name + "): missing string field \"" + key + "\"");
     if (name == "set" && !a.contains("value"))
       throw InputError(path, 0, where + " (set): missing field \"value\"");
+    if (name == "flip_crossing" &&
+        !(a.contains("id") && a["id"].is_number_integer() && a["id"].get<long long>() >= 0))
+      throw InputError(path, 0, where + " (flip_crossing): \"id\" must be a crossing id (a whole number >= 0)");
+    if (name == "click_view")
+      for (const char* key : {"x", "y"})
+        if (!(a.contains(key) && a[key].is_number() && a[key].get<double>() >= 0))
+          throw InputError(path, 0, where + " (click_view): \"" + key + "\" must be a pixel position (a number >= 0)");
     if (name == "wait") {
       if (a.contains("until") && a["until"] != "idle")
         throw InputError(path, 0, where + " (wait): \"until\" must be \"idle\"");

@@ -3,7 +3,12 @@
 // UI.json is {"actions": [ ... ]}; each action is an object with "action" and its fields:
 //   load {target, graph}        load_design {path}         output {path}
 //   set {label, value}          click {label}              wait {until: "idle", timeout_s}
-//   screenshot {path}
+//   screenshot {path}           flip_crossing {id}         click_view {x, y}
+//   dump_state {path}
+// flip_crossing flips one crossing's over/under and re-solves (as clicking it in the view does);
+// click_view moves the mouse to UI pixel (x, y), presses and releases the left button there (the
+// real mouse path: hover, pick, flip) and fails when no crossing is under it; dump_state writes the
+// UI state as JSON (GuiApp::stateJson) for tests.
 // loadScript validates the whole file before anything runs (unknown action, missing field ->
 // InputError "UI.json: action N: ...", exit 2). Labels are matched against a widget's visible
 // label (the text before "##"), exactly. A widget submitted through ScriptedWidgets both draws
@@ -20,7 +25,7 @@ namespace weft::gui {
 
 struct ScriptAction {
   int index = 0;           // 1-based position in the file (for messages)
-  std::string action;      // load, load_design, output, set, click, wait, screenshot
+  std::string action;      // load, load_design, output, set, click, wait, screenshot, flip_crossing, click_view, dump_state
   nlohmann::json fields;   // the whole action object
   std::string str(const char* key) const;  // required string field (validated by loadScript)
 };

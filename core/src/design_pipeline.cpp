@@ -147,12 +147,24 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
         for (int k = 0; k < 3; ++k) fixedDofs.push_back(model.crossingDofOffset(c) + k);
 
   const double t0 = now();
+  double liveFitAt = -1e300;
   auto record = [&](const inverse::IterationRecord& r) {
     ConvergenceRow row;
     row.stage = r.stage; row.phase = r.phase; row.seconds = now() - t0; row.objective = r.objective;
     row.elastic = r.elastic; row.target = r.target; row.regularization = r.regularization;
     row.smoothing = r.smoothing; row.contact = r.contact; row.simFit = r.simFit; row.gradientNorm = r.gradientNorm;
     run.convergence.push_back(row);
+    if (o.onIteration) {
+      if (!(row.simFit > 0) && now() - liveFitAt > 0.5) {  // live sim_fit, at most every 0.5 s
+        Design live;
+        live.thickness = run.design.thickness;
+        live.ribbons = model.extractRibbons();
+        row.simFit = surface->maxDistance(ribbonSurfaceCorners(live)) /
+                     (run.design.bboxDiagonal > 0 ? run.design.bboxDiagonal : 1);
+        liveFitAt = now();
+      }
+      o.onIteration(row);
+    }
   };
   sim::EquilibriumOptions eo;
   eo.fixedVariables = fixedDofs;

@@ -131,7 +131,7 @@ Image renderDesign(Renderer& renderer, const Design& design, const DesignRenderO
     cam.eye = cam.target + (cam.eye - cam.target) / options.zoom;
     cam.nearPlane /= options.zoom;
   }
-  settings.readDepth = options.ribbonLabels || (options.legend && options.color == ColorMode::Force);
+  settings.readDepth = options.readDepth || options.ribbonLabels || (options.legend && options.color == ColorMode::Force);
   auto t0 = std::chrono::steady_clock::now();
   Image img = renderer.render(scene, cam, settings);
   st.milliseconds =

@@ -3,10 +3,16 @@
 // Checks: the session's files exist (generated target and graph, design outputs, cut plan, guide),
 // screenshots are PNGs of the requested size that show a real UI (many distinct colours, not one
 // flat fill), and script errors (unknown label, unknown action) exit 2 with one line naming them.
+// Over/under edits: a crossing flipped by id (flip_crossing) and by a pixel click in the 3D view
+// (click_view, the real mouse path through picking), the saved design's crossing type changed,
+// its state is a converged equilibrium (checkDesignReload), Undo flip restores it; the live
+// convergence plot received rows (with sim_fit) while the run was going (dump_state).
 #include <sys/wait.h>
 
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -17,7 +23,11 @@
 #define STBI_ONLY_PNG
 #include <stb/stb_image.h>
 
+#include <nlohmann/json.hpp>
+
 #include "test_support.hpp"
+#include "weft/design.hpp"
+#include "weft/design_pipeline.hpp"
 
 namespace fs = std::filesystem;
 
@@ -81,6 +91,8 @@ void writeText(const fs::path& p, const std::string& text) {
   std::ofstream os(p);
   os << text;
 }
+
+nlohmann::json readJson(const fs::path& p) { return nlohmann::json::parse(slurp(p)); }
 
 int countLines(const std::string& s) {
   int n = 0;
@@ -219,6 +231,9 @@ TEST_CASE("weft gui --headless: script errors exit 2 naming the label or action"
       {"unknown action", R"({"actions": [{"action": "dance"}]})", "dance"},
       {"bad value", R"({"actions": [{"action": "set", "label": "Resolution", "value": "many"}]})", "Resolution"},
       {"not json", "{actions: [", "not valid JSON"},
+      {"flip without a design", R"({"actions": [{"action": "flip_crossing", "id": 0}]})", "no design loaded"},
+      {"click on nothing", R"({"actions": [{"action": "click_view", "x": 900, "y": 400}]})", "no crossing under pixel"},
+      {"bad crossing id", R"({"actions": [{"action": "flip_crossing", "id": "first"}]})", "flip_crossing"},
   };
   for (const auto& c : cases) {
     INFO(c.name);
@@ -229,5 +244,105 @@ TEST_CASE("weft gui --headless: script errors exit 2 naming the label or action"
     CHECK(r.err.find(c.expect) != std::string::npos);
     CHECK(r.err.find("bad.json") != std::string::npos);
   }
+  fs::remove_all(dir);
+}
+
+TEST_CASE("weft gui --headless: flip crossings by id and by clicking the 3D view, undo, live plot") {
+  auto dir = weft::test::tempDir("gui-flip");
+  if (!guiAvailable(dir)) {
+    WARN("skipped: this weft was built without the GUI (WEFT_BUILD_GUI=OFF)");
+    return;
+  }
+  fs::path out = dir / "session";
+  const std::string design = (out / "design/design.json").string();
+  // 1. a small optimised design (built-in ellipsoid, stage I at resolution 5), then crossing 3 by id
+  writeText(dir / "run.json", R"({"actions": [
+    {"action": "output", "path": ")" + out.string() + R"("},
+    {"action": "click", "label": "Use built-in target"},
+    {"action": "wait", "until": "idle", "timeout_s": 60},
+    {"action": "set", "label": "Spacing", "value": 0.7},
+    {"action": "click", "label": "Generate graph"},
+    {"action": "wait", "until": "idle", "timeout_s": 120},
+    {"action": "set", "label": "Stages", "value": "1"},
+    {"action": "set", "label": "Resolution", "value": 5},
+    {"action": "click", "label": "Run design"},
+    {"action": "wait", "until": "idle", "timeout_s": 120},
+    {"action": "dump_state", "path": ")" + (dir / "st1.json").string() + R"("},
+    {"action": "flip_crossing", "id": 3},
+    {"action": "wait", "until": "idle", "timeout_s": 120},
+    {"action": "dump_state", "path": ")" + (dir / "st2.json").string() + R"("}
+  ]})");
+  Run r = runGui("--script run.json --size 1280x800", dir);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  nlohmann::json st1 = readJson(dir / "st1.json"), st2 = readJson(dir / "st2.json");
+  // the live plot got the pipeline's rows during the run, sim_fit among them
+  CHECK(st1["plot"]["live_rows"].get<int>() > 0);
+  CHECK(st1["plot"]["live_frames"].get<int>() > 0);
+  CHECK(st1["plot"]["rows"].get<int>() == st1["plot"]["live_rows"].get<int>());
+  CHECK(st1["plot"]["sim_fit_points"].get<int>() > 0);
+  REQUIRE(st1["design"]["editable"].get<bool>());
+  const int t1 = st1["design"]["crossing_types"][3], t2 = st2["design"]["crossing_types"][3];
+  CHECK(t1 != 0);
+  CHECK(t2 == -t1);
+  CHECK(st2["last_flip"]["crossings"] == nlohmann::json::array({3}));
+  CHECK(st2["last_flip"]["converged"].get<bool>());
+  CHECK(st2["last_flip"]["sim_fit"].get<double>() > 0);
+  CHECK(st2["undo_available"].get<bool>());
+  {
+    weft::Design d = weft::loadDesign(design);
+    CHECK(d.crossings[3].type == t2);
+    // the ribbons' over flags follow the new type
+    for (const auto& rb : d.ribbons)
+      for (const auto& ref : rb.crossings)
+        if (ref.crossing == 3 && d.crossings[3].ribbonA != d.crossings[3].ribbonB)
+          CHECK(ref.over == ((rb.id == d.crossings[3].ribbonA) == (t2 > 0)));
+    weft::ReloadCheck rc = weft::checkDesignReload(d);  // the saved state is the re-solved equilibrium
+    CHECK(rc.converged);
+    CHECK(rc.maxPointDeviation < 1e-6);
+  }
+
+  // 2. a click in the 3D view: the crossing projected farthest from all others (pickable = visible)
+  int pick = -1;
+  double px = 0, py = 0, bestGap = 0;
+  const auto& cs = st2["view"]["crossings"];
+  for (const auto& c : cs) {
+    if (!c["pickable"].get<bool>() || c["id"] == 3) continue;
+    double gap = 1e9;
+    for (const auto& o : cs)
+      if (o["id"] != c["id"])
+        gap = std::min(gap, std::hypot(o["x"].get<double>() - c["x"].get<double>(), o["y"].get<double>() - c["y"].get<double>()));
+    if (gap > bestGap) bestGap = gap, pick = c["id"], px = c["x"], py = c["y"];
+  }
+  REQUIRE(pick >= 0);
+  REQUIRE(bestGap > 20);  // a click 3 px off can only mean this crossing
+  writeText(dir / "click.json", R"({"actions": [
+    {"action": "output", "path": ")" + out.string() + R"("},
+    {"action": "load_design", "path": ")" + design + R"("},
+    {"action": "wait", "until": "idle", "timeout_s": 60},
+    {"action": "click_view", "x": )" + std::to_string(px + 3) + R"(, "y": )" + std::to_string(py - 2) + R"(},
+    {"action": "wait", "until": "idle", "timeout_s": 120},
+    {"action": "dump_state", "path": ")" + (dir / "st3.json").string() + R"("},
+    {"action": "screenshot", "path": ")" + (dir / "clicked.png").string() + R"("},
+    {"action": "click", "label": "Undo flip"},
+    {"action": "wait", "until": "idle", "timeout_s": 60},
+    {"action": "dump_state", "path": ")" + (dir / "st4.json").string() + R"("}
+  ]})");
+  r = runGui("--script click.json --size 1280x800", dir);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  nlohmann::json st3 = readJson(dir / "st3.json"), st4 = readJson(dir / "st4.json");
+  CHECK(st3["selected_crossing"] == pick);
+  CHECK(st3["last_flip"]["crossings"] == nlohmann::json::array({pick}));
+  CHECK(st3["last_flip"]["converged"].get<bool>());
+  CHECK(st3["design"]["crossing_types"][pick] == -st2["design"]["crossing_types"][pick].get<int>());
+  CHECK(st3["design"]["crossing_types"][3] == t2);  // the earlier flip stays
+  PngStats s = pngStats(dir / "clicked.png");
+  CHECK(s.width == 1280);
+  CHECK(s.colours > 200);
+  // undo: the state before the click, on screen and on disk
+  CHECK(st4["design"]["crossing_types"] == st2["design"]["crossing_types"]);
+  CHECK_FALSE(st4["undo_available"].get<bool>());
+  CHECK(weft::loadDesign(design).crossings[pick].type == st2["design"]["crossing_types"][pick].get<int>());
   fs::remove_all(dir);
 }

@@ -2,6 +2,7 @@
 // topology design -> stages I-III and flipping -> metrics -> design.json, report.json,
 // convergence.csv, weave.obj. One options struct, filled by the CLI and edited by the UI.
 #pragma once
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -15,6 +16,8 @@
 #include "weft/ribbon_network.hpp"
 
 namespace weft {
+
+struct ConvergenceRow;
 
 struct DesignOptions {
   std::string targetPath;      // target surface OBJ
@@ -47,6 +50,10 @@ struct DesignOptions {
   // `resume`, a checkpoint found here is loaded and the stages it already finished are skipped.
   std::string checkpointPath;
   bool resume = false;
+  // Live convergence (the UI's plot): called on the running thread with every row as it is added
+  // to DesignRun::convergence; sim_fit is evaluated for it at most twice a second when the stage
+  // did not (the stored rows are unchanged). Not serialised.
+  std::function<void(const ConvergenceRow&)> onIteration;
 };
 
 // Options serialised into design.json ("parameters") and read back (for --resume / reloading).

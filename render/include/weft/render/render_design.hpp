@@ -29,6 +29,7 @@ struct DesignRenderOptions {
   bool legend = true;                    // colour bar / force legend / title line
   bool ribbonLabels = false;             // "R<n>" on each ribbon (visible ones)
   std::string title;                     // optional caption, top left
+  bool readDepth = false;                // return Image::depth (e.g. for picking); off = faster
 };
 
 struct DesignRenderStats {
