@@ -67,6 +67,7 @@ DesignOptions optionsFor(const json& m, const std::string& data, const DesignBen
   o.targetPath = (std::filesystem::path(data) / name / "surface.obj").string();
   o.graphPath = (std::filesystem::path(data) / name / "graph.obj").string();
   o.resolution = a.resolution;
+  o.accuracy = a.accuracy;
   o.threads = a.threads;
   o.width = m.at("ribbon_width");
   o.thickness = m.at("ribbon_thickness");
@@ -122,16 +123,17 @@ int runDesignBench(const DesignBenchArgs& a) {
   out["machine"] = {{"hardware_threads", std::thread::hardware_concurrency()}};
   out["resolution"] = a.resolution;
   out["models"] = json::array();
-  std::printf("%-26s %8s %8s %8s %9s %9s %9s %9s\n", "model", "stage1 s", "stage2 s", "total s", "paper s",
-              "sim_fit", "paper fit", "rss MB");
+  std::printf("%-26s %4s %8s %8s %8s %8s %8s %9s %9s %9s %9s\n", "model", "res", "stage1 s", "stage2 s", "stage3 s",
+              "total s", "cpu s", "paper s", "sim_fit", "paper fit", "rss MB");
   for (const auto& m : models.at("models")) {
     std::string name = m.at("name");
     if (!wanted.empty() && std::find(wanted.begin(), wanted.end(), name) == wanted.end()) continue;
     json r = runOne(m, a.data, a);
     out["models"].push_back(r);
     double paperTotal = m["paper_seconds"].value("total", 0.0);
-    std::printf("%-26s %8s %8s %8.1f %9.0f %9.4f %9.4f %9.0f\n", name.c_str(), stageCell(r["stage1"]).c_str(),
-                stageCell(r["stage2"]).c_str(), r.value("total_seconds", 0.0), paperTotal, r.value("sim_fit", 0.0),
+    std::printf("%-26s %4d %8s %8s %8s %8.1f %8.1f %9.0f %9.4f %9.4f %9.0f\n", name.c_str(), r.value("resolution", 0),
+                stageCell(r["stage1"]).c_str(), stageCell(r["stage2"]).c_str(), stageCell(r["stage3"]).c_str(),
+                r.value("total_seconds", 0.0), r.value("cpu_seconds", 0.0), paperTotal, r.value("sim_fit", 0.0),
                 m.value("paper_sim_fit", 0.0), r.value("peak_rss_mb", 0.0));
     std::fflush(stdout);
     if (!a.out.empty()) writeFileAtomically(a.out, out.dump(1) + "\n");  // partial results survive a kill
@@ -155,6 +157,7 @@ int runTradeoffBench(const DesignBenchArgs& a) {
   for (int res : {5, 8, 12, 20}) {
     DesignBenchArgs b = a;
     b.resolution = res;
+    b.accuracy = 0;
     json r = runOne(*m, a.data, b);
     json row = {{"resolution", res}, {"seconds", r["total_seconds"]}, {"cpu_seconds", r["cpu_seconds"]},
                 {"load_average", r["load_average"]}, {"sim_fit", r["sim_fit"]},

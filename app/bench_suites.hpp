@@ -13,6 +13,7 @@ struct DesignBenchArgs {
   std::string out;     // JSON path (tradeoff also writes OUT.png)
   std::string stages = "1,2";
   double timeBudget = 0;
+  double accuracy = 0;  // design: > 0 = resolution chosen per model (weft design --accuracy)
 };
 
 // Per model: report.json's fields beside the paper's figures (paper_seconds, paper_sim_fit).

@@ -47,12 +47,14 @@ struct BenchOptions {
   std::string model;           // tradeoff: the one model
   std::string stages = "1,2";  // design, tradeoff: stages to run
   double timeBudget = 0;       // design, tradeoff: stage-II budget per model (0 = none)
+  double accuracy = 0;         // design: > 0 = resolution chosen per model from this accuracy
 };
 
 DesignBenchArgs designArgs(const BenchOptions& o) {
   DesignBenchArgs a;
   a.data = o.data; a.models = o.models; a.model = o.model; a.resolution = o.resolution;
   a.threads = o.threads; a.out = o.out; a.stages = o.stages; a.timeBudget = o.timeBudget;
+  a.accuracy = o.accuracy;
   return a;
 }
 
@@ -237,6 +239,7 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--out", opts->out, "Write results as JSON here");
   sub->add_option("--model", opts->model, "tradeoff: the model to sweep");
   sub->add_option("--stages", opts->stages, "design, tradeoff: stages to run")->capture_default_str();
+  sub->add_option("--accuracy", opts->accuracy, "design: choose each model's resolution from this accuracy (as weft design --accuracy) instead of --resolution");
   sub->add_option("--time-budget", opts->timeBudget, "design, tradeoff: stage-II time budget per model (s, 0 = none)");
   sub->callback([opts, &run] {
     run = [opts] {
