@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <tuple>
 #include <nlohmann/json.hpp>
 
 #include "fab_internal.hpp"
@@ -49,6 +50,16 @@ FabResult runFab(const Design& design, const FabOptions& o) {
   res.mmPerUnit = physicalScale(design, o);
   const double mm = res.mmPerUnit;
 
+  // Over/under as the weaving guide shows it (render/src/guide.cpp planGuide): "over" = on the
+  // outside of the model, with the crossing normals' global orientation from their centroid.
+  {
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (const auto& c : design.crossings) centroid += c.position;
+    if (!design.crossings.empty()) centroid /= double(design.crossings.size());
+    double sum = 0;
+    for (const auto& c : design.crossings) sum += c.normal.dot(c.position - centroid);
+    res.normalsPointOutside = sum >= 0;
+  }
   std::vector<detail::RibbonPlan> plans(design.ribbons.size());
   for (size_t i = 0; i < design.ribbons.size(); ++i) {
     const DesignRibbon& rib = design.ribbons[i];
@@ -57,16 +68,17 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     for (double w : rib.widths) wmax = std::max(wmax, w * mm);
     for (double l : rib.restLengths) len += l * mm;
     pl.width = wmax;
-    std::vector<std::pair<double, int>> cs;
+    std::vector<std::tuple<double, int, char>> cs;
     for (const RibbonCrossingRef& c : rib.crossings) {
       double s = c.arclength * mm;
       if (rib.closed) s = std::fmod(std::fmod(s, len) + len, len);
-      cs.push_back({s, c.crossing});
+      cs.push_back({s, c.crossing, char(c.over == res.normalsPointOutside ? 1 : 0)});
     }
     std::sort(cs.begin(), cs.end());
     for (auto& c : cs) {
-      pl.crossingS.push_back(c.first);
-      pl.crossingIds.push_back(c.second);
+      pl.crossingS.push_back(std::get<0>(c));
+      pl.crossingIds.push_back(std::get<1>(c));
+      pl.crossingOver.push_back(std::get<2>(c));
     }
     // Default tab: 2 widths (at least 20 mm), shortened to fit between crossings (the median
     // gap less the clearances on both sides), but never below 1 width / 8 mm.
@@ -74,8 +86,8 @@ FabResult runFab(const Design& design, const FabOptions& o) {
       pl.tab = o.tabLength;
     } else {
       std::vector<double> gaps;
-      for (size_t k = 1; k < cs.size(); ++k) gaps.push_back(cs[k].first - cs[k - 1].first);
-      if (rib.closed && !cs.empty()) gaps.push_back(cs.front().first + len - cs.back().first);
+      for (size_t k = 1; k < cs.size(); ++k) gaps.push_back(std::get<0>(cs[k]) - std::get<0>(cs[k - 1]));
+      if (rib.closed && !cs.empty()) gaps.push_back(std::get<0>(cs.front()) + len - std::get<0>(cs.back()));
       double tab = std::max(20.0, 2 * wmax);
       if (!gaps.empty()) {
         std::nth_element(gaps.begin(), gaps.begin() + gaps.size() / 2, gaps.end());
@@ -176,6 +188,8 @@ std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions&
   j["marks"] = o.marks == MarkStyle::Holes ? "holes" : "dots";
   j["paper"] = o.paper;
   j["rotations"] = o.rotations;
+  j["over_marks"] = "filled triangle = this ribbon over (outside) at the crossing, hollow = under";
+  j["normals_point_outside"] = r.normalsPointOutside;
   j["free_rotation"] = o.freeRotation;
   nlohmann::json pieces = nlohmann::json::array();
   for (size_t i = 0; i < r.pieces.size(); ++i) {
@@ -191,6 +205,7 @@ std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions&
                       {"start_mm", p.s0},
                       {"end_mm", p.s1},
                       {"crossings", p.crossings},
+                      {"crossing_over", p.crossingOver},
                       {"sheet", p.sheet + 1},
                       {"x_mm", p.place.t.x},
                       {"y_mm", p.place.t.y},

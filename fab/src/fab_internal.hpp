@@ -26,6 +26,7 @@ struct RibbonPlan {
   PlanarRibbon planar;
   std::vector<double> crossingS;    // mm, sorted, one pass
   std::vector<int> crossingIds;     // matching crossingS
+  std::vector<char> crossingOver;   // matching crossingS: 1 = this ribbon on the outside there
   double width = 0;                 // max width (mm)
   double tab = 0;
 };

@@ -1,8 +1,10 @@
 // Marks on cut pieces (piece frame, mm): crossing pin holes (cut) or dots (engraved) with the
 // crossing id, the ribbon label "R<n>" (+ part "k/N"), a direction arrow along increasing rest
 // arclength, and join marks on both sides of every split (a scored line where the other piece's
-// edge lands and the join label "J<k>" inside the overlap). Labels are laid out in the longest
-// stretches of the piece that are free of crossings and joins.
+// edge lands and the join label "J<k>" inside the overlap). Beside every crossing mark an
+// over/under symbol: a filled engraved triangle where this ribbon goes over (on the outside of
+// the model, the weaving guide's "over"), a hollow scored triangle where it goes under. Labels
+// are laid out in the longest stretches of the piece that are free of crossings and joins.
 #include <algorithm>
 #include <cmath>
 
@@ -49,6 +51,23 @@ Mark acrossLine(const Frame& f, double u) {
   return m;
 }
 
+// Over: filled (engraved) triangle pointing to the piece's left (+n); under: hollow (scored)
+// triangle pointing to the right. Side a (mm), centred at arclength u.
+Mark overUnderSymbol(const Frame& f, double u, bool over, double a, int crossing) {
+  Vec2 t;
+  Vec2 c = f.at(u, &t);
+  Vec2 n = perpCcw(t) * (over ? 1.0 : -1.0);
+  Mark m;
+  m.shape = Mark::Shape::Path;
+  m.kind = over ? MarkKind::Engrave : MarkKind::Score;
+  m.filled = over;
+  m.closed = true;
+  m.crossing = crossing;
+  const double hh = 0.5 * a * 0.866;  // half the triangle's height
+  m.points = {c + n * hh, c - n * hh - t * (0.5 * a), c - n * hh + t * (0.5 * a)};
+  return m;
+}
+
 void addArrow(const Frame& f, double u0, double u1, std::vector<Mark>& out) {
   Mark shaft;
   shaft.kind = MarkKind::Score;
@@ -80,6 +99,7 @@ void addMarks(const Design& d, const std::vector<RibbonPlan>& plans, const FabOp
     std::vector<std::pair<double, double>> busy{{-1, 1.5}, {len - 1.5, len + 1}};
     p.marks.clear();
     p.crossings.clear();
+    p.crossingOver.clear();
 
     // Crossings (own part only; the tab lies on the next piece, which marks them itself).
     const double L = plan.planar.length;
@@ -91,6 +111,7 @@ void addMarks(const Design& d, const std::vector<RibbonPlan>& plans, const FabOp
         if (u < -1e-9 || u >= own - 1e-9 || u > len) continue;
         Mark m;
         m.shape = Mark::Shape::Circle;
+        m.crossing = plan.crossingIds[c];
         m.center = f.at(u);
         if (o.marks == MarkStyle::Holes) {
           m.kind = MarkKind::Cut;
@@ -107,8 +128,22 @@ void addMarks(const Design& d, const std::vector<RibbonPlan>& plans, const FabOp
         // Put the id after the crossing unless the piece ends there.
         double uText = (u + off + 0.5 * tw < len) ? u + off : u - off;
         p.marks.push_back(textMark(f, uText, id, h));
-        busy.push_back({std::min(u, uText) - 0.5 * tw - m.radius - 1, std::max(u, uText) + 0.5 * tw + m.radius + 1});
+        p.marks.back().crossing = plan.crossingIds[c];
+        // The over/under symbol on the other side of the hole (or past the id if that side is
+        // off the piece), sized like the text but never wider than the strip.
+        const bool over = c < plan.crossingOver.size() && plan.crossingOver[c];
+        const double a = std::min(1.1 * h, 1.6 * f.halfWidth(u));
+        const double gap = m.radius + 0.6 + 0.5 * a;
+        double uSym = uText > u ? u - gap : u + gap;
+        if (uSym - 0.5 * a < 0 || uSym + 0.5 * a > len)
+          uSym = uText > u ? uText + 0.5 * tw + 0.6 + 0.5 * a : uText - 0.5 * tw - 0.6 - 0.5 * a;
+        uSym = std::clamp(uSym, std::min(0.5 * a, 0.5 * len), std::max(len - 0.5 * a, 0.5 * len));
+        p.marks.push_back(overUnderSymbol(f, uSym, over, a, plan.crossingIds[c]));
+        double lo = std::min({u - m.radius, uText - 0.5 * tw, uSym - 0.5 * a}) - 1;
+        double hi = std::max({u + m.radius, uText + 0.5 * tw, uSym + 0.5 * a}) + 1;
+        busy.push_back({lo, hi});
         p.crossings.push_back(plan.crossingIds[c]);
+        p.crossingOver.push_back(over ? 1 : 0);
       }
     }
     // Joins.

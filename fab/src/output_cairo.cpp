@@ -55,7 +55,7 @@ struct Painter {
       }
     }
   }
-  void polyline(const std::vector<Vec2>& pts, bool closed, MarkKind k) {
+  void polyline(const std::vector<Vec2>& pts, bool closed, MarkKind k, bool filled = false) {
     if (pts.size() < 2) return;
     cairo_new_path(cr);
     Vec2 p = toC(pts[0]);
@@ -65,6 +65,12 @@ struct Painter {
       cairo_line_to(cr, p.x, p.y);
     }
     if (closed) cairo_close_path(cr);
+    if (filled && closed) {  // engraved area (over/under symbols)
+      if (medium == Medium::Laser) cairo_set_source_rgb(cr, 0, 0, 0);
+      else cairo_set_source_rgb(cr, 0.3, 0.3, 0.3);
+      cairo_fill(cr);
+      return;
+    }
     strokeStyle(k);
     cairo_stroke(cr);
   }
@@ -119,7 +125,7 @@ void drawPiece(Painter& P, const Piece& p) {
       } else {
         std::vector<Vec2> pts;
         for (const Vec2& v : m.points) pts.push_back(p.place.apply(v));
-        P.polyline(pts, m.closed, m.kind);
+        P.polyline(pts, m.closed, m.kind, m.filled);
       }
     }
   P.polyline(p.placedOutline, true, MarkKind::Cut);
@@ -137,6 +143,9 @@ void drawSheet(Painter& P, const FabResult& r, int s) {
   // Sheet label, engraved in the margin band along the bottom edge.
   double size = std::clamp(0.5 * r.margin, 1.5, 4.0);
   std::string t = sheetTitle(r, s);
+  // legend of the over/under symbols, when it fits the band
+  const std::string legend = "   at crossings: filled triangle = over (outside), hollow = under";
+  if (detail::textWidth(t + legend, size) < r.bedWidth - 2 * r.margin) t += legend;
   double w = detail::textWidth(t, size);
   P.text(t, {r.margin + 0.5 * w, std::max(0.5 * r.margin, 0.6 * size)}, 0, size);
 }
@@ -240,6 +249,8 @@ void writeTemplates(const FabResult& r, const FabOptions& o, const std::filesyst
            pm, pm + 14, 3);
   pageText(cr, "Dashed blue: fold/score and join lines. Labels R<n> = ribbon, J<k> = join, numbers = crossings.",
            pm, pm + 20, 3);
+  pageText(cr, "Beside each crossing: filled triangle = this ribbon goes over (outside) there, hollow = under.",
+           pm, pm + 25, 3);
   testSquare(cr, pm, pm + 30);
   int total = 0;
   struct Tile {

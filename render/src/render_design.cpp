@@ -34,6 +34,13 @@ std::string formatNumber(double v, int decimals) {
   return buf;
 }
 
+// 3 significant digits (forces span many orders of magnitude: 0.0000 said nothing)
+std::string formatSignificant(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
 }  // namespace
 
 Image renderDesign(Renderer& renderer, const Design& design, const DesignRenderOptions& options,
@@ -194,7 +201,7 @@ Image renderDesign(Renderer& renderer, const Design& design, const DesignRenderO
       else
         line = std::to_string(st.separatingCrossings) + " separating crossing" +
                (st.separatingCrossings == 1 ? "" : "s") + " (red rings; red = pulling apart, blue = pressed together)" +
-               (st.separatingCrossings ? ", max f_n " + formatNumber(st.maxSeparationForce, 4) : "");
+               (st.separatingCrossings ? ", max f_n " + formatSignificant(st.maxSeparationForce) : "");
       cairo_set_source_rgb(cr, 0.15, 0.15, 0.15);
       cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
       cairo_set_font_size(cr, font);

@@ -311,3 +311,57 @@ TEST_CASE("bad options and designs are input errors", "[fab]") {
   bad.ribbons[0].restLengths[3] = -1;
   CHECK_THROWS_AS(runFab(bad, FabOptions{}), InputError);
 }
+
+namespace {
+// Over/under symbols of a result: (crossing id, ribbon id, filled) per symbol mark.
+struct Symbol {
+  int crossing, ribbon;
+  bool filled;
+};
+std::vector<Symbol> overUnderSymbols(const Design& d, const FabResult& r) {
+  std::vector<Symbol> out;
+  for (const Piece& p : r.pieces)
+    for (const Mark& m : p.marks)
+      if (m.shape == Mark::Shape::Path && m.closed && m.crossing >= 0) {
+        CHECK(m.points.size() == 3);
+        CHECK(m.kind == (m.filled ? MarkKind::Engrave : MarkKind::Score));
+        out.push_back({m.crossing, d.ribbons[p.ribbon].id, m.filled});
+      }
+  return out;
+}
+}  // namespace
+
+TEST_CASE("over/under symbols: one per crossing mark, filled where the ribbon goes over", "[fab]") {
+  Design d = test::gridDesign(6, 420, 60, 10);
+  // crossing normals all +z at the origin: the guide's orientation test gives "outside" = +normal
+  FabOptions o;
+  FabResult r = runFab(d, o);
+  checkLayout(d, o, r);
+  CHECK(r.normalsPointOutside);
+  std::vector<Symbol> syms = overUnderSymbols(d, r);
+  size_t refs = 0;
+  for (const DesignRibbon& rib : d.ribbons) refs += rib.crossings.size();
+  REQUIRE(syms.size() == refs);
+  int over = 0;
+  for (const Symbol& s : syms) {
+    const DesignRibbon* rib = nullptr;
+    for (const DesignRibbon& x : d.ribbons)
+      if (x.id == s.ribbon) rib = &x;
+    REQUIRE(rib);
+    bool expect = false;
+    for (const RibbonCrossingRef& c : rib->crossings)
+      if (c.crossing == s.crossing) expect = c.over;
+    CHECK(s.filled == expect);
+    over += s.filled;
+  }
+  CHECK(over > 0);
+  CHECK(over < (int)syms.size());  // both kinds occur (the grid alternates)
+  // the piece lists agree with the marks
+  for (const Piece& p : r.pieces) CHECK(p.crossingOver.size() == p.crossings.size());
+  // flipping one crossing in the design flips its symbol
+  Design f = d;
+  f.ribbons[0].crossings[0].over = !f.ribbons[0].crossings[0].over;
+  FabResult rf = runFab(f, o);
+  for (const Symbol& s : overUnderSymbols(f, rf))
+    if (s.crossing == f.ribbons[0].crossings[0].crossing) CHECK(s.filled == f.ribbons[0].crossings[0].over);
+}

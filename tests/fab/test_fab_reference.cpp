@@ -10,6 +10,8 @@
 #include "weft/design_pipeline.hpp"
 #include "weft/fab/fab.hpp"
 
+#include <map>
+
 TEST_CASE("reference designs nest without overlaps on both beds", "[fab][reference]") {
   WEFT_REQUIRE_REFERENCE(ref);
   for (const char* model : {"sphere_1", "regular_torus_1", "kleinbottle_projected_1"}) {
@@ -33,5 +35,42 @@ TEST_CASE("reference designs nest without overlaps on both beds", "[fab][referen
       CHECK_FALSE(r.budgetExceeded);
       if (bed.first == 1000) CHECK(r.utilisationUsed > 0.0);
     }
+  }
+}
+
+TEST_CASE("reference design: over/under symbols match the crossing types", "[fab][reference]") {
+  WEFT_REQUIRE_REFERENCE(ref);
+  weft::DesignOptions dopt;
+  dopt.targetPath = (ref / "sphere_1" / "surface.obj").string();
+  dopt.graphPath = (ref / "sphere_1" / "graph.obj").string();
+  dopt.stages = {"none"};
+  dopt.threads = 1;
+  weft::DesignRun run = weft::runDesign(dopt, nullptr);
+  const weft::Design& d = run.design;
+  weft::fab::FabOptions o;
+  weft::fab::FabResult r = weft::fab::runFab(d, o);
+  weft::test::checkLayout(d, o, r, /*thorough=*/false);
+  CHECK(r.normalsPointOutside);  // a sphere's crossing normals point outward
+  // per crossing: which ribbons got a filled (over) and a hollow (under) symbol
+  std::map<int, std::vector<std::pair<int, bool>>> byCrossing;
+  size_t total = 0;
+  for (const weft::fab::Piece& p : r.pieces)
+    for (const weft::fab::Mark& m : p.marks)
+      if (m.shape == weft::fab::Mark::Shape::Path && m.closed && m.crossing >= 0) {
+        byCrossing[m.crossing].push_back({d.ribbons[p.ribbon].id, m.filled});
+        ++total;
+      }
+  size_t refs = 0;
+  for (const auto& rb : d.ribbons) refs += rb.crossings.size();
+  CHECK(total == refs);
+  CHECK(byCrossing.size() == d.crossings.size());
+  for (const weft::DesignCrossing& c : d.crossings) {
+    INFO("crossing " << c.id << " type " << c.type);
+    const auto& v = byCrossing[c.id];
+    REQUIRE(v.size() == 2);
+    CHECK(v[0].second != v[1].second);  // one over, one under
+    const int overRibbon = c.type > 0 ? c.ribbonA : c.ribbonB;
+    for (const auto& [ribbon, filled] : v)
+      if (c.ribbonA != c.ribbonB) CHECK(filled == (ribbon == overRibbon));
   }
 }

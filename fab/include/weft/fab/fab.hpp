@@ -37,7 +37,8 @@ struct Mark {
   bool closed = false;       // Path
   Vec2 center;               // Circle centre / Text centre
   double radius = 0;         // Circle
-  bool filled = false;       // Circle (engraved dot)
+  bool filled = false;       // Circle (engraved dot) or closed Path (engraved area)
+  int crossing = -1;         // crossing id for the marks of a crossing (hole/dot, id, over/under symbol)
   std::string text;          // Text
   double angle = 0;          // Text baseline direction (radians)
   double height = 3;         // Text cap height (mm)
@@ -79,6 +80,9 @@ struct Piece {
   Polygon nestShape;       // outline grown by >= spacing/2, simplified (piece frame)
   std::vector<Mark> marks; // piece frame
   std::vector<int> crossings;  // crossing ids marked on this piece
+  // Per entry of `crossings`: 1 = this ribbon goes over there (on the outside of the model, the
+  // weaving guide's "over"), marked by a filled engraved triangle; 0 = under, a hollow scored one.
+  std::vector<int> crossingOver;
   double length = 0;       // centerline length including the tab (mm)
   double area = 0;         // outline area (mm^2)
   double fitAngle = 0;     // a rotation at which the piece fits the bed
@@ -114,6 +118,9 @@ struct FabResult {
   double totalOutlineArea = 0;
   double utilisation = 0;          // outline area / (sheets x sheet area)
   double utilisationUsed = 0;      // outline area / union of the used part of every sheet (bbox)
+  // "over" on the pieces is the guide's: the ribbon on the outside of the model (crossing normals
+  // point outward when true, as render/src/guide.cpp decides).
+  bool normalsPointOutside = true;
   double totalRibbonLength = 0;    // mm, sum of ribbon rest lengths
   bool budgetExceeded = false;
   double pieceAreaFraction = 1;  // the piece-size limit of the kept layout
