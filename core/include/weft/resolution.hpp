@@ -20,8 +20,11 @@
 namespace weft {
 
 // `weft design`'s default when neither --resolution nor --accuracy is given: a sag of 2.5e-4 of the
-// diagonal is at most an eighth of the paper's sim_fit on every reference model (Table 1:
-// 0.0021 - 0.0085), so the discretisation cannot dominate the fit.
+// diagonal, at most an eighth of the paper's sim_fit on every reference model (Table 1:
+// 0.0021 - 0.0085). Measured with `weft bench tradeoff` (paper parameters, stages 1,2): sphere_1
+// gets resolution 5, sim_fit equal to resolution 20's at 0.11 of its time; simple_hemoglobin_5_1
+// gets 6, sim_fit 1.09 x resolution 20's at 0.18 of its time. The optimiser's own spread is of that
+// order (sim_fit is not monotone in the resolution: 8 gave 1.11 x, 12 gave 1.05 x).
 constexpr double kDefaultAccuracy = 2.5e-4;
 
 // Predicted max chord sag / bbox diagonal of the network's rods at `resolution` edges per segment.
