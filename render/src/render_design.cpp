@@ -8,7 +8,7 @@
 
 #include "overlay.hpp"
 #include "weft/errors.hpp"
-#include "weft/render/target_distance.hpp"
+#include "weft/surface_query.hpp"
 
 namespace weft::render {
 
@@ -53,19 +53,19 @@ Image renderDesign(Renderer& renderer, const Design& design, const DesignRenderO
   Scene scene;
   RibbonColorFn colorFn;
   std::vector<Eigen::Vector3f> palette;
-  std::unique_ptr<TargetDistance> distance;
+  std::unique_ptr<SurfaceQuery> distance;  // core CGAL AABB tree (the sim_fit metric uses the same)
   double maxDist = 0;
   std::vector<std::vector<double>> forceTint;  // per ribbon vertex: signed force weight
 
   if (options.color == ColorMode::Distance) {
     if (!options.target) throw InputError("--color distance: the design has no readable target surface");
-    distance = std::make_unique<TargetDistance>(*options.target);
+    distance = std::make_unique<SurfaceQuery>(*options.target);
     // First pass: all corner distances (the same corners the meshes use), for the range.
     double sum = 0;
     long count = 0;
     for (int r = 0; r < nr; ++r)
       ribbonMesh(geom, r, [&](int, int, const Eigen::Vector3d& p) {
-        double d = distance->distance(p);
+        double d = std::sqrt(distance->squaredDistance(p));
         maxDist = std::max(maxDist, d);
         sum += d;
         ++count;
@@ -75,7 +75,7 @@ Image renderDesign(Renderer& renderer, const Design& design, const DesignRenderO
     st.meanDistanceMm = count ? sum / count * mm : 0;
     double range = maxDist > 0 ? maxDist : 1;
     colorFn = [range, &distance](int, int, const Eigen::Vector3d& p) {
-      Eigen::Vector3f c = viridis(distance->distance(p) / range);
+      Eigen::Vector3f c = viridis(std::sqrt(distance->squaredDistance(p)) / range);
       return Eigen::Vector4f(c.x(), c.y(), c.z(), 1);
     };
   } else if (options.color == ColorMode::Force) {

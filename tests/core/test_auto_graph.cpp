@@ -15,6 +15,7 @@
 #include <sstream>
 #include <sys/wait.h>
 
+#include "fixtures.hpp"
 #include "test_support.hpp"
 #include "weft/auto_graph.hpp"
 #include "weft/errors.hpp"
@@ -124,34 +125,7 @@ TriangleMesh squarePatch(int n) {
   return fromLists(V, F);
 }
 
-// Distance from p to triangle abc (Ericson, Real-Time Collision Detection 5.1.5).
-double pointTriangleDistance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-  Vec3 ab = b - a, ac = c - a, ap = p - a;
-  double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return (p - a).norm();
-  Vec3 bp = p - b;
-  double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return (p - b).norm();
-  double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return (p - (a + d1 / (d1 - d3) * ab)).norm();
-  Vec3 cp = p - c;
-  double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return (p - c).norm();
-  double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return (p - (a + d2 / (d2 - d6) * ac)).norm();
-  double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
-    return (p - (b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b))).norm();
-  double denom = 1.0 / (va + vb + vc);
-  return (p - (a + ab * (vb * denom) + ac * (vc * denom))).norm();
-}
-
-double distanceToMesh(const Vec3& p, const TriangleMesh& m) {
-  double best = std::numeric_limits<double>::infinity();
-  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
-    best = std::min(best, pointTriangleDistance(p, m.V.row(m.F(f, 0)), m.V.row(m.F(f, 1)), m.V.row(m.F(f, 2))));
-  return best;
-}
+double distanceToMesh(const Vec3& p, const TriangleMesh& m) { return weft::test::bruteForceDistance(p, m); }
 
 std::vector<int> graphValences(const weft::WeaveGraph& g) {
   std::vector<int> val(g.nodes.size(), 0);

@@ -13,7 +13,6 @@
 #include "weft/render/gl_backend.hpp"
 #include "weft/render/render_design.hpp"
 #include "weft/render/renderer.hpp"
-#include "weft/render/target_distance.hpp"
 
 namespace {
 
@@ -160,36 +159,3 @@ TEST_CASE("distance colouring follows the distance to the target", "[render]") {
   CHECK_THROWS_AS(parseColorMode("rainbow"), weft::InputError);
 }
 
-TEST_CASE("BVH distance to a mesh equals the brute-force minimum", "[render]") {
-  using namespace weft::render;
-  // A bumpy grid surface.
-  const int n = 12;
-  weft::TriangleMesh m;
-  m.V.resize(n * n, 3);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) m.V.row(i * n + j) << i * 0.1, j * 0.1, 0.05 * std::sin(i + 2.0 * j);
-  m.F.resize(2 * (n - 1) * (n - 1), 3);
-  int f = 0;
-  for (int i = 0; i + 1 < n; ++i)
-    for (int j = 0; j + 1 < n; ++j) {
-      int a = i * n + j;
-      m.F.row(f++) << a, a + n, a + n + 1;
-      m.F.row(f++) << a, a + n + 1, a + 1;
-    }
-  TargetDistance bvh(m);
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<double> u(-0.3, 1.4);
-  for (int k = 0; k < 300; ++k) {
-    Eigen::Vector3d p(u(rng), u(rng), 0.5 * u(rng));
-    double brute = 1e300;
-    for (int t = 0; t < m.F.rows(); ++t)
-      brute = std::min(brute, pointTriangleDistanceSquared(p, m.V.row(m.F(t, 0)), m.V.row(m.F(t, 1)),
-                                                          m.V.row(m.F(t, 2))));
-    CHECK(bvh.distance(p) == Approx(std::sqrt(brute)).margin(1e-12));
-  }
-  // Point-triangle distance: the face interior, an edge and a vertex region.
-  Eigen::Vector3d a(0, 0, 0), b(1, 0, 0), c(0, 1, 0);
-  CHECK(std::sqrt(pointTriangleDistanceSquared({0.2, 0.2, 0.7}, a, b, c)) == Approx(0.7));
-  CHECK(std::sqrt(pointTriangleDistanceSquared({0.5, -2, 0}, a, b, c)) == Approx(2));
-  CHECK(std::sqrt(pointTriangleDistanceSquared({-3, -4, 0}, a, b, c)) == Approx(5));
-}
