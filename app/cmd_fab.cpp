@@ -41,6 +41,8 @@ int runFabCommand(FabCli& c) {
   else if (c.marks == "dots") c.opts.marks = weft::fab::MarkStyle::Dots;
   else throw InputError("--marks: use holes or dots, got '" + c.marks + "'");
   if (c.opts.rotations < 1 || c.opts.rotations > 72) throw InputError("--rotations: between 1 and 72");
+  if (!(c.opts.pieceAreaFraction >= 0 && c.opts.pieceAreaFraction <= 1))
+    throw InputError("--piece-fraction: between 0 (automatic) and 1");
 
   const auto t0 = std::chrono::steady_clock::now();
   Design d = loadDesign(c.design);
@@ -85,6 +87,9 @@ void addFabCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--rotations", c->opts.rotations, "Stepped rotations tried per piece (360/N degrees apart)")
       ->capture_default_str();
   sub->add_flag("--free-rotation", c->opts.freeRotation, "Also try orientations aligned with each piece's hull");
+  sub->add_option("--piece-fraction", c->opts.pieceAreaFraction,
+                  "Largest piece bounding box as a fraction of the usable bed (0 = automatic: try several)")
+      ->capture_default_str();
   sub->callback([c, &run] { run = [c] { return runFabCommand(*c); }; });
 }
 
