@@ -43,6 +43,8 @@ struct BenchOptions {
   std::string solver = "auto";
   std::string ordering = "default";
   double shiftDecrease = 2;
+  double skipUnshiftedAbove = -1;  // < 0: the solver's default
+  int probeEvery = -1;  // < 0: the solver's default
   std::string out;
   std::string model;           // tradeoff: the one model
   std::string stages = "1,2";  // design, tradeoff: stages to run
@@ -169,6 +171,8 @@ int runEquilibrium(const BenchOptions& o) {
     eo.solver = kind;
     eo.ordering = ordering;
     eo.shiftDecrease = o.shiftDecrease;
+    if (o.skipUnshiftedAbove >= 0) eo.skipUnshiftedAbove = o.skipUnshiftedAbove;
+    if (o.probeEvery >= 0) eo.probeUnshiftedEvery = o.probeEvery;
     if (entry->value("fix_boundary", false))
       for (int c = 0; c < model.numCrossings(); ++c)
         if (net.crossings()[c].valence < 4)
@@ -235,6 +239,10 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--max-iterations", opts->maxIterations, "Newton iteration limit")->capture_default_str();
   sub->add_option("--solver", opts->solver, "Sparse solver: auto, cholmod, cholmod-simplicial, ldlt")->capture_default_str();
   sub->add_option("--shift-decrease", opts->shiftDecrease, "equilibrium: tau divisor after a shifted Newton step")->capture_default_str();
+  sub->add_option("--skip-unshifted-above", opts->skipUnshiftedAbove,
+                  "equilibrium: after a shifted step, start at the decayed shift while it is above this (default: solver's)");
+  sub->add_option("--probe-unshifted-every", opts->probeEvery,
+                  "equilibrium: in a run of shifted Newton steps, try the unshifted Hessian every k-th (1 = always; default: solver's)");
   sub->add_option("--ordering", opts->ordering, "Fill-reducing ordering: default, amd, metis, nesdis")->capture_default_str();
   sub->add_option("--out", opts->out, "Write results as JSON here");
   sub->add_option("--model", opts->model, "tradeoff: the model to sweep");

@@ -255,11 +255,15 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
   bool lastIndefinite = false;
   Eigen::VectorXd M;
 
+  double acceptedEnergy = std::numeric_limits<double>::quiet_NaN();
+  int shiftedRun = 0;  // consecutive iterations with a shifted Hessian
   for (int it = 0;; ++it) {
     const auto tu = Clock::now();
     model.updateSourceFrames();
     Eigen::VectorXd x = model.getDoFs();
-    const double E = model.energy();
+    // the energy of the accepted trial point (updateSourceFrames keeps the energy); computed only
+    // at the start
+    const double E = std::isfinite(acceptedEnergy) ? acceptedEnergy : model.energy();
     res.frameSeconds += since(tu);
     const auto ta = Clock::now();
     model.derivativesXX(g, H);
@@ -328,8 +332,10 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
     Eigen::VectorXd base(N);
     for (int c = 0; c < N; ++c) base[c] = H.valuePtr()[diagSlot[c]];
     bool ok = false;
-    if (lastIndefinite && betaShift > opt.skipUnshiftedAbove) {
-      // the previous Hessian needed a sizeable shift: start from it (saves a failing factorisation)
+    // After a shifted iteration the unshifted Hessian is usually still indefinite (regular_torus_1:
+    // in 85 of 98 iterations), so that attempt is made only every probeUnshiftedEvery-th
+    // consecutive shifted iteration, or never while the decayed shift exceeds skipUnshiftedAbove.
+    if (lastIndefinite && (betaShift > opt.skipUnshiftedAbove || shiftedRun % std::max(1, opt.probeUnshiftedEvery) != 0)) {
       tau = betaShift;
       for (int c = 0; c < N; ++c) H.valuePtr()[diagSlot[c]] = base[c] + (frozen[c] ? 0.0 : tau * scale * M[c]);
     }
@@ -351,6 +357,7 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
       break;
     }
     lastIndefinite = tau > 0;
+    shiftedRun = lastIndefinite ? shiftedRun + 1 : 0;
     if (tau > 0) betaShift = std::max(tau / opt.shiftDecrease, std::min(opt.beta, 1e-10));
     rep.shift = tau;
     const auto ts = Clock::now();
@@ -386,6 +393,7 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
         // decrease falls below the accuracy of the energy sum and an exact test rejects good steps
         if (std::isfinite(Et) && Et <= E + opt.armijo * g.dot(xt - x) + roundOff) {
           accepted = true;
+          acceptedEnergy = Et;
           break;
         }
         alpha *= 0.5;

@@ -42,9 +42,17 @@ struct EquilibriumOptions {
   double beta = 1e-8;               // initial relative shift for indefinite Hessians
   // After a shifted iteration the next starts from tau / shiftDecrease (the authors: 2).
   double shiftDecrease = 2;
-  // After an indefinite iteration whose halved shift is still above this, the next iteration
-  // starts at that shift instead of first trying the unshifted Hessian (1e300 = always try it).
-  double skipUnshiftedAbove = 1e-3;
+  // After an indefinite iteration whose decayed shift is still above this, the next iteration
+  // starts at that shift instead of first trying the unshifted Hessian (1e300 = always try it,
+  // the authors' scheme). Measured (docs/sim.md §6): after a shifted iteration the unshifted
+  // attempt failed in 85 of 98 regular_torus_1 iterations; 1e-7 saves 68 of 211 factorisations
+  // there (97 iterations instead of 98) and 42 of 138 on simple_hemoglobin_5_1 (64 iterations
+  // both), at the price of 3 more iterations on sphere_1 (26), whose Hessian turns definite while
+  // the shift is still decaying.
+  double skipUnshiftedAbove = 1e-7;
+  // Alternatively, in a run of shifted iterations try the unshifted Hessian first in every k-th
+  // (1 = every iteration). Measured: k = 2 saved fewer factorisations than the threshold above.
+  int probeUnshiftedEvery = 1;
   double armijo = 1e-2;             // c1
   int maxBacktracks = 25;
   int gradientFallbackSteps = 3;
@@ -53,10 +61,12 @@ struct EquilibriumOptions {
   std::vector<int> fixedVariables;  // x indices held at their current values
   LinearSolverKind solver = LinearSolverKind::Auto;
   SparseOrdering ordering = SparseOrdering::Default;
-  // Auto: CHOLMOD (supernodal) at or above this many DoFs, else Eigen's SimplicialLDLT. Measured
-  // on this 2-core machine with the real Hessians: LDLT factorises faster up to the 37k-DoF
-  // models (regular_torus_1: 12 s vs 21 s of factorisation over 98 Newton iterations).
-  int autoCholmodMinSize = 60000;
+  // Auto: CHOLMOD (supernodal) at or above this many DoFs, else Eigen's SimplicialLDLT (AMD).
+  // Measured on this 2-core machine with the real Hessians (docs/sim.md §6): SimplicialLDLT with
+  // AMD has the least fill and the fastest factorisation at every size measured, up to the Klein
+  // bottle's 79k DoFs (fill 1.66M vs 2.16-2.23M, factorisation 2.2x faster than CHOLMOD METIS),
+  // so the cut-over sits above the measured range.
+  int autoCholmodMinSize = 200000;
   std::function<void(const EquilibriumIteration&)> callback;  // optional, per iteration
 };
 
