@@ -87,7 +87,10 @@ DesignOptions optionsFor(const json& m, const std::string& data, const DesignBen
     }
   }
   o.stages.clear();
-  for (auto& s : split(a.stages)) o.stages.insert(s);
+  for (auto& s : split(a.stages)) {
+    if (s == "all") o.stages.insert({"1", "2", "flip", "3"});
+    else o.stages.insert(s);
+  }
   o.timeBudgetSeconds = a.timeBudget;
   return o;
 }
@@ -123,22 +126,23 @@ int runDesignBench(const DesignBenchArgs& a) {
   out["machine"] = {{"hardware_threads", std::thread::hardware_concurrency()}};
   out["resolution"] = a.resolution;
   out["models"] = json::array();
-  std::printf("%-26s %4s %8s %8s %8s %8s %8s %9s %9s %9s %9s\n", "model", "res", "stage1 s", "stage2 s", "stage3 s",
-              "total s", "cpu s", "paper s", "sim_fit", "paper fit", "rss MB");
+  std::printf("%-26s %4s %8s %8s %8s %8s %8s %9s %9s %9s %9s %5s\n", "model", "res", "stage1 s", "stage2 s", "stage3 s",
+              "total s", "cpu s", "paper s", "sim_fit", "paper fit", "rss MB", "sep");
   for (const auto& m : models.at("models")) {
     std::string name = m.at("name");
     if (!wanted.empty() && std::find(wanted.begin(), wanted.end(), name) == wanted.end()) continue;
     json r = runOne(m, a.data, a);
     out["models"].push_back(r);
     double paperTotal = m["paper_seconds"].value("total", 0.0);
-    std::printf("%-26s %4d %8s %8s %8s %8.1f %8.1f %9.0f %9.4f %9.4f %9.0f\n", name.c_str(), r.value("resolution", 0),
+    std::printf("%-26s %4d %8s %8s %8s %8.1f %8.1f %9.0f %9.4f %9.4f %9.0f %5d\n", name.c_str(), r.value("resolution", 0),
                 stageCell(r["stage1"]).c_str(), stageCell(r["stage2"]).c_str(), stageCell(r["stage3"]).c_str(),
                 r.value("total_seconds", 0.0), r.value("cpu_seconds", 0.0), paperTotal, r.value("sim_fit", 0.0),
-                m.value("paper_sim_fit", 0.0), r.value("peak_rss_mb", 0.0));
+                m.value("paper_sim_fit", 0.0), r.value("peak_rss_mb", 0.0),
+                r.value("separating_crossings", 0));
     std::fflush(stdout);
     if (!a.out.empty()) writeFileAtomically(a.out, out.dump(1) + "\n");  // partial results survive a kill
   }
-  std::printf("(* = not converged; this machine: %u hardware threads; the paper: 6 threads of a 64-core Threadripper 3990X)\n",
+  std::printf("(sep = separating interior crossings at the end; * = not converged; this machine: %u hardware threads; the paper: 6 threads of a 64-core Threadripper 3990X)\n",
               std::thread::hardware_concurrency());
   return 0;
 }

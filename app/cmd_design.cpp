@@ -25,7 +25,7 @@ std::set<std::string> parseStages(const std::string& text) {
   std::stringstream ss(text);
   std::string item;
   while (std::getline(ss, item, ',')) {
-    if (item == "all") { out.insert({"1", "2", "flip"}); continue; }  // stage 3 is not built yet
+    if (item == "all") { out.insert({"1", "2", "flip", "3"}); continue; }
     if (item == "I") item = "1";
     if (item == "II") item = "2";
     if (item == "III") item = "3";
@@ -108,13 +108,14 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--width", c->width, "Ribbon width: model units (0.118) or physical (12mm); default a third of the median graph edge");
   sub->add_option("--thickness", c->thickness, "Ribbon thickness: model units or physical (0.8mm); default 0.07 x width");
   sub->add_option("--size", c->size, "Physical size of the target's largest extent (e.g. 250mm); default from --width in mm, else 250mm");
-  sub->add_option("--stages", c->stages, "Stages to run: comma list of 1,2,flip, or all (= 1,2,flip; stage 3 is not built yet), or none (topology design only)")->capture_default_str();
+  sub->add_option("--stages", c->stages, "Stages to run: comma list of 1,2,flip,3, or all (= 1,2,flip,3, in that order), or none (topology design only)")->capture_default_str();
   sub->add_option("--threads", c->opts.threads, "Worker threads (0 = all cores)")->capture_default_str();
   sub->add_option("--init", c->opts.initDesign, "Warm-start from an earlier design.json on the same graph (e.g. a morph sequence)");
   sub->add_flag("--resume", c->opts.resume, "Continue from OUT/checkpoint.json, skipping the stages it finished");
   sub->add_flag("--fix-boundary", c->opts.fixBoundary, "Pin the positions of boundary crossings (valence < 4)");
   sub->add_option("--initial-design", c->opts.initialDesign, "Stage-I start: surface (projected, geodesic curvature) or straight")->capture_default_str();
-  sub->add_option("--time-budget", c->opts.timeBudgetSeconds, "Stage-II time budget in seconds (0 = none)");
+  sub->add_option("--time-budget", c->opts.timeBudgetSeconds, "Time budget in seconds of stage II and, separately, of stage III (0 = none)");
+  sub->add_flag("--stage3-before-flip", c->opts.stage3BeforeFlip, "Run stage III before the flipping stage (default: after it)");
   sub->callback([c, &run, resOpt] {
     c->resolutionGiven = resOpt->count() > 0;
     run = [c] { return runDesignCommand(*c); };

@@ -71,6 +71,40 @@ StageReport stageFromJson(const nlohmann::json& j) {
   return s;
 }
 
+nlohmann::json separationJson(const StageSeparation& s) {
+  return {{"skipped", s.skipped},
+          {"separating_crossings_before", s.separatingBefore},
+          {"separating_crossings_after", s.separatingAfter},
+          {"max_separation_force_before", s.maxBefore},
+          {"max_separation_force_after", s.maxAfter},
+          {"total_separation_force_before", s.totalBefore},
+          {"total_separation_force_after", s.totalAfter},
+          {"normal_threshold", s.threshold},
+          {"contact_weight", s.contactWeight}};
+}
+StageSeparation separationFromJson(const nlohmann::json& j) {
+  StageSeparation s;
+  s.skipped = j.value("skipped", false);
+  s.separatingBefore = j.value("separating_crossings_before", 0);
+  s.separatingAfter = j.value("separating_crossings_after", 0);
+  s.maxBefore = j.value("max_separation_force_before", 0.0);
+  s.maxAfter = j.value("max_separation_force_after", 0.0);
+  s.totalBefore = j.value("total_separation_force_before", 0.0);
+  s.totalAfter = j.value("total_separation_force_after", 0.0);
+  s.threshold = j.value("normal_threshold", 0.0);
+  s.contactWeight = j.value("contact_weight", 0.0);
+  return s;
+}
+nlohmann::json stage3Json(const DesignRun& run) {
+  nlohmann::json j = stageJson(run.stage3);
+  if (run.stage3.ran) j.update(separationJson(run.stage3Separation));
+  return j;
+}
+nlohmann::json stageReportsJson(const DesignRun& run) {
+  return {{"stage1", stageJson(run.stage1)}, {"stage2", stageJson(run.stage2)}, {"flip", stageJson(run.flip)},
+          {"stage3", stage3Json(run)}};
+}
+
 // Restores a saved state exactly: the reference frames first, then x (angles are relative to them).
 void restoreState(sim::WeaveModel& model, const Design& d) {
   model.setDesign(Eigen::Map<const Eigen::VectorXd>(d.p.data(), (Eigen::Index)d.p.size()));
@@ -123,11 +157,25 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
   };
   if (o.resume && !o.checkpointPath.empty() && std::filesystem::exists(o.checkpointPath)) {
     Design cp = loadDesign(o.checkpointPath);
+    // over/under as checkpointed (a flip before the checkpoint changed it)
+    if (cp.crossings.size() == (size_t)model.numCrossings())
+      for (int c = 0; c < model.numCrossings(); ++c) {
+        const auto t = static_cast<CrossingType>(cp.crossings[c].type);
+        if (model.network().crossings()[c].type != t) model.setCrossingType(c, t);
+        run.network->crossings()[c].type = t;
+      }
     adopt(cp, o.checkpointPath);
     doneStage = cp.stage;
     auto reports = cp.parameters.value("stage_reports", nlohmann::json::object());
     if (reports.contains("stage1")) run.stage1 = stageFromJson(reports["stage1"]);
     if (reports.contains("stage2")) run.stage2 = stageFromJson(reports["stage2"]);
+    if (reports.contains("flip")) run.flip = stageFromJson(reports["flip"]);
+    if (reports.contains("stage3")) {
+      run.stage3 = stageFromJson(reports["stage3"]);
+      run.stage3Separation = separationFromJson(reports["stage3"]);
+    }
+    run.flippedCrossings = cp.parameters.value("flipped_crossings", std::vector<int>());
+    run.separatingBefore = cp.parameters.value("separating_before_flip", 0);
   } else if (!o.initDesign.empty()) {
     adopt(loadDesign(o.initDesign), o.initDesign);
   }
@@ -136,7 +184,9 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     captureModel(run, model, stage);
     Design d = run.design;
     d.parameters = designOptionsJson(o);
-    d.parameters["stage_reports"] = {{"stage1", stageJson(run.stage1)}, {"stage2", stageJson(run.stage2)}};
+    d.parameters["stage_reports"] = stageReportsJson(run);
+    d.parameters["flipped_crossings"] = run.flippedCrossings;
+    d.parameters["separating_before_flip"] = run.separatingBefore;
     saveDesign(d, o.checkpointPath);
   };
 
@@ -153,6 +203,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     row.stage = r.stage; row.phase = r.phase; row.seconds = now() - t0; row.objective = r.objective;
     row.elastic = r.elastic; row.target = r.target; row.regularization = r.regularization;
     row.smoothing = r.smoothing; row.contact = r.contact; row.simFit = r.simFit; row.gradientNorm = r.gradientNorm;
+    row.separating = r.separating; row.maxSeparation = r.maxSeparation;
     run.convergence.push_back(row);
     if (o.onIteration) {
       if (!(row.simFit > 0) && now() - liveFitAt > 0.5) {  // live sim_fit, at most every 0.5 s
@@ -168,8 +219,19 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
   };
   sim::EquilibriumOptions eo;
   eo.fixedVariables = fixedDofs;
-  const bool skip1 = doneStage == "stage1" || doneStage == "stage2";
-  const bool skip2 = doneStage == "stage2";
+  // stage sequence 1, 2, flip, 3 (or 1, 2, 3, flip with stage3BeforeFlip); a checkpoint names the
+  // last finished one, and --resume skips it and everything before it
+  const std::vector<std::string> order = o.stage3BeforeFlip ? std::vector<std::string>{"stage1", "stage2", "stage3", "flip"}
+                                                            : std::vector<std::string>{"stage1", "stage2", "flip", "stage3"};
+  auto orderIndex = [&](const std::string& st) {
+    for (size_t k = 0; k < order.size(); ++k)
+      if (order[k] == st) return (int)k;
+    return -1;
+  };
+  const int doneIndex = orderIndex(doneStage);
+  auto done = [&](const std::string& st) { return orderIndex(st) <= doneIndex; };
+  const bool skip1 = done("stage1");
+  const bool skip2 = done("stage2");
   if (o.stages.count("1") && !skip1) {
     inverse::Stage1Options s1;
     s1.restLengthWeight = o.stage1RestLengthWeight;
@@ -215,7 +277,10 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     recordFit(run, *surface, run.stage2);
     checkpoint("stage2");
   }
-  if (o.stages.count("flip")) {
+  std::string lastStage = doneStage;
+  if (run.stage2.ran && !done("stage2")) lastStage = "stage2";
+  else if (run.stage1.ran && lastStage.empty()) lastStage = "stage1";
+  auto runFlip = [&]() {
     inverse::FlipOptions fo;
     fo.fixedDofs = fixedDofs;
     inverse::FlipResult fr = inverse::runFlipping(model, fo, progress);
@@ -241,10 +306,44 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     run.flippedCrossings = fr.flipped;
     run.separatingBefore = fr.before.separating;
     for (int c : fr.flipped) run.network->crossings()[c].type = model.network().crossings()[c].type;
-    run.network->recheckAlternation();
+    captureModel(run, model, "flip");
+    recordFit(run, *surface, run.flip);
+    lastStage = "flip";
+    checkpoint("flip");
+  };
+  auto runContact = [&]() {
+    inverse::Stage3Options s3;
+    s3.design = stage2Options();
+    s3.maxIterations = o.stage3MaxIterations;
+    inverse::Stage3Result r = inverse::runStage3(model, surface, targets, s3, record, progress);
+    run.stage3.ran = true;
+    run.stage3.seconds = r.stage.seconds;
+    run.stage3.iterations = r.stage.iterations;
+    run.stage3.objective = r.stage.objective;
+    run.stage3.converged = r.stage.converged;
+    run.stage3.status = r.stage.status;
+    StageSeparation& sp = run.stage3Separation;
+    sp.skipped = r.skipped;
+    sp.separatingBefore = r.before.separating;
+    sp.separatingAfter = r.after.separating;
+    sp.maxBefore = r.before.max;
+    sp.maxAfter = r.after.max;
+    sp.totalBefore = r.before.total;
+    sp.totalAfter = r.after.total;
+    sp.threshold = r.threshold;
+    sp.contactWeight = r.contactWeight;
+    captureModel(run, model, "stage3");
+    recordFit(run, *surface, run.stage3);
+    lastStage = "stage3";
+    checkpoint("stage3");
+  };
+  for (const std::string& st : order) {
+    if (done(st)) continue;
+    if (st == "flip" && o.stages.count("flip")) runFlip();
+    if (st == "stage3" && o.stages.count("3")) runContact();
   }
-  captureModel(run, model, run.flip.ran ? "flip" : run.stage2.ran ? "stage2" : run.stage1.ran ? "stage1" : "equilibrium");
-  if (run.flip.ran) recordFit(run, *surface, run.flip);
+  run.network->recheckAlternation();
+  captureModel(run, model, lastStage.empty() ? "equilibrium" : lastStage);
   inverse::SeparationSummary sep = inverse::separationForces(model);
   for (size_t c = 0; c < sep.normalForce.size() && c < run.design.crossings.size(); ++c)
     run.design.crossings[c].separationForce = sep.normalForce[c];
@@ -263,7 +362,8 @@ nlohmann::json designOptionsJson(const DesignOptions& o) {
           {"feature_crossings", o.featureCrossings}, {"feature_multiplier", o.featureMultiplier},
           {"feature_joint_weight", o.featureJointWeight}, {"initial_design", o.initialDesign},
           {"stage1_rest_length_weight", o.stage1RestLengthWeight}, {"stage1_smoothing_weight", o.stage1SmoothingWeight},
-          {"stage2_max_iterations_per_phase", o.stage2MaxIterationsPerPhase}, {"init_design", o.initDesign}};
+          {"stage2_max_iterations_per_phase", o.stage2MaxIterationsPerPhase}, {"init_design", o.initDesign},
+          {"stage3_max_iterations", o.stage3MaxIterations}, {"stage3_before_flip", o.stage3BeforeFlip}};
 }
 
 std::vector<Eigen::Vector3d> ribbonSurfaceCorners(const Design& d) {
@@ -333,13 +433,11 @@ DesignRun runDesign(const DesignOptions& options, Progress* progress) {
 
   bool wantsOptimisation = false;
   for (auto& s : o.stages) if (s != "none") wantsOptimisation = true;
-  if (o.stages.count("3"))
-    throw InputError("--stages: stage 3 (contact-force optimisation) is not available in this build yet; use --stages 1,2,flip");
   if (wantsOptimisation) runOptimisation(run, o, width, thickness, progress);
 
   run.design.parameters["width"] = width;
   run.design.parameters["thickness"] = thickness;
-  run.design.parameters["stage_reports"] = {{"stage1", stageJson(run.stage1)}, {"stage2", stageJson(run.stage2)}};
+  run.design.parameters["stage_reports"] = stageReportsJson(run);
   if (progress) progress->report("metrics", -1, "distance to target");
   FitMetrics fit = computeFit(*run.target, ribbonSurfaceCorners(run.design), to.bboxDiagonal);
   run.design.metrics["sim_fit"] = fit.maxRelative;
@@ -382,7 +480,7 @@ nlohmann::json designReportJson(const DesignRun& run) {
   j["separating_crossings"] = separating;
   j["stage1"] = stageJson(run.stage1);
   j["stage2"] = stageJson(run.stage2);
-  j["stage3"] = stageJson(run.stage3);
+  j["stage3"] = stage3Json(run);
   j["flip"] = stageJson(run.flip);
   j["total_seconds"] = run.totalSeconds;
   j["last_stage"] = run.design.stage;
@@ -401,12 +499,13 @@ void writeDesignOutputs(const DesignRun& run, const std::string& dir) {
   saveDesign(run.design, dir + "/design.json");
   writeFileAtomically(dir + "/report.json", designReportJson(run).dump(1) + "\n");
   std::ostringstream csv;
-  csv << "stage,phase,seconds,objective,elastic,target,regularization,smoothing,contact,sim_fit,gradient_norm\n";
+  csv << "stage,phase,seconds,objective,elastic,target,regularization,smoothing,contact,sim_fit,gradient_norm,"
+         "separating_crossings,max_separation_force\n";
   for (auto& r : run.convergence) {
     char buf[512];
-    std::snprintf(buf, sizeof buf, "%s,%s,%.6f,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.6g\n", r.stage.c_str(),
+    std::snprintf(buf, sizeof buf, "%s,%s,%.6f,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.6g,%d,%.6g\n", r.stage.c_str(),
                   r.phase.c_str(), r.seconds, r.objective, r.elastic, r.target, r.regularization, r.smoothing,
-                  r.contact, r.simFit, r.gradientNorm);
+                  r.contact, r.simFit, r.gradientNorm, r.separating, r.maxSeparation);
     csv << buf;
   }
   writeFileAtomically(dir + "/convergence.csv", csv.str());

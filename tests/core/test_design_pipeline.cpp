@@ -126,3 +126,82 @@ TEST_CASE("design: crossing forces are reported and kept flips are recorded in t
   CHECK(rep["flip"]["ran"] == true);
   CHECK(rep["separating_crossings_before_flip"].get<int>() >= 0);
 }
+
+namespace {
+// Cancels the run at the first progress report of the given phase.
+struct CancelAt : Progress {
+  std::string phase;
+  explicit CancelAt(std::string p) : phase(std::move(p)) {}
+  void report(const std::string& ph, double, const std::string&) override {
+    if (ph == phase) cancel();
+  }
+};
+}  // namespace
+
+TEST_CASE("design: stage III after stage II reports separation, checkpoints, resumes and cancels") {
+  auto dir = weft::test::tempDir("stage3");
+  DesignOptions o = capOptions(dir);
+  o.stages = {"1", "2"};
+  o.checkpointPath = (dir / "checkpoint.json").string();
+  runDesign(o, nullptr);
+  const Design cp2 = loadDesign(o.checkpointPath);
+  REQUIRE(cp2.stage == "stage2");
+  // the cap does not separate after stage II; a ribbon whose rest lengths are 4% short (edited into
+  // the checkpoint) pulls away where it passes under others: try the ribbons in turn
+  size_t S = 0;
+  for (auto& r : cp2.ribbons) S += r.segments.size();
+  o.stages = {"1", "2", "3"};
+  o.stage3MaxIterations = 15;
+  o.resume = true;
+  DesignRun run;
+  bool separated = false;
+  Design shortened;
+  for (size_t rb = 0; rb < cp2.ribbons.size() && !separated; ++rb) {
+    shortened = cp2;
+    for (int sgi : shortened.ribbons[rb].segments) shortened.p[(o.resolution - 1) * S + sgi] *= 0.96;
+    saveDesign(shortened, o.checkpointPath);
+    run = runDesign(o, nullptr);
+    REQUIRE(run.stage3.ran);
+    separated = !run.stage3Separation.skipped;
+  }
+  REQUIRE(separated);
+  CHECK(run.design.stage == "stage3");
+  auto rep = designReportJson(run);
+  const auto& s3 = rep["stage3"];
+  INFO(s3.dump());
+  for (const char* k : {"seconds", "iterations", "status", "converged", "separating_crossings_before",
+                        "separating_crossings_after", "max_separation_force_before", "max_separation_force_after"})
+    CHECK(s3.contains(k));
+  CHECK(s3["separating_crossings_before"].get<int>() > 0);
+  CHECK(s3["separating_crossings_after"].get<int>() < s3["separating_crossings_before"].get<int>());
+  CHECK(s3["total_separation_force_after"].get<double>() < s3["total_separation_force_before"].get<double>());
+  // stage III is the last stage: the report's separation is its "after"
+  CHECK(rep["separating_crossings"] == s3["separating_crossings_after"]);
+  CHECK(rep["max_separation_force"].get<double>() == Approx(s3["max_separation_force_after"].get<double>()).margin(1e-15));
+  int rows3 = 0;
+  for (auto& r : run.convergence)
+    if (r.stage == "3") {
+      ++rows3;
+      CHECK(r.separating >= 0);
+      CHECK(r.contact > 0);
+    }
+  CHECK(rows3 >= 1);  // one row per successful evaluation (rejected ones have none)
+  CHECK(rows3 <= s3["iterations"].get<int>());
+  writeDesignOutputs(run, (dir / "out").string());
+  Design d = loadDesign((dir / "out" / "design.json").string());
+  ReloadCheck rc = checkDesignReload(d);
+  CHECK(rc.converged);
+  CHECK(rc.maxPointDeviation < 1e-5);
+  // resume: nothing is re-run, the stage-III report comes from the checkpoint
+  const Design edited = loadDesign(o.checkpointPath);
+  REQUIRE(edited.stage == "stage3");
+  DesignRun again = runDesign(o, nullptr);
+  CHECK(again.stage3.seconds == Approx(run.stage3.seconds));
+  CHECK(again.stage3Separation.separatingAfter == run.stage3Separation.separatingAfter);
+  CHECK(again.convergence.empty());
+  // cancellation inside stage III: Cancelled, and the checkpoint keeps the last finished stage
+  saveDesign(shortened, o.checkpointPath);
+  CancelAt cancelInStage3("stage 3");
+  CHECK_THROWS_AS(runDesign(o, &cancelInStage3), Cancelled);
+  CHECK(loadDesign(o.checkpointPath).stage == "stage2");
+}

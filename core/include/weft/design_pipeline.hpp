@@ -45,7 +45,11 @@ struct DesignOptions {
   double stage1RestLengthWeight = 0.001, stage1SmoothingWeight = 0.01;
   int stage1MaxIterations = 500;
   int stage2MaxIterationsPerPhase = 200;
-  double timeBudgetSeconds = 0;  // stage II budget (0 = none)
+  int stage3MaxIterations = 200;
+  // Order of the last two stages: false = 1, 2, flip, 3 (default, measured in docs/inverse.md:
+  // stage III then optimises the flipped weave); true = 1, 2, 3, flip.
+  bool stage3BeforeFlip = false;
+  double timeBudgetSeconds = 0;  // budget of stage II and, separately, of stage III (0 = none)
   // Checkpointing: after every stage the current design is written here (atomically); with
   // `resume`, a checkpoint found here is loaded and the stages it already finished are skipped.
   std::string checkpointPath;
@@ -85,6 +89,16 @@ struct ConvergenceRow {
   std::string stage, phase;
   double seconds = 0, objective = 0, elastic = 0, target = 0, regularization = 0, smoothing = 0,
          contact = 0, simFit = 0, gradientNorm = 0;
+  int separating = -1;        // stage III rows: separating interior crossings (-1: not evaluated)
+  double maxSeparation = -1;  // stage III rows: largest separation force (-1: not evaluated)
+};
+
+// Separation forces around stage III (interior crossings; reference-notes.md §8.1).
+struct StageSeparation {
+  bool skipped = false;  // no interior crossing separated: stage III did not optimise
+  int separatingBefore = 0, separatingAfter = 0;
+  double maxBefore = 0, maxAfter = 0, totalBefore = 0, totalAfter = 0;
+  double threshold = 0, contactWeight = 0;  // eps and the levelled contact weight
 };
 
 struct DesignRun {
@@ -100,6 +114,7 @@ struct DesignRun {
   bool forcesComputed = false;        // crossing separation forces evaluated (optimised designs)
   std::vector<int> flippedCrossings;  // over/under flips kept by the flip stage
   int separatingBefore = 0;           // separating crossings before flipping
+  StageSeparation stage3Separation;
 };
 
 // Runs the pipeline; throws InputError on bad inputs or options. Progress may be null.

@@ -6,6 +6,7 @@
 // and its equilibrium. Not installed.
 #pragma once
 #include <chrono>
+#include <functional>
 #include <string>
 
 #include "weft/inverse/stages.hpp"
@@ -19,14 +20,19 @@ struct PhaseResult {
   bool success = false;         // NLopt stopped on a tolerance
   bool iterationLimit = false;  // maxeval reached
   bool foundGood = false;       // at least one successful equilibrium
+  bool goalReached = false;     // the inspector stopped the run (its design is kept)
   std::string describe() const;
 };
+
+// Called after every successful evaluation, at its equilibrium, with the record about to be
+// reported (it may fill more fields); returning true stops the phase and keeps that design.
+using PhaseInspector = std::function<bool(const sim::WeaveModel&, IterationRecord&)>;
 
 // `options` supplies the equilibrium settings, fixed DoFs, relative tolerance and time budget
 // (measured from t0); `maxEvaluations` bounds the objective evaluations.
 PhaseResult optimiseDesignPhase(sim::WeaveModel& model, DesignObjective& objective, const Stage2Options& options,
                                 int maxEvaluations, const std::string& stage, const std::string& phase,
                                 std::chrono::steady_clock::time_point t0, const IterationCallback& callback,
-                                Progress* progress);
+                                Progress* progress, const PhaseInspector& inspect = {});
 
 }  // namespace weft::inverse::detail

@@ -173,6 +173,8 @@ struct Stage2Context {
   DesignObjective* objective = nullptr;
   const Stage2Options* options = nullptr;
   const IterationCallback* callback = nullptr;
+  const detail::PhaseInspector* inspect = nullptr;
+  bool goalReached = false;
   Progress* progress = nullptr;
   std::shared_ptr<const SurfaceQuery> surface;
   std::string stage, phase;
@@ -247,13 +249,17 @@ double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
   c.jGood = J;
   if (J < c.jBest) { c.jBest = J; c.pBest = p; c.xBest = c.xGood; c.fBest = c.fGood; }
   if (grad) Eigen::Map<Eigen::VectorXd>(grad, n) = g;
-  if (c.callback && *c.callback) {
-    IterationRecord r;
-    r.stage = c.stage; r.phase = c.phase; r.iteration = c.evaluations; r.seconds = since(c.t0);
-    r.objective = J; r.elastic = parts.elastic; r.target = parts.target; r.regularization = parts.restLength;
-    r.smoothing = parts.smoothing; r.contact = parts.contact; r.gradientNorm = g.norm();
-    (*c.callback)(r);
+  IterationRecord r;
+  r.stage = c.stage; r.phase = c.phase; r.iteration = c.evaluations; r.seconds = since(c.t0);
+  r.objective = J; r.elastic = parts.elastic; r.target = parts.target; r.regularization = parts.restLength;
+  r.smoothing = parts.smoothing; r.contact = parts.contact; r.gradientNorm = g.norm();
+  if (c.inspect && *c.inspect && (*c.inspect)(m, r)) {
+    // the stage's goal is reached at this design: keep it (even if an earlier one had a lower J)
+    c.goalReached = true;
+    c.jBest = J; c.pBest = p; c.xBest = c.xGood; c.fBest = c.fGood;
+    nlopt_force_stop(c.opt);
   }
+  if (c.callback && *c.callback) (*c.callback)(r);
   if (c.progress)
     c.progress->report("stage " + c.stage, -1, "phase " + c.phase + " evaluation " + std::to_string(c.evaluations));
   return J;
@@ -262,7 +268,8 @@ double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
 }  // namespace
 
 std::string detail::PhaseResult::describe() const {
-  const std::string how = iterationLimit ? "iteration limit"
+  const std::string how = goalReached    ? "goal reached"
+                          : iterationLimit ? "iteration limit"
                           : success      ? "converged"
                           : outOfTime    ? "time budget reached"
                                          : "stopped (nlopt " + std::to_string(nloptResult) + ")";
@@ -273,8 +280,10 @@ std::string detail::PhaseResult::describe() const {
 detail::PhaseResult detail::optimiseDesignPhase(sim::WeaveModel& model, DesignObjective& objective,
                                                 const Stage2Options& o, int maxEvaluations, const std::string& stage,
                                                 const std::string& phase, Clock::time_point t0,
-                                                const IterationCallback& callback, Progress* progress) {
+                                                const IterationCallback& callback, Progress* progress,
+                                                const PhaseInspector& inspect) {
   Stage2Context c;
+  c.inspect = &inspect;
   c.model = &model;
   c.objective = &objective;
   c.options = &o;
@@ -343,6 +352,7 @@ detail::PhaseResult detail::optimiseDesignPhase(sim::WeaveModel& model, DesignOb
   pr.success = r == NLOPT_SUCCESS || r == NLOPT_FTOL_REACHED || r == NLOPT_XTOL_REACHED;
   pr.iterationLimit = r == NLOPT_MAXEVAL_REACHED;
   pr.foundGood = std::isfinite(c.jBest);
+  pr.goalReached = c.goalReached;
   return pr;
 }
 

@@ -7,6 +7,7 @@
 // stage-II adjoint and L-BFGS (design_phase.hpp) at attraction weight 1e-5, after levelling:
 //   if E > C or T > C: the E and T weights are multiplied by C / max(E, T);
 //   if R + S > C:      w_c is multiplied by (R + S) / C   (weighted term values).
+// By default it stops at the first evaluated design without separating crossings (keeping it).
 // eps = the 75th percentile of the separation forces (boundary crossings as 0) clamped to <= 0.
 #include <algorithm>
 #include <chrono>
@@ -71,15 +72,21 @@ Stage3Result runStage3(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuer
     }
   }
   res.contactWeight = objective.contactWeight();
-  detail::PhaseResult pr =
-      detail::optimiseDesignPhase(model, objective, o.design, o.maxIterations, "3", "1", t0, callback, progress);
+  detail::PhaseInspector inspect = [&](const sim::WeaveModel& m, IterationRecord& r) {
+    const SeparationSummary s = separationForces(m);
+    r.separating = s.separating;
+    r.maxSeparation = s.max;
+    return o.stopWhenSeparated && s.separating == 0;
+  };
+  detail::PhaseResult pr = detail::optimiseDesignPhase(model, objective, o.design, o.maxIterations, "3", "1", t0,
+                                                       callback, progress, inspect);
   if (pr.cancelled) throw Cancelled();
   eo.gradientTolerance = std::min(eo.gradientTolerance, 1e-9);
   sim::EquilibriumResult er = sim::solveEquilibrium(model, eo);
   if (!er.converged && er.gradientNorm < 1e-7) er.converged = true;  // stalled at the energy's precision
   res.after = separationForces(model);
   res.stage.iterations = pr.evaluations;
-  res.stage.converged = pr.success && er.converged && pr.foundGood;
+  res.stage.converged = (pr.success || pr.goalReached) && er.converged && pr.foundGood;
   res.stage.objective = objective.evaluate(model, nullptr, nullptr).total();
   res.stage.status = pr.describe() + (er0.converged ? "" : "; start equilibrium: " + er0.status) +
                      (er.converged ? "" : "; final equilibrium: " + er.status) + "; eps " + fmt(res.threshold) +

@@ -36,6 +36,8 @@ struct IterationRecord {
   double objective = 0, elastic = 0, target = 0, regularization = 0, smoothing = 0, contact = 0;
   double gradientNorm = 0;
   double simFit = -1;  // < 0: not evaluated at this iteration
+  int separating = -1;        // separating interior crossings (stage III; < 0: not evaluated)
+  double maxSeparation = -1;  // largest separation force (stage III; < 0: not evaluated)
 };
 using IterationCallback = std::function<void(const IterationRecord&)>;
 
@@ -152,6 +154,9 @@ struct Stage3Options {
   bool automaticThreshold = true;  // eps = contactThreshold(separation forces), else contact.threshold
   bool levelWeights = true;
   int maxIterations = 200;
+  // Stop as soon as an evaluated design has no separating interior crossing (the paper's goal for
+  // this stage) and keep it, instead of trading more fit for lower contact forces.
+  bool stopWhenSeparated = true;
 };
 
 struct Stage3Result {
