@@ -16,13 +16,14 @@
 namespace weft::app {
 
 std::set<std::string> availableDesignStages(const std::string& text) {
-  // stage 3 is not built yet: the demo runs what exists of what was asked
+  // the known stages of what was asked ("all" = 1, 2, flip, 3; stage III is skipped by the
+  // pipeline when nothing separates)
   std::set<std::string> out;
   std::stringstream ss(text);
   std::string item;
   while (std::getline(ss, item, ',')) {
-    if (item == "all") { out.insert("1"); out.insert("2"); out.insert("flip"); }
-    else if (item == "1" || item == "2" || item == "flip" || item == "none") out.insert(item);
+    if (item == "all") { out.insert("1"); out.insert("2"); out.insert("flip"); out.insert("3"); }
+    else if (item == "1" || item == "2" || item == "3" || item == "flip" || item == "none") out.insert(item);
   }
   if (out.empty()) out.insert("none");
   return out;
