@@ -153,6 +153,13 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     if ((int)d.p.size() != model.numDesignDofs())
       throw InputError(what, 0, "design has " + std::to_string(d.p.size()) + " design variables, this graph at resolution " +
                                     std::to_string(o.resolution) + " needs " + std::to_string(model.numDesignDofs()));
+    // over/under as in that design (flips made by the flip stage or in the UI), then its state
+    for (int c = 0; c < model.numCrossings() && c < (int)d.crossings.size(); ++c) {
+      const auto t = static_cast<CrossingType>(d.crossings[c].type);
+      if (model.network().crossings()[c].type == t) continue;
+      model.setCrossingType(c, t);
+      run.network->crossings()[c].type = t;
+    }
     restoreState(model, d);
   };
   if (o.resume && !o.checkpointPath.empty() && std::filesystem::exists(o.checkpointPath)) {
