@@ -17,6 +17,7 @@ namespace {
 struct DesignCli {
   DesignOptions opts;
   std::string width, thickness, size, stages = "all", out;
+  bool flipFirst = false;
   bool resolutionGiven = false;
 };
 
@@ -67,6 +68,7 @@ int runDesignCommand(DesignCli& c) {
   if (t.physical && !w.physical && !s.given && !w.given)
     ;  // scale from the default: thickness mm is converted with the size-derived scale
   c.opts.stages = parseStages(c.stages);
+  c.opts.stage3BeforeFlip = !c.flipFirst;
   if (!c.resolutionGiven && c.opts.accuracy == 0) c.opts.accuracy = kDefaultAccuracy;
   ensureOutputDir(c.out);
   c.opts.checkpointPath = c.out + "/checkpoint.json";
@@ -108,14 +110,14 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--width", c->width, "Ribbon width: model units (0.118) or physical (12mm); default a third of the median graph edge");
   sub->add_option("--thickness", c->thickness, "Ribbon thickness: model units or physical (0.8mm); default 0.07 x width");
   sub->add_option("--size", c->size, "Physical size of the target's largest extent (e.g. 250mm); default from --width in mm, else 250mm");
-  sub->add_option("--stages", c->stages, "Stages to run: comma list of 1,2,flip,3, or all (= 1,2,flip,3, in that order), or none (topology design only)")->capture_default_str();
+  sub->add_option("--stages", c->stages, "Stages to run: comma list of 1,2,3,flip, or all (= 1,2,3,flip, in that order), or none (topology design only)")->capture_default_str();
   sub->add_option("--threads", c->opts.threads, "Worker threads (0 = all cores)")->capture_default_str();
   sub->add_option("--init", c->opts.initDesign, "Warm-start from an earlier design.json on the same graph (e.g. a morph sequence)");
   sub->add_flag("--resume", c->opts.resume, "Continue from OUT/checkpoint.json, skipping the stages it finished");
   sub->add_flag("--fix-boundary", c->opts.fixBoundary, "Pin the positions of boundary crossings (valence < 4)");
   sub->add_option("--initial-design", c->opts.initialDesign, "Stage-I start: surface (projected, geodesic curvature) or straight")->capture_default_str();
   sub->add_option("--time-budget", c->opts.timeBudgetSeconds, "Time budget in seconds of stage II and, separately, of stage III (0 = none)");
-  sub->add_flag("--stage3-before-flip", c->opts.stage3BeforeFlip, "Run stage III before the flipping stage (default: after it)");
+  sub->add_flag("--flip-before-stage3", c->flipFirst, "Run the flipping stage before stage III (default: stage III first)");
   sub->callback([c, &run, resOpt] {
     c->resolutionGiven = resOpt->count() > 0;
     run = [c] { return runDesignCommand(*c); };

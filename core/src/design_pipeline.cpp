@@ -226,7 +226,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
   };
   sim::EquilibriumOptions eo;
   eo.fixedVariables = fixedDofs;
-  // stage sequence 1, 2, flip, 3 (or 1, 2, 3, flip with stage3BeforeFlip); a checkpoint names the
+  // stage sequence 1, 2, 3, flip (or 1, 2, flip, 3 without stage3BeforeFlip); a checkpoint names the
   // last finished one, and --resume skips it and everything before it
   const std::vector<std::string> order = o.stage3BeforeFlip ? std::vector<std::string>{"stage1", "stage2", "stage3", "flip"}
                                                             : std::vector<std::string>{"stage1", "stage2", "flip", "stage3"};

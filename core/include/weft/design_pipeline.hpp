@@ -46,9 +46,11 @@ struct DesignOptions {
   int stage1MaxIterations = 500;
   int stage2MaxIterationsPerPhase = 200;
   int stage3MaxIterations = 200;
-  // Order of the last two stages: false = 1, 2, flip, 3 (default, measured in docs/inverse.md:
-  // stage III then optimises the flipped weave); true = 1, 2, 3, flip.
-  bool stage3BeforeFlip = false;
+  // Order of the last two stages: true = 1, 2, 3, flip (default; flipping then only acts where
+  // stage III left separation), false = 1, 2, flip, 3. Measured on simple_hemoglobin_5_1 at
+  // resolution 10 from one stage-II checkpoint: 3 first ends at sim_fit 0.0080 in 47 s, flip first
+  // at 0.0089 in 97 s (README, Status).
+  bool stage3BeforeFlip = true;
   double timeBudgetSeconds = 0;  // budget of stage II and, separately, of stage III (0 = none)
   // Checkpointing: after every stage the current design is written here (atomically); with
   // `resume`, a checkpoint found here is loaded and the stages it already finished are skipped.
