@@ -164,14 +164,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
   };
   if (o.resume && !o.checkpointPath.empty() && std::filesystem::exists(o.checkpointPath)) {
     Design cp = loadDesign(o.checkpointPath);
-    // over/under as checkpointed (a flip before the checkpoint changed it)
-    if (cp.crossings.size() == (size_t)model.numCrossings())
-      for (int c = 0; c < model.numCrossings(); ++c) {
-        const auto t = static_cast<CrossingType>(cp.crossings[c].type);
-        if (model.network().crossings()[c].type != t) model.setCrossingType(c, t);
-        run.network->crossings()[c].type = t;
-      }
-    adopt(cp, o.checkpointPath);
+    adopt(cp, o.checkpointPath);  // with the checkpointed over/under (flips before it)
     doneStage = cp.stage;
     auto reports = cp.parameters.value("stage_reports", nlohmann::json::object());
     if (reports.contains("stage1")) run.stage1 = stageFromJson(reports["stage1"]);
