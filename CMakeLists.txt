@@ -23,6 +23,14 @@ if(WEFT_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# libFuzzer targets (tests/fuzz/README): a separate build dir configured with CC=clang
+# CXX=clang++ -DWEFT_FUZZ=ON builds only the parsers they exercise (no CGAL, GL or cairo).
+option(WEFT_FUZZ "Build only the libFuzzer targets in tests/fuzz (needs clang)" OFF)
+if(WEFT_FUZZ)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
+
 # CTest must come before CGAL: CGAL's config switches BUILD_TESTING off.
 include(CTest)
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")

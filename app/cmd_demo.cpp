@@ -2,6 +2,8 @@
 // graph -> design -> cut plan -> render -> weaving guide, all under --out. It runs every stage of
 // the pipeline this build has and says where its files are.
 #include <chrono>
+#include <cmath>
+#include <set>
 #include <cstdio>
 #include <filesystem>
 
@@ -52,11 +54,21 @@ double seconds() {
 
 int runDemo(const DemoOptions& o) {
   const double t0 = seconds();
+  // Check every option before anything is written (bad input leaves no files behind).
+  if (o.resolution < 5) throw InputError("--resolution: must be at least 5 edges per segment");
+  if (o.graphMethod != "structured" && o.graphMethod != "remesh")
+    throw InputError("--graph-method: expected structured or remesh, got '" + o.graphMethod + "'");
+  if (o.graphMethod == "remesh") {
+    (void)parseWeavePattern(o.pattern);
+    if (!(o.spacing > 0) || !std::isfinite(o.spacing)) throw InputError("--spacing: must be a positive length");
+  }
+  if (o.threads < 0) throw InputError("--threads: must be 0 (all cores) or more");
+  const std::set<std::string> stages = availableDesignStages(o.stages);
+  TriangleMesh target = makeBuiltinTarget(o.target);
   ensureOutputDir(o.out);
   std::string dir = std::filesystem::absolute(o.out).string();
   std::printf("weft demo -> %s\n", dir.c_str());
 
-  TriangleMesh target = makeBuiltinTarget(o.target);
   std::string targetPath = dir + "/target.obj";
   writeSurfaceObj(target, targetPath);
   std::printf("  target   built-in '%s': %lld triangles -> target.obj\n", o.target.c_str(), (long long)target.F.rows());
@@ -86,7 +98,7 @@ int runDemo(const DemoOptions& o) {
   dopt.graphPath = graphPath;
   dopt.resolution = o.resolution;
   dopt.threads = o.threads;
-  dopt.stages = availableDesignStages(o.stages);
+  dopt.stages = stages;
   DesignRun run = runDesign(dopt, nullptr);
   std::string designDir = dir + "/design";
   writeDesignOutputs(run, designDir);

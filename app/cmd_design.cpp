@@ -54,8 +54,12 @@ class ConsoleProgress : public Progress {
 };
 
 Progress* g_activeProgress = nullptr;
-extern "C" void onInterrupt(int) {
+extern "C" void onInterrupt(int sig) {
   if (g_activeProgress) g_activeProgress->cancel();  // async-signal-safe: an atomic store
+  // a second Ctrl-C ends the process at once (the last stage checkpoint is already on disk)
+  struct sigaction dfl {};
+  dfl.sa_handler = SIG_DFL;
+  sigaction(sig, &dfl, nullptr);
 }
 
 int runDesignCommand(DesignCli& c) {
@@ -82,8 +86,12 @@ int runDesignCommand(DesignCli& c) {
   try {
     run = runDesign(c.opts, &progress);
   } catch (const Cancelled&) {
-    std::fprintf(stderr, "weft: interrupted; the last finished stage is saved in %s/checkpoint.json "
-                         "(continue with the same command and --resume)\n", c.out.c_str());
+    if (::access(c.opts.checkpointPath.c_str(), F_OK) == 0)
+      std::fprintf(stderr, "weft: interrupted; the last finished stage is saved in %s "
+                           "(continue with the same command and --resume)\n", c.opts.checkpointPath.c_str());
+    else
+      std::fprintf(stderr, "weft: interrupted before the first stage finished; no checkpoint in %s "
+                           "(--resume starts over)\n", c.out.c_str());
     return 130;
   }
   g_activeProgress = nullptr;

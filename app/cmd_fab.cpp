@@ -46,7 +46,15 @@ int runFabCommand(FabCli& c) {
 
   const auto t0 = std::chrono::steady_clock::now();
   Design d = loadDesign(c.design);
-  weft::fab::FabResult r = weft::fab::runFab(d, c.opts);
+  weft::fab::FabResult r;
+  try {
+    r = weft::fab::runFab(d, c.opts);
+  } catch (const InputError& e) {
+    // runFab does not know the file: name it for problems with the design's contents
+    const std::string what = e.what();
+    if (e.file().empty() && what.rfind("design: ", 0) == 0) throw InputError(c.design, 0, what.substr(8));
+    throw;
+  }
   auto files = weft::fab::writeFabOutputs(r, d, c.opts, c.out);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   int splitSelf = 0, splitBed = 0;

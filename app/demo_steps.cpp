@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "weft/design.hpp"
+#include "weft/errors.hpp"
 #include "weft/fab/fab.hpp"
 #include "weft/mesh_io.hpp"
 #include "weft/render/gl_backend.hpp"
@@ -23,7 +24,11 @@ std::set<std::string> availableDesignStages(const std::string& text) {
   std::string item;
   while (std::getline(ss, item, ',')) {
     if (item == "all") { out.insert("1"); out.insert("2"); out.insert("flip"); out.insert("3"); }
+    else if (item == "I") out.insert("1");
+    else if (item == "II") out.insert("2");
+    else if (item == "III") out.insert("3");
     else if (item == "1" || item == "2" || item == "3" || item == "flip" || item == "none") out.insert(item);
+    else throw InputError("--stages: unknown stage '" + item + "' (use 1,2,3,flip, all or none)");
   }
   if (out.empty()) out.insert("none");
   return out;

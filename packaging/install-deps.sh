@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package that weft's build, tests and tools use.
 # Idempotent: packages already present are skipped; apt-get runs only when something is missing.
+#   packaging/install-deps.sh          what the build, tests, sanitizer build and tools need
+#   packaging/install-deps.sh fuzz     also clang and its libFuzzer runtime (./weft.sh fuzz)
 set -euo pipefail
 
 PKGS=(
@@ -13,6 +15,13 @@ PKGS=(
   libosmesa6-dev libgl-dev libglfw3-dev libimgui-dev python3-glad
   poppler-utils xvfb xauth
 )
+# ASan/UBSan runtimes for ./weft.sh sanitize come with GCC (libasan8, libubsan1 via build-essential).
+for group in "$@"; do
+  case "$group" in
+    fuzz) PKGS+=(clang libclang-rt-14-dev) ;;  # libclang_rt.fuzzer-x86_64.a is in libclang-rt-14-dev
+    *) echo "install-deps.sh: unknown group '$group' (known: fuzz)" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${PKGS[@]}"; do

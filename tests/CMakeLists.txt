@@ -18,7 +18,12 @@ function(weft_add_suite name dir)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${name} PRIVATE Catch2::Catch2 ${ARGN})
   target_compile_definitions(${name} PRIVATE ${WEFT_TEST_DEFS})
-  catch_discover_tests(${name} TEST_PREFIX "${dir}: " PROPERTIES TIMEOUT 900)
+  # Tests tagged [slow], [reference] (the paper's models) or [hard] get the CTest label "slow":
+  # `ctest -LE slow` is the fast subset (the sanitizer job runs it).
+  catch_discover_tests(${name} TEST_SPEC "~[slow]~[reference]~[hard]" TEST_PREFIX "${dir}: "
+                       PROPERTIES TIMEOUT 900)
+  catch_discover_tests(${name} TEST_SPEC "[slow],[reference],[hard]" TEST_PREFIX "${dir}: "
+                       PROPERTIES TIMEOUT 900 LABELS slow)
 endfunction()
 
 weft_add_suite(weft_core_tests core weft_core TBB::tbb)

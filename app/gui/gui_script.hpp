@@ -18,20 +18,12 @@
 #include <imgui.h>
 
 #include <nlohmann/json.hpp>
+
+#include "gui/ui_script.hpp"
 #include <string>
 #include <vector>
 
 namespace weft::gui {
-
-struct ScriptAction {
-  int index = 0;           // 1-based position in the file (for messages)
-  std::string action;      // load, load_design, output, set, click, wait, screenshot, flip_crossing, click_view, dump_state
-  nlohmann::json fields;   // the whole action object
-  std::string str(const char* key) const;  // required string field (validated by loadScript)
-};
-
-// Reads and validates UI.json. Throws InputError naming the file, the action and the problem.
-std::vector<ScriptAction> loadScript(const std::string& path);
 
 // Widgets that a script can drive by visible label.
 class ScriptedWidgets {

@@ -1,5 +1,6 @@
 // design.json reading and writing (schema "weft.design/1"), with validation that names the file
 // and the offending field. See weft/design.hpp for the conventions.
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -25,7 +26,7 @@ class Reader {
   const json& get(const json& obj, const char* key, const std::string& path) const {
     if (!obj.is_object()) fail(path, "expected an object");
     auto it = obj.find(key);
-    if (it == obj.end()) fail(path + "." + key, "missing");
+    if (it == obj.end()) fail(path.empty() ? std::string(key) : path + "." + key, "missing");
     return *it;
   }
   double number(const json& v, const std::string& path) const {
@@ -36,6 +37,8 @@ class Reader {
   }
   long long integer(const json& v, const std::string& path, long long lo, long long hi) const {
     if (!v.is_number_integer()) fail(path, "expected an integer");
+    if (v.is_number_unsigned() && v.get<unsigned long long>() > (unsigned long long)hi)
+      fail(path, "out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
     long long i = v.get<long long>();
     if (i < lo || i > hi) fail(path, "out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
     return i;
@@ -133,14 +136,18 @@ void saveDesign(const Design& d, const std::string& path) {
   writeFileAtomically(path, text + "\n");
 }
 
-Design loadDesign(const std::string& path) {
-  std::string bytes = readFileBytes(path, size_t(1) << 30);
+Design loadDesign(const std::string& path) { return parseDesign(readFileBytes(path, size_t(1) << 30), path); }
+
+Design parseDesign(const std::string& bytes, const std::string& path) {
   if (bytes.empty()) throw InputError(path, 0, "empty file (expected a weft design.json)");
   json j;
   try {
     j = json::parse(bytes);
   } catch (const json::parse_error& e) {
     throw InputError(path, 0, "not valid JSON (truncated or corrupt?) at byte " + std::to_string(e.byte));
+  } catch (const json::exception&) {
+    // e.g. out_of_range.406: a number such as 1e999 that no double holds
+    throw InputError(path, 0, "not valid JSON: a number is too large");
   }
   Reader r(path);
   if (!j.is_object()) r.fail("(top level)", "expected a JSON object");
@@ -176,7 +183,7 @@ Design loadDesign(const std::string& path) {
     std::string f = "crossings[" + std::to_string(k) + "]";
     DesignCrossing c;
     c.id = (int)r.integer(r.get(cs[k], "id", f), f + ".id", (long long)k, (long long)k);
-    c.node = (int)r.integer(r.get(cs[k], "node", f), f + ".node", -1, 1LL << 40);
+    c.node = (int)r.integer(r.get(cs[k], "node", f), f + ".node", -1, INT_MAX);
     c.position = r.point(r.get(cs[k], "position", f), f + ".position");
     c.normal = r.point(r.get(cs[k], "normal", f), f + ".normal");
     c.ribbonA = (int)r.integer(r.get(cs[k], "ribbon_a", f), f + ".ribbon_a", -1, nr - 1);
@@ -198,7 +205,7 @@ Design loadDesign(const std::string& path) {
     const json& segs = r.get(rj, "segments", f);
     if (!segs.is_array()) r.fail(f + ".segments", "expected an array");
     for (size_t s = 0; s < segs.size(); ++s)
-      rb.segments.push_back((int)r.integer(segs[s], f + ".segments", 0, 1LL << 40));
+      rb.segments.push_back((int)r.integer(segs[s], f + ".segments", 0, INT_MAX));
     rb.restLengths = r.numbers(r.get(rj, "rest_lengths", f), f + ".rest_lengths");
     rb.turningAngles = r.numbers(r.get(rj, "turning_angles", f), f + ".turning_angles");
     rb.widths = r.numbers(r.get(rj, "widths", f), f + ".widths");

@@ -1,7 +1,10 @@
 // Atomic file writes and guarded reads (see weft/file_util.hpp).
 #include "weft/file_util.hpp"
 
+#include <signal.h>
 #include <unistd.h>
+
+#include <cstdlib>
 
 #include <atomic>
 #include <cerrno>
@@ -68,6 +71,17 @@ void ensureOutputDir(const std::string& dir) {
   if (ec) throw InputError(dir, 0, "cannot create output folder: " + ec.message());
   if (::access(dir.c_str(), W_OK) != 0)
     throw InputError(dir, 0, "output folder is not writable");
+  // Temporary files of killed weft processes (".NAME.tmp-PID-N" whose PID no longer runs).
+  for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    const size_t at = name.rfind(".tmp-");
+    if (name.empty() || name[0] != '.' || at == std::string::npos) continue;
+    const long pid = std::strtol(name.c_str() + at + 5, nullptr, 10);
+    if (pid > 0 && pid != ::getpid() && ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) {
+      std::error_code rmEc;
+      fs::remove(it->path(), rmEc);
+    }
+  }
 }
 
 std::string readFileBytes(const std::string& path, size_t maxBytes) {

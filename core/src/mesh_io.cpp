@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <cerrno>
@@ -13,6 +14,7 @@
 #include <numeric>
 #include <queue>
 #include <set>
+#include <unordered_map>
 #include <sstream>
 
 #include "weft/errors.hpp"
@@ -123,8 +125,10 @@ std::string readObjBytes(const std::string& path) {
 
 }  // namespace
 
-TriangleMesh readSurfaceObj(const std::string& path) {
-  std::string bytes = readObjBytes(path);
+TriangleMesh readSurfaceObj(const std::string& path) { return parseSurfaceObj(readObjBytes(path), path); }
+
+TriangleMesh parseSurfaceObj(const std::string& bytes, const std::string& path) {
+  if (bytes.empty()) throw InputError(path, 0, "empty file");
   LineReader reader(path, bytes);
   std::vector<Eigen::Vector3d> V;
   std::vector<Eigen::Vector3i> F;
@@ -168,8 +172,10 @@ TriangleMesh readSurfaceObj(const std::string& path) {
   return mesh;
 }
 
-WeaveGraph readGraphObj(const std::string& path) {
-  std::string bytes = readObjBytes(path);
+WeaveGraph readGraphObj(const std::string& path) { return parseGraphObj(readObjBytes(path), path); }
+
+WeaveGraph parseGraphObj(const std::string& bytes, const std::string& path) {
+  if (bytes.empty()) throw InputError(path, 0, "empty file");
   LineReader reader(path, bytes);
   WeaveGraph g;
   std::vector<long> nodeLines;
@@ -212,21 +218,42 @@ void validateAndMergeGraph(WeaveGraph& g, const std::string& file, double tol) {
   for (int i = 0; i < n; ++i)
     if (!g.nodes[i].allFinite()) throw InputError(file, 0, "node " + std::to_string(i + 1) + " is not finite");
 
-  // Merge nodes closer than tol (sort by x, sweep a window of width tol).
-  std::vector<int> order(n), rep(n);
-  std::iota(order.begin(), order.end(), 0);
+  // Merge nodes closer than tol: hash grid of cell size tol, each node checked against the nodes
+  // of its 27 neighbouring cells (linear time; a sweep along x was quadratic for graphs in a plane
+  // x = const). Cells are keyed by the floored doubles, so huge coordinates cannot overflow.
+  std::vector<int> rep(n);
   std::iota(rep.begin(), rep.end(), 0);
-  std::sort(order.begin(), order.end(), [&](int a, int b) {
-    return g.nodes[a].x() < g.nodes[b].x() || (g.nodes[a].x() == g.nodes[b].x() && a < b);
-  });
-  std::function<int(int)> find = [&](int a) { return rep[a] == a ? a : rep[a] = find(rep[a]); };
-  for (int s = 0; s < n; ++s) {
-    for (int t = s + 1; t < n && g.nodes[order[t]].x() - g.nodes[order[s]].x() <= tol; ++t) {
-      if ((g.nodes[order[t]] - g.nodes[order[s]]).norm() <= tol) {
-        int a = find(order[s]), b = find(order[t]);
-        if (a != b) rep[std::max(a, b)] = std::min(a, b);
-      }
+  std::function<int(int)> find = [&](int a) {
+    while (rep[a] != a) a = rep[a] = rep[rep[a]];
+    return a;
+  };
+  struct CellHash {
+    size_t operator()(const std::array<double, 3>& c) const {
+      size_t h = 1469598103934665603ULL;
+      for (double v : c) h = (h ^ std::hash<double>()(v)) * 1099511628211ULL;
+      return h;
     }
+  };
+  std::unordered_map<std::array<double, 3>, std::vector<int>, CellHash> cells;
+  cells.reserve(size_t(n) * 2);
+  auto cellOf = [&](const Eigen::Vector3d& p) {
+    if (!(tol > 0)) return std::array<double, 3>{p.x(), p.y(), p.z()};  // exact duplicates only
+    return std::array<double, 3>{std::floor(p.x() / tol), std::floor(p.y() / tol), std::floor(p.z() / tol)};
+  };
+  for (int i = 0; i < n; ++i) {
+    const std::array<double, 3> c = cellOf(g.nodes[i]);
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          auto it = cells.find({c[0] + dx, c[1] + dy, c[2] + dz});
+          if (it == cells.end()) continue;
+          for (int j : it->second)
+            if ((g.nodes[i] - g.nodes[j]).norm() <= tol) {
+              int a = find(i), b = find(j);
+              if (a != b) rep[std::max(a, b)] = std::min(a, b);
+            }
+        }
+    cells[c].push_back(i);
   }
   std::vector<int> newIndex(n, -1);
   std::vector<Eigen::Vector3d> nodes;

@@ -60,6 +60,8 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     for (const auto& c : design.crossings) sum += c.normal.dot(c.position - centroid);
     res.normalsPointOutside = sum >= 0;
   }
+  constexpr double kMaxRibbonMm = 1e5, kMaxTotalMm = 1e6;
+  double totalLength = 0;
   std::vector<detail::RibbonPlan> plans(design.ribbons.size());
   for (size_t i = 0; i < design.ribbons.size(); ++i) {
     const DesignRibbon& rib = design.ribbons[i];
@@ -67,6 +69,13 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     double wmax = 0, len = 0;
     for (double w : rib.widths) wmax = std::max(wmax, w * mm);
     for (double l : rib.restLengths) len += l * mm;
+    // Absurd sizes (a corrupt mm_per_unit or rest length) would split into millions of pieces.
+    if (!std::isfinite(len) || len > kMaxRibbonMm || !std::isfinite(wmax))
+      throw InputError("design: ribbon " + rib.label + " would be " + std::to_string(len / 1000) +
+                       " m long (more than 100 m: is mm_per_unit or a rest length wrong? use --size)");
+    totalLength += len;
+    if (totalLength > kMaxTotalMm)
+      throw InputError("design: the ribbons would be more than 1 km long in total (is mm_per_unit wrong? use --size)");
     pl.width = wmax;
     std::vector<std::tuple<double, int, char>> cs;
     for (const RibbonCrossingRef& c : rib.crossings) {

@@ -150,11 +150,30 @@ void drawSheet(Painter& P, const FabResult& r, int s) {
   P.text(t, {r.margin + 0.5 * w, std::max(0.5 * r.margin, 0.6 * size)}, 0, size);
 }
 
+// All of one writeFabOutputs call's files are staged: each is written to a temporary, and only
+// when every one succeeded are they renamed into place (a full disk leaves the previous outputs
+// as they were, and no temporaries).
+struct Staging {
+  std::vector<std::filesystem::path> temporaries;
+  std::vector<std::pair<std::filesystem::path, std::filesystem::path>> ready;  // tmp -> final
+  ~Staging() {
+    std::error_code ec;
+    for (const auto& t : temporaries) std::filesystem::remove(t, ec);
+  }
+};
+thread_local Staging* t_staging = nullptr;
+
 std::filesystem::path tmpPath(const std::filesystem::path& final) {
-  return final.parent_path() / ("." + final.filename().string() + ".tmp");
+  auto tmp = final.parent_path() / ("." + final.filename().string() + ".tmp");
+  if (t_staging) t_staging->temporaries.push_back(tmp);
+  return tmp;
 }
 
 void commit(const std::filesystem::path& tmp, const std::filesystem::path& final) {
+  if (t_staging) {
+    t_staging->ready.push_back({tmp, final});
+    return;
+  }
   std::error_code ec;
   std::filesystem::rename(tmp, final, ec);
   if (ec) throw InputError(final.string(), 0, "cannot write: " + ec.message());
@@ -326,11 +345,12 @@ std::vector<std::string> writeFabOutputs(const FabResult& r, const Design& d, co
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw InputError(dirName, 0, "cannot create output folder: " + ec.message());
-  // Sheets of an earlier run into the same folder would mix with these: remove them.
-  for (const auto& e : fs::directory_iterator(dir, ec)) {
-    const std::string n = e.path().filename().string();
-    if (n.size() == 12 && n.rfind("sheet-", 0) == 0 && n.substr(8) == ".svg") fs::remove(e.path(), ec);
-  }
+  Staging staging;
+  struct Scope {
+    Staging* prev;
+    explicit Scope(Staging* s) : prev(t_staging) { t_staging = s; }
+    ~Scope() { t_staging = prev; }
+  } scope(&staging);
   std::vector<std::string> written;
   char name[64];
   for (size_t s = 0; s < r.sheets.size(); ++s) {
@@ -352,6 +372,15 @@ std::vector<std::string> writeFabOutputs(const FabResult& r, const Design& d, co
     commit(tmp, f);
     written.push_back(f.string());
   }
+  // Everything is written: sheets of an earlier run into the same folder would mix with these
+  // (remove them), then move the new files into place.
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.size() == 12 && n.rfind("sheet-", 0) == 0 && n.substr(8) == ".svg") fs::remove(e.path(), ec);
+  }
+  t_staging = scope.prev;
+  for (const auto& [tmp, final] : staging.ready) commit(tmp, final);
+  staging.temporaries.clear();
   return written;
 }
 

@@ -430,6 +430,7 @@ FabInfo readFabReport(const std::string& designPath, const std::string& fabDir) 
     }
     info.found = true;
     info.path = c.string();
+    try {
     if (j.contains("pieces") && j["pieces"].is_array())
       for (const auto& p : j["pieces"]) {
         if (!p.is_object() || !p.contains("ribbon") || !p["ribbon"].is_number_integer()) continue;
@@ -451,6 +452,9 @@ FabInfo readFabReport(const std::string& designPath, const std::string& fabDir) 
           line += fmt(" at %.0f mm", s["arclength_mm"].get<double>());
         info.joinsByRibbon[s["ribbon"].get<int>()].push_back(line);
       }
+    } catch (const nlohmann::json::exception&) {  // e.g. a "label" that is not a string
+      throw InputError(c.string(), 0, "not a valid fab_report.json (a field has the wrong type)");
+    }
     break;
   }
   if (!fabDir.empty() && !info.found)

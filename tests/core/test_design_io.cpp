@@ -148,5 +148,5 @@ TEST_CASE("design.json: malformed files give one clear error naming the file") {
   CHECK(errorOf("ref.json", j.dump()).find("out of range") != std::string::npos);
   j = nlohmann::json::parse(text);
   j.erase("thickness");
-  CHECK(errorOf("missing.json", j.dump()).find("'.thickness': missing") != std::string::npos);
+  CHECK(errorOf("missing.json", j.dump()).find("'thickness': missing") != std::string::npos);
 }

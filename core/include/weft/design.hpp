@@ -84,6 +84,8 @@ struct Design {
 // Reads and validates design.json; throws InputError naming the file (and the field) on a
 // missing/wrong-schema/truncated/inconsistent file.
 Design loadDesign(const std::string& path);
+// The same on bytes in memory (`name` is used in messages; for fuzzing and tests).
+Design parseDesign(const std::string& bytes, const std::string& name);
 // Writes design.json atomically (temporary file + rename).
 void saveDesign(const Design& design, const std::string& path);
 

@@ -33,6 +33,10 @@ TriangleMesh readSurfaceObj(const std::string& path);
 // no duplicate edges, valence 1..4, connected, at least one crossing (valence >= 2).
 WeaveGraph readGraphObj(const std::string& path);
 
+// The same readers on bytes already in memory (`name` is used in messages; for fuzzing and tests).
+TriangleMesh parseSurfaceObj(const std::string& bytes, const std::string& name);
+WeaveGraph parseGraphObj(const std::string& bytes, const std::string& name);
+
 // Validation used by readGraphObj, also for graphs made in memory (file = name used in messages).
 void validateAndMergeGraph(WeaveGraph& graph, const std::string& file, double mergeTolerance = 1e-6);
 

@@ -1,0 +1,153 @@
+// The stored bad-input corpus (tests/corpus/, manifest cases.txt, nonsense command lines in
+// flags.txt) run through the real weft executable. Every case must end with exit code 2 within
+// a few seconds, exactly one line on stderr that names the file (and line where the manifest
+// says so), and no file in the case's --out folder. The 10 MB-line input is generated here.
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "cli/run_process.hpp"
+#include "test_support.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const fs::path kCorpus = fs::path(WEFT_SOURCE_DIR) / "tests" / "corpus";
+constexpr double kMaxSeconds = 5.0;  // "within seconds" (each case takes ~0.2 s when idle)
+
+std::string trim(const std::string& s) {
+  size_t a = s.find_first_not_of(" \t"), b = s.find_last_not_of(" \t\r");
+  return a == std::string::npos ? "" : s.substr(a, b - a + 1);
+}
+
+void replaceAll(std::string& s, const std::string& from, const std::string& to) {
+  for (size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size())) s.replace(p, from.size(), to);
+}
+
+std::vector<std::string> splitArgs(const std::string& s) {
+  std::vector<std::string> out;
+  std::istringstream is(s);
+  std::string a;
+  while (is >> a) out.push_back(a);
+  return out;
+}
+
+struct Env {
+  fs::path tmp = weft::test::tempDir("corpus");
+  std::string big, flat, dir;
+  int outCounter = 0;
+  Env() {
+    big = (tmp / "ten_mb_line.obj").string();
+    std::ofstream os(big, std::ios::binary);
+    os << "v 0 0 0 ";
+    std::string chunk(1 << 20, '1');
+    for (int k = 0; k < 10; ++k) os << chunk;
+    os << "\nv 1 0 0\n";
+    // a long chain of nodes in the plane x = 0 (duplicate-node merging must stay linear), ending
+    // in a self-loop on line 140001
+    flat = (tmp / "flat_chain.obj").string();
+    std::ofstream fl(flat);
+    for (int i = 0; i < 120000; ++i) fl << "v 0 " << (i % 400) << " " << (i / 400) << "\n";
+    for (int i = 1; i <= 20000; ++i) fl << "l " << i << " " << i + 1 << "\n";
+    fl << "l 5 5\n";
+    dir = (tmp / "a_directory").string();
+    fs::create_directories(dir);
+  }
+  ~Env() {
+    std::error_code ec;
+    fs::remove_all(tmp, ec);
+  }
+  std::string expand(std::string s, const std::string& file, const std::string& out) const {
+    replaceAll(s, "{T}", (kCorpus / "good" / "target.obj").string());
+    replaceAll(s, "{G}", (kCorpus / "good" / "graph.obj").string());
+    replaceAll(s, "{D}", (kCorpus / "good" / "design.json").string());
+    replaceAll(s, "{C}", kCorpus.string());
+    replaceAll(s, "{BIG}", big);
+    replaceAll(s, "{FLAT}", flat);
+    replaceAll(s, "{DIR}", dir);
+    replaceAll(s, "{OUT}", out);
+    if (!file.empty()) replaceAll(s, "@", file);
+    return s;
+  }
+};
+
+// Runs one case and checks the contract. `mustName` is the file the message has to name.
+void runCase(const std::string& label, const std::vector<std::string>& args, const std::string& mustName,
+             const std::string& expected, const fs::path& out) {
+  INFO("case: " << label);
+  std::vector<std::string> argv = {weft::test::weftBinary()};
+  argv.insert(argv.end(), args.begin(), args.end());
+  weft::test::ProcOptions po;
+  po.timeoutSeconds = 30;
+  po.cwd = kCorpus.string();  // UI scripts name corpus files relative to it
+  weft::test::ProcResult r = weft::test::runProcess(argv, po);
+  INFO("stderr: " << r.err.substr(0, 600));
+  CHECK(!r.timedOut);
+  CHECK(r.signal == 0);
+  CHECK(r.exitCode == 2);
+  CHECK(weft::test::countLines(r.err) == 1);
+  CHECK(r.seconds < kMaxSeconds);
+  if (!mustName.empty()) CHECK(r.err.find(mustName) != std::string::npos);
+  // EXPECTED: parts separated by " ... ", found in this order
+  size_t from = 0;
+  for (size_t start = 0; start <= expected.size();) {
+    size_t sep = expected.find(" ... ", start);
+    std::string part = expected.substr(start, sep == std::string::npos ? std::string::npos : sep - start);
+    if (!part.empty()) {
+      INFO("expected part: " << part);
+      size_t at = r.err.find(part, from);
+      CHECK(at != std::string::npos);
+      if (at != std::string::npos) from = at + part.size();
+    }
+    if (sep == std::string::npos) break;
+    start = sep + 5;
+  }
+  auto left = weft::test::filesUnder(out);
+  INFO("left in --out: " << (left.empty() ? "" : left.front()));
+  CHECK(left.empty());
+}
+
+}  // namespace
+
+TEST_CASE("bad-input corpus: every case exits 2 with one line naming the file, quickly, writing nothing") {
+  REQUIRE(fs::exists(kCorpus / "cases.txt"));
+  Env env;
+  std::ifstream in(kCorpus / "cases.txt");
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    line = trim(line);
+    if (line.empty() || line[0] == '#') continue;
+    size_t p1 = line.find('|'), p2 = line.find('|', p1 + 1);
+    REQUIRE(p2 != std::string::npos);
+    std::string file = trim(line.substr(0, p1));
+    std::string args = trim(line.substr(p1 + 1, p2 - p1 - 1)), expected = trim(line.substr(p2 + 1));
+    std::string abs = file == "-" ? "" : (kCorpus / file).string();
+    if (!abs.empty()) REQUIRE(fs::exists(abs));
+    fs::path out = env.tmp / ("out" + std::to_string(env.outCounter++));
+    fs::create_directories(out);
+    std::string argText = env.expand(args, abs, out.string());
+    runCase(line, splitArgs(argText), abs, env.expand(expected, abs, out.string()), out);
+    ++n;
+  }
+  CHECK(n > 150);
+}
+
+TEST_CASE("bad-input corpus: nonsense command lines (flags.txt) exit 2 with one line and write nothing") {
+  Env env;
+  std::ifstream in(kCorpus / "flags.txt");
+  REQUIRE(in);
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    line = trim(line);
+    if (line.empty() || line[0] == '#') continue;
+    fs::path out = env.tmp / ("out" + std::to_string(env.outCounter++));
+    fs::create_directories(out);
+    runCase(line, splitArgs(env.expand(line, "", out.string())), "", "", out);
+    ++n;
+  }
+  CHECK(n > 40);
+}
