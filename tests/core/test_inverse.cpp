@@ -4,6 +4,7 @@
 #include <random>
 #include <sstream>
 
+#include "cap_scene.hpp"
 #include "fixtures.hpp"
 #include "test_support.hpp"
 #include "weft/builtin_targets.hpp"
@@ -15,47 +16,8 @@
 #include "weft/surface_query.hpp"
 
 using namespace weft;
-
-namespace {
-
-// A 3 x 3-cell grid graph lifted onto the unit sphere's cap (nodes on the sphere).
-RibbonNetwork capNetwork() {
-  WeaveGraph g = weft::test::planarGridGraph(3, 0.35);
-  for (auto& p : g.nodes) p = Eigen::Vector3d(p.x() - 0.525, p.y() - 0.525, 1.0).normalized();
-  validateAndMergeGraph(g, "cap");
-  return RibbonNetwork::build(g);
-}
-
-struct CapScene {
-  RibbonNetwork net = capNetwork();
-  std::shared_ptr<SurfaceQuery> surface = std::make_shared<SurfaceQuery>(makeIcosphere(4));
-  std::vector<Eigen::Vector3d> targets;
-  std::unique_ptr<sim::WeaveModel> model;
-  explicit CapScene(int resolution) {
-    sim::WeaveMaterial mat;
-    mat.width = 0.35 / 3;
-    mat.thickness = 0.07 * mat.width;
-    model = std::make_unique<sim::WeaveModel>(net, resolution, mat);
-    sim::AttractionSettings att;
-    att.weight = 1.0;
-    model->setTarget(surface, att);
-    for (auto& c : net.crossings()) targets.push_back(net.graph().nodes[c.node]);
-    model->setCrossingTargets(targets);
-  }
-};
-
-double tightEquilibrium(sim::WeaveModel& m) {
-  sim::EquilibriumOptions eo;
-  eo.gradientTolerance = 1e-11;
-  eo.maxIterations = 100;
-  auto r = sim::solveEquilibrium(m, eo);
-  INFO("equilibrium: " << r.status << ", |g| " << r.gradientNorm << " after " << r.iterations);
-  // a line search that stalls at |g| ~ 1e-9 has reached the precision of the energy itself
-  REQUIRE((r.converged || r.gradientNorm < 1e-8));
-  return r.gradientNorm;
-}
-
-}  // namespace
+using weft::test::CapScene;
+using weft::test::tightEquilibrium;
 
 TEST_CASE("smoothing regulariser: gradient and Hessian are exact") {
   CapScene sc(6);

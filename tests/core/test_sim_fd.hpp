@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -91,6 +92,32 @@ inline Eigen::VectorXd scalarVec(double v) {
   Eigen::VectorXd r(1);
   r[0] = v;
   return r;
+}
+
+// Random design and state perturbations (rest curvatures +- amp, rest lengths +-5%; positions and
+// thetas +- amp, joint rotations +- 2 amp, terminal lengths +-20%) for derivative checks away from
+// equilibrium.
+inline void perturbDesign(weft::sim::WeaveModel& model, std::mt19937& rng, double amp) {
+  std::uniform_real_distribution<double> U(-1, 1);
+  Eigen::VectorXd p = model.getDesign();
+  for (int s = 0; s < model.numSegments(); ++s) {
+    for (int i = 1; i < model.resolution(); ++i) p[model.restKappaIndex(s, i)] += amp * U(rng);
+    p[model.restLengthIndex(s)] *= 1 + 0.05 * U(rng);
+  }
+  model.setDesign(p);
+}
+
+inline void perturbState(weft::sim::WeaveModel& model, std::mt19937& rng, double amp) {
+  std::uniform_real_distribution<double> U(-1, 1);
+  Eigen::VectorXd x = model.getDoFs();
+  for (int i = 0; i < x.size(); ++i) x[i] += amp * U(rng);
+  for (int c = 0; c < model.numCrossings(); ++c) {
+    const int o = model.crossingDofOffset(c);
+    for (int d = 3; d < 6; ++d) x[o + d] += 2 * amp * U(rng);
+    x[o + 7] *= 1 + 0.2 * U(rng);
+    x[o + 8] *= 1 + 0.2 * U(rng);
+  }
+  model.setDoFs(x);
 }
 
 }  // namespace weft::test

@@ -18,6 +18,8 @@
 #include "weft/sim/weave_model.hpp"
 
 using weft::test::fdCheck;
+using weft::test::perturbDesign;
+using weft::test::perturbState;
 using weft::test::scalarVec;
 using weft::test::gridGraph;
 using weft::test::material;
@@ -27,28 +29,6 @@ using CF = weft::sim::WeaveModel::CrossingForce;
 namespace {
 
 
-void perturbDesign(weft::sim::WeaveModel& model, std::mt19937& rng, double amp) {
-  std::uniform_real_distribution<double> U(-1, 1);
-  Eigen::VectorXd p = model.getDesign();
-  for (int s = 0; s < model.numSegments(); ++s) {
-    for (int i = 1; i < model.resolution(); ++i) p[model.restKappaIndex(s, i)] += amp * U(rng);
-    p[model.restLengthIndex(s)] *= 1 + 0.05 * U(rng);
-  }
-  model.setDesign(p);
-}
-
-void perturbState(weft::sim::WeaveModel& model, std::mt19937& rng, double amp) {
-  std::uniform_real_distribution<double> U(-1, 1);
-  Eigen::VectorXd x = model.getDoFs();
-  for (int i = 0; i < x.size(); ++i) x[i] += amp * U(rng);
-  for (int c = 0; c < model.numCrossings(); ++c) {
-    const int o = model.crossingDofOffset(c);
-    for (int d = 3; d < 6; ++d) x[o + d] += 2 * amp * U(rng);
-    x[o + 7] *= 1 + 0.2 * U(rng);
-    x[o + 8] *= 1 + 0.2 * U(rng);
-  }
-  model.setDoFs(x);
-}
 
 double maxForce(const std::vector<CF>& f) {
   double m = 0;

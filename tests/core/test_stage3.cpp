@@ -11,6 +11,7 @@
 #include <random>
 #include <sstream>
 
+#include "cap_scene.hpp"
 #include "fixtures.hpp"
 #include "weft/builtin_targets.hpp"
 #include "weft/inverse/contact.hpp"
@@ -21,42 +22,10 @@
 #include "weft/surface_query.hpp"
 
 using namespace weft;
+using weft::test::CapScene;
+using weft::test::tightEquilibrium;
 
 namespace {
-
-RibbonNetwork capNetwork() {
-  WeaveGraph g = weft::test::planarGridGraph(3, 0.35);
-  for (auto& p : g.nodes) p = Eigen::Vector3d(p.x() - 0.525, p.y() - 0.525, 1.0).normalized();
-  validateAndMergeGraph(g, "cap");
-  return RibbonNetwork::build(g);
-}
-
-struct CapScene {
-  RibbonNetwork net = capNetwork();
-  std::shared_ptr<SurfaceQuery> surface = std::make_shared<SurfaceQuery>(makeIcosphere(4));
-  std::vector<Eigen::Vector3d> targets;
-  std::unique_ptr<sim::WeaveModel> model;
-  explicit CapScene(int resolution, double attraction = 1.0) {
-    sim::WeaveMaterial mat;
-    mat.width = 0.35 / 3;
-    mat.thickness = 0.07 * mat.width;
-    model = std::make_unique<sim::WeaveModel>(net, resolution, mat);
-    sim::AttractionSettings att;
-    att.weight = attraction;
-    model->setTarget(surface, att);
-    for (auto& c : net.crossings()) targets.push_back(net.graph().nodes[c.node]);
-    model->setCrossingTargets(targets);
-  }
-};
-
-void tightEquilibrium(sim::WeaveModel& m) {
-  sim::EquilibriumOptions eo;
-  eo.gradientTolerance = 1e-11;
-  eo.maxIterations = 100;
-  auto r = sim::solveEquilibrium(m, eo);
-  INFO("equilibrium: " << r.status << ", |g| " << r.gradientNorm << " after " << r.iterations);
-  REQUIRE((r.converged || r.gradientNorm < 1e-8));
-}
 
 std::vector<double> normalForces(const sim::WeaveModel& m) {
   const auto G = m.crossingGradients(kLabelA);
