@@ -109,6 +109,16 @@ void runCase(const std::string& label, const std::vector<std::string>& args, con
   CHECK(left.empty());
 }
 
+// Whether this weft has the `gui` subcommand (not in WEFT_BUILD_GUI=OFF builds such as the
+// sanitizer build): the UI-script cases are skipped without it.
+bool guiAvailable() {
+  weft::test::ProcOptions po;
+  po.timeoutSeconds = 30;
+  // (`weft gui --help` is no test: without the subcommand CLI11 prints the top-level help, exit 0)
+  weft::test::ProcResult r = weft::test::runProcess({weft::test::weftBinary(), "--help"}, po);
+  return r.exitCode == 0 && r.out.find("\n  gui ") != std::string::npos;
+}
+
 }  // namespace
 
 TEST_CASE("bad-input corpus: every case exits 2 with one line naming the file, quickly, writing nothing") {
@@ -116,7 +126,8 @@ TEST_CASE("bad-input corpus: every case exits 2 with one line naming the file, q
   Env env;
   std::ifstream in(kCorpus / "cases.txt");
   std::string line;
-  int n = 0;
+  int n = 0, skipped = 0;
+  const bool gui = guiAvailable();
   while (std::getline(in, line)) {
     line = trim(line);
     if (line.empty() || line[0] == '#') continue;
@@ -124,6 +135,10 @@ TEST_CASE("bad-input corpus: every case exits 2 with one line naming the file, q
     REQUIRE(p2 != std::string::npos);
     std::string file = trim(line.substr(0, p1));
     std::string args = trim(line.substr(p1 + 1, p2 - p1 - 1)), expected = trim(line.substr(p2 + 1));
+    if (!gui && args.rfind("gui", 0) == 0) {
+      ++skipped;
+      continue;
+    }
     std::string abs = file == "-" ? "" : (kCorpus / file).string();
     if (!abs.empty()) REQUIRE(fs::exists(abs));
     fs::path out = env.tmp / ("out" + std::to_string(env.outCounter++));
@@ -132,7 +147,8 @@ TEST_CASE("bad-input corpus: every case exits 2 with one line naming the file, q
     runCase(line, splitArgs(argText), abs, env.expand(expected, abs, out.string()), out);
     ++n;
   }
-  CHECK(n > 150);
+  if (skipped) WARN("skipped " << skipped << " UI-script cases: this weft was built without the GUI");
+  CHECK(n + skipped > 150);
 }
 
 TEST_CASE("bad-input corpus: nonsense command lines (flags.txt) exit 2 with one line and write nothing") {

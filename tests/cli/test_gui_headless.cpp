@@ -56,10 +56,17 @@ Run runGui(const std::string& args, const fs::path& dir, int timeoutSeconds = 30
   return r;
 }
 
+// Whether this weft has the `gui` subcommand. (`weft gui --help` alone is no test: without the
+// subcommand CLI11 prints the top-level help and exits 0.)
 bool guiAvailable(const fs::path& dir) {
-  std::string cmd = weft::test::weftBinary() + " gui --help >" + (dir / "help.txt").string() + " 2>&1";
+  const fs::path help = dir / "help.txt";
+  std::string cmd = weft::test::weftBinary() + " --help >" + help.string() + " 2>&1";
   int status = std::system(cmd.c_str());
-  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) return false;
+  std::ifstream in(help);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str().find("\n  gui ") != std::string::npos;
 }
 
 // Distinct colours in a PNG (quantised to 5 bits per channel), and its size.
