@@ -177,6 +177,50 @@ TEST_CASE("vertex stencil (bending, twisting, both): derivatives match central d
   }
 }
 
+TEST_CASE("vertex stencil: closed-form gradient and Hessian equal the forward-AD oracle", "[sim][rod]") {
+  // Random states: strongly bent stencils (turning angles up to ~115 degrees), uneven edge lengths,
+  // source frames from current (fresh) to far from the tangents, reference twists unwrapped by
+  // multiples of 2 pi, all term selections.
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> U(-1, 1);
+  const RibbonStiffness s = sphereStiffness();
+  const VertexStiffness k{s.bendInPlane, s.bendOutOfPlane, s.twist * 50};
+  int compared = 0;
+  for (VertexTerms terms : {VertexTerms::Bend, VertexTerms::Twist, VertexTerms::Both}) {
+    for (int trial = 0; trial < 40; ++trial) {
+      const double bend = trial % 4 == 0 ? 0.05 : 1.6;
+      const double stale = trial % 5 == 0 ? 0.0 : (trial % 5) * 0.25;  // 0: source = current tangents
+      Eigen::Vector3d x0 = 0.1 * Eigen::Vector3d(U(rng), U(rng), U(rng));
+      Eigen::Vector3d t0 = randomUnit(rng);
+      Eigen::Vector3d x1 = x0 + 0.1 * (1 + 0.5 * U(rng)) * t0;
+      Eigen::Vector3d t1 = (t0 + bend * (0.5 + 0.5 * std::abs(U(rng))) * perp(t0, rng)).normalized();
+      Eigen::Vector3d x2 = x1 + 0.1 * (1 + 0.5 * U(rng)) * t1;
+      VertexFrames fr;
+      fr.ts0 = (t0 + stale * randomUnit(rng)).normalized();
+      fr.ts1 = (t1 + stale * randomUnit(rng)).normalized();
+      fr.rs0 = perp(fr.ts0, rng);
+      fr.rs1 = perp(fr.ts1, rng);
+      fr.sourceTwist = 0;
+      fr.sourceTwist = referenceTwist(t0, t1, fr) + 2 * kPi * (trial % 3 - 1) + 0.3 * U(rng);
+      Vec14 v;
+      v << x0, x1, x2, 3 * U(rng), 3 * U(rng), 0.1 * (1 + 0.3 * U(rng)), 0.1 * (1 + 0.3 * U(rng)), 2 * U(rng);
+      Vec14 g, gAD;
+      Mat14 H, HAD;
+      const double E = vertexEnergy(v, fr, k, g, H, terms);
+      const double EAD = vertexEnergyAutoDiff(v, fr, k, gAD, HAD, terms);
+      INFO("terms " << int(terms) << " trial " << trial);
+      REQUIRE(gAD.norm() > 1e-6);
+      CHECK(E == Approx(EAD).epsilon(1e-13));
+      CHECK((g - gAD).norm() <= 1e-10 * gAD.norm());
+      CHECK((H - HAD).norm() <= 1e-10 * HAD.norm());
+      CHECK((H - HAD).cwiseAbs().maxCoeff() <= 1e-10 * HAD.cwiseAbs().maxCoeff());
+      CHECK((H - H.transpose()).norm() <= 1e-12 * H.norm());
+      ++compared;
+    }
+  }
+  CHECK(compared == 120);
+}
+
 TEST_CASE("straight ribbon at rest has zero energy and zero gradient", "[sim][rod]") {
   FreeRod rod;
   const int n = 8;

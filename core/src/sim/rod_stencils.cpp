@@ -8,6 +8,7 @@
 // See docs/sim.md for the formulas.
 #include "weft/sim/rod_stencils.hpp"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
 
@@ -143,6 +144,158 @@ VertexStiffness selectTerms(const VertexStiffness& k, VertexTerms terms) {
   return s;
 }
 
+// Stages 3 and 4 of the vertex stencil: from derivatives in y = [t0, t1, th0, th1, lb0, lb1, kbar]
+// (t_j treated as free 3-vectors) to the 14 local variables, through t_j = e_j / r_j and
+// e0 = x1 - x0, e1 = x2 - x1.
+void finishVertexDerivs(const Eigen::Matrix<double, 11, 1>& gy, const Eigen::Matrix<double, 11, 11>& Hy,
+                        const Eigen::Vector3d& t0, const Eigen::Vector3d& t1, double r0, double r1, Vec14& grad,
+                        Mat14& hess) {
+  // Stage 3: t_j = e_j / r_j, dt_j/de_j = P_j / r_j with P_j = I - t_j t_j^T (symmetric).
+  // z = [e0, e1, th0, th1, lb0, lb1, kbar]
+  const Eigen::Matrix3d I3 = Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d Pr[2] = {(I3 - t0 * t0.transpose()) / r0, (I3 - t1 * t1.transpose()) / r1};
+  Eigen::Matrix<double, 11, 1> gz = gy;
+  Eigen::Matrix<double, 11, 11> Hz;
+  for (int i = 0; i < 2; ++i) {
+    gz.segment<3>(3 * i) = Pr[i] * gy.segment<3>(3 * i);
+    const Eigen::Matrix<double, 3, 5> HiR = Pr[i] * Hy.block<3, 5>(3 * i, 6);
+    Hz.block<3, 5>(3 * i, 6) = HiR;
+    Hz.block<5, 3>(6, 3 * i) = HiR.transpose();
+    for (int j = i; j < 2; ++j) {
+      const Eigen::Matrix3d B = Pr[i] * Hy.block<3, 3>(3 * i, 3 * j) * Pr[j];
+      Hz.block<3, 3>(3 * i, 3 * j) = B;
+      if (j != i) Hz.block<3, 3>(3 * j, 3 * i) = B.transpose();
+    }
+  }
+  Hz.bottomRightCorner<5, 5>() = Hy.bottomRightCorner<5, 5>();
+  for (int j = 0; j < 2; ++j) {
+    const Eigen::Vector3d g = gy.segment<3>(3 * j);
+    const Eigen::Vector3d t = j == 0 ? t0 : t1;
+    const double r = j == 0 ? r0 : r1;
+    const double gt = g.dot(t);
+    const Eigen::Matrix3d S =
+        (3 * gt * t * t.transpose() - g * t.transpose() - t * g.transpose() - gt * I3) / (r * r);
+    Hz.block<3, 3>(3 * j, 3 * j) += S;
+  }
+  // Stage 4: e0 = x1 - x0, e1 = x2 - x1 (x0 -> -e0, x1 -> e0 - e1, x2 -> e1)
+  grad.segment<3>(0) = -gz.segment<3>(0);
+  grad.segment<3>(3) = gz.segment<3>(0) - gz.segment<3>(3);
+  grad.segment<3>(6) = gz.segment<3>(3);
+  grad.tail<5>() = gz.tail<5>();
+  const Eigen::Matrix3d E00 = Hz.block<3, 3>(0, 0), E01 = Hz.block<3, 3>(0, 3), E11 = Hz.block<3, 3>(3, 3);
+  const Eigen::Matrix<double, 3, 5> Z0 = Hz.block<3, 5>(0, 6), Z1 = Hz.block<3, 5>(3, 6);
+  hess.block<3, 3>(0, 0) = E00;
+  hess.block<3, 3>(0, 3) = E01 - E00;
+  hess.block<3, 3>(0, 6) = -E01;
+  hess.block<3, 3>(3, 3) = E00 - E01 - E01.transpose() + E11;
+  hess.block<3, 3>(3, 6) = E01 - E11;
+  hess.block<3, 3>(6, 6) = E11;
+  hess.block<3, 3>(3, 0) = hess.block<3, 3>(0, 3).transpose();
+  hess.block<3, 3>(6, 0) = hess.block<3, 3>(0, 6).transpose();
+  hess.block<3, 3>(6, 3) = hess.block<3, 3>(3, 6).transpose();
+  hess.block<3, 5>(0, 9) = -Z0;
+  hess.block<3, 5>(3, 9) = Z0 - Z1;
+  hess.block<3, 5>(6, 9) = Z1;
+  hess.block<5, 9>(9, 0) = hess.block<9, 5>(0, 9).transpose();
+  hess.bottomRightCorner<5, 5>() = Hz.bottomRightCorner<5, 5>();
+}
+
+// --- closed-form derivatives of the vertex stencil (see docs/sim.md §2.1) ---
+
+// Cross-product matrix: cross3(v) * u = v x u.
+inline Eigen::Matrix3d cross3(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+// Transported director r1(t) = PT(s -> t) r of one edge as a function of its tangent t (a free
+// 3-vector), with r2 = t x r1. Expanding the transport,
+//   r1 = (s.t) r - (r.t) s + (s.r) t + phi (s x t),   phi = -(m.t) / (1 + s.t),  m = s x r,
+// so dr1/dt = r s^T - s r^T + (s.r) I + (s x t) grad(phi)^T + phi [s]x and, for any vector lam,
+//   sum_i lam_i d2 r1_i/dt2 = (lam.(s x t)) Hess(phi) + w grad(phi)^T + grad(phi) w^T,  w = lam x s.
+struct EdgeFrameDerivs {
+  Eigen::Vector3d r1, r2, sxt, s, gphi;
+  Eigen::Matrix3d J1, J2, Hphi;
+  void compute(const Eigen::Vector3d& src, const Eigen::Vector3d& dir, const Eigen::Vector3d& t) {
+    s = src;
+    const double c = s.dot(t), d = 1.0 + c, id = 1.0 / d;
+    const Eigen::Vector3d m = s.cross(dir);
+    const double mt = m.dot(t), sr = s.dot(dir);
+    const double phi = -mt * id;
+    sxt = s.cross(t);
+    r1 = c * dir - dir.dot(t) * s + sr * t + phi * sxt;
+    r2 = t.cross(r1);
+    gphi = -id * m + (mt * id * id) * s;
+    Hphi = (id * id) * (m * s.transpose() + s * m.transpose()) - (2 * mt * id * id * id) * (s * s.transpose());
+    J1 = dir * s.transpose() - s * dir.transpose() + sxt * gphi.transpose() + phi * cross3(s);
+    J1.diagonal().array() += sr;
+    J2 = cross3(t) * J1 - cross3(r1);
+  }
+  // sum_i lam_i d2 r1_i / dt dt
+  Eigen::Matrix3d contract(const Eigen::Vector3d& lam) const {
+    const Eigen::Vector3d w = lam.cross(s);
+    const Eigen::Matrix3d wg = w * gphi.transpose();
+    return lam.dot(sxt) * Hphi + wg + wg.transpose();
+  }
+};
+
+// Vertex-stencil geometry in closed form. With a = t_{i-1}, b = t_i and the transported frames
+// (r1_0, r2_0)(a), (r1_1, r2_1)(b), every theta-free quantity is a rational function of seven scalars
+//   sigma = (c, beta1, beta2, gamma1, gamma2, alpha00, alpha01)
+//         = (a.b, b.r1_0, b.r2_0, a.r1_1, a.r2_1, r1_0.r1_1, r1_0.r2_1):
+// with f = 2/(1+c), h = 1/(1+c) (using |a| = |b| = 1 and a.r1_0 = b.r1_1 = 0, i.e. a different but
+// equal-on-the-unit-spheres extension of the same function, which is all the normalisation t = e/|e|
+// sees),
+//   P0 = kb.r1_0 = -f beta2,  Q0 = kb.r2_0 = f beta1,  P1 = f gamma2,  Q1 = -f gamma1,
+//   psi = atan2(-Y, X),  X = u.r1_1 = c alpha00 - beta1 gamma1 - h beta2 gamma2,
+//                        Y = u.r2_1 = c alpha01 - beta1 gamma2 + h beta2 gamma1,
+// u = PT(a -> b) r1_0. The chain is E <- q(sigma, theta) <- sigma(a, b); sigma's first derivatives and
+// the contraction sum_m w_m d2 sigma_m / d(a,b)^2 are formed from the edge frames' derivatives above.
+struct SigmaDerivs {
+  double v[7];
+  Eigen::Matrix<double, 7, 6> J;
+  EdgeFrameDerivs F0, F1;
+  Eigen::Vector3d a, b;
+  void compute(const Eigen::Vector3d& t0, const Eigen::Vector3d& t1, const VertexFrames& fr) {
+    a = t0;
+    b = t1;
+    F0.compute(fr.ts0, fr.rs0, a);
+    F1.compute(fr.ts1, fr.rs1, b);
+    v[0] = a.dot(b);
+    v[1] = b.dot(F0.r1);
+    v[2] = b.dot(F0.r2);
+    v[3] = a.dot(F1.r1);
+    v[4] = a.dot(F1.r2);
+    v[5] = F0.r1.dot(F1.r1);
+    v[6] = F0.r1.dot(F1.r2);
+    J.row(0) << b.transpose(), a.transpose();
+    J.row(1) << (F0.J1.transpose() * b).transpose(), F0.r1.transpose();
+    J.row(2) << (F0.J2.transpose() * b).transpose(), F0.r2.transpose();
+    J.row(3) << F1.r1.transpose(), (F1.J1.transpose() * a).transpose();
+    J.row(4) << F1.r2.transpose(), (F1.J2.transpose() * a).transpose();
+    J.row(5) << (F0.J1.transpose() * F1.r1).transpose(), (F1.J1.transpose() * F0.r1).transpose();
+    J.row(6) << (F0.J1.transpose() * F1.r2).transpose(), (F1.J2.transpose() * F0.r1).transpose();
+  }
+  // sum_m w_m d2 sigma_m / d(a, b)^2 (6 x 6). For a vector v, v.r2(t) = r1(t).(v x t), whose
+  // Hessian is sum_i (v x t)_i d2 r1_i + J1^T [v]x + [v]x^T J1.
+  Eigen::Matrix<double, 6, 6> contract(const double w[7]) const {
+    Eigen::Matrix<double, 6, 6> H;
+    const Eigen::Vector3d lam0 = w[1] * b + w[2] * b.cross(a) + w[5] * F1.r1 + w[6] * F1.r2;
+    Eigen::Matrix3d Saa = F0.J1.transpose() * cross3(w[2] * b);
+    H.topLeftCorner<3, 3>() = F0.contract(lam0) + Saa + Saa.transpose();
+    const Eigen::Vector3d lam1 = w[3] * a + w[4] * a.cross(b) + w[5] * F0.r1 + w[6] * F0.r1.cross(b);
+    Eigen::Matrix3d Sbb = F1.J1.transpose() * cross3(w[4] * a + w[6] * F0.r1);
+    H.bottomRightCorner<3, 3>() = F1.contract(lam1) + Sbb + Sbb.transpose();
+    Eigen::Matrix3d Hab = w[1] * F0.J1.transpose() + w[2] * F0.J2.transpose() + w[3] * F1.J1 + w[4] * F1.J2 +
+                          F0.J1.transpose() * (w[5] * F1.J1 + w[6] * F1.J2);
+    Hab.diagonal().array() += w[0];
+    H.topRightCorner<3, 3>() = Hab;
+    H.bottomLeftCorner<3, 3>() = Hab.transpose();
+    return H;
+  }
+};
+
 }  // namespace
 
 double rectangleTorsionConstant(double width, double thickness) {
@@ -246,6 +399,143 @@ double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffnes
   const double r0 = e0.norm(), r1 = e1.norm();
   const Eigen::Vector3d t0 = e0 / r0, t1 = e1 / r1;
 
+  // Stage 1: sigma(a, b) and the theta-free geometry G(sigma) = (P0, Q0, P1, Q1, psi)
+  SigmaDerivs sd;
+  sd.compute(t0, t1, fr);
+  const double c = sd.v[0], b1 = sd.v[1], b2 = sd.v[2], g1 = sd.v[3], g2 = sd.v[4], a00 = sd.v[5],
+               a01 = sd.v[6];
+  const double h = 1.0 / (1.0 + c), f = 2 * h, f1 = -2 * h * h, f2 = 4 * h * h * h, h1 = -h * h,
+               h2 = 2 * h * h * h;
+  using V7s = Eigen::Matrix<double, 7, 1>;
+  const double P[2] = {-f * b2, f * g2}, Q[2] = {f * b1, -f * g1};
+  V7s dP[2], dQ[2];
+  for (int j = 0; j < 2; ++j) dP[j].setZero(), dQ[j].setZero();
+  dP[0][0] = -f1 * b2;
+  dP[0][2] = -f;
+  dQ[0][0] = f1 * b1;
+  dQ[0][1] = f;
+  dP[1][0] = f1 * g2;
+  dP[1][4] = f;
+  dQ[1][0] = -f1 * g1;
+  dQ[1][3] = -f;
+  const double X = c * a00 - b1 * g1 - h * b2 * g2, Y = c * a01 - b1 * g2 + h * b2 * g1;
+  V7s dX, dY;
+  dX << a00 - b2 * g2 * h1, -g1, -h * g2, -b1, -h * b2, c, 0;
+  dY << a01 + b2 * g1 * h1, -g2, h * g1, h * b2, -b1, 0, c;
+  double psi = std::atan2(-Y, X);
+  psi += 2 * kPi * std::round((fr.sourceTwist - psi) / (2 * kPi));
+  const double rho = X * X + Y * Y, irho = 1.0 / rho, irho2 = irho * irho;
+  const V7s dpsi = irho * (Y * dX - X * dY);
+
+  // q = (kappa^0_0, kappa^0_1, kappa^1_0, kappa^1_1, m) in zeta = (sigma, th0, th1)
+  double qv[5];
+  Eigen::Matrix<double, 5, 9> Jq = Eigen::Matrix<double, 5, 9>::Zero();
+  double cs[2], sn[2];
+  for (int j = 0; j < 2; ++j) {
+    cs[j] = std::cos(v[9 + j]);
+    sn[j] = std::sin(v[9 + j]);
+    const int ia = 2 * j, ib = 2 * j + 1;
+    qv[ia] = Q[j] * cs[j] - P[j] * sn[j];
+    qv[ib] = -(P[j] * cs[j] + Q[j] * sn[j]);
+    Jq.block<1, 7>(ia, 0) = (cs[j] * dQ[j] - sn[j] * dP[j]).transpose();
+    Jq.block<1, 7>(ib, 0) = (-(cs[j] * dP[j] + sn[j] * dQ[j])).transpose();
+    Jq(ia, 7 + j) = qv[ib];
+    Jq(ib, 7 + j) = -qv[ia];
+  }
+  qv[4] = v[10] - v[9] + psi;
+  Jq.block<1, 7>(4, 0) = dpsi.transpose();
+  Jq(4, 7) = -1;
+  Jq(4, 8) = 1;
+
+  // Stage 2: F(q, lb0, lb1, kbar); its q-q block is diagonal
+  Eigen::Matrix<double, 8, 1> Fg;
+  Eigen::Matrix<double, 8, 8> FH;
+  const double Fv = vertexFormDerivs(qv, v[11], v[12], v[13], k, Fg, FH);
+  const Eigen::Matrix<double, 9, 1> gzeta = Jq.transpose() * Fg.head<5>();
+  Eigen::Matrix<double, 9, 9> Hz = Eigen::Matrix<double, 9, 9>::Zero();
+  Eigen::Matrix<double, 9, 3> Hzp = Eigen::Matrix<double, 9, 3>::Zero();
+  for (int i = 0; i < 5; ++i) {
+    if (FH(i, i) != 0) Hz.noalias() += FH(i, i) * Jq.row(i).transpose() * Jq.row(i);
+    Hzp.noalias() += Jq.row(i).transpose() * FH.block<1, 3>(i, 5);
+  }
+  // sum_i Fg_i d2 q_i / d zeta^2
+  Eigen::Matrix<double, 7, 7> W = Eigen::Matrix<double, 7, 7>::Zero();
+  {
+    const double wQ0 = Fg[0] * cs[0] - Fg[1] * sn[0], wP0 = -Fg[0] * sn[0] - Fg[1] * cs[0];
+    const double wQ1 = Fg[2] * cs[1] - Fg[3] * sn[1], wP1 = -Fg[2] * sn[1] - Fg[3] * cs[1];
+    W(0, 0) = f2 * (-wP0 * b2 + wQ0 * b1 + wP1 * g2 - wQ1 * g1);
+    W(0, 1) = wQ0 * f1;
+    W(0, 2) = -wP0 * f1;
+    W(0, 3) = -wQ1 * f1;
+    W(0, 4) = wP1 * f1;
+    const double w4 = Fg[4];
+    if (w4 != 0) {
+      // psi = atan2(-Y, X): d2 psi = (X d2(-Y) + Y d2X)/rho + 2XY/rho^2 (dY dY^T - dX dX^T)
+      //                             + (Y^2 - X^2)/rho^2 (dX dY^T + dY dX^T) (with signs for y = -Y)
+      const double ax = w4 * Y * irho, ay = -w4 * X * irho;  // coefficients of d2X and d2Y
+      W(0, 0) += ax * (-b2 * g2 * h2) + ay * (b2 * g1 * h2);
+      W(0, 2) += ax * (-g2 * h1) + ay * (g1 * h1);
+      W(0, 4) += ax * (-b2 * h1);
+      W(0, 3) += ay * (b2 * h1);
+      W(0, 5) += ax;
+      W(0, 6) += ay;
+      W(1, 3) += -ax;
+      W(2, 4) += -ax * h;
+      W(1, 4) += -ay;
+      W(2, 3) += ay * h;
+      // upper triangle so far; symmetrise, then add the rank-2 part
+      for (int i = 0; i < 7; ++i)
+        for (int j = 0; j < i; ++j) W(i, j) = W(j, i);
+      const double cyy = 2 * X * Y * irho2 * w4, cxy = -(Y * Y - X * X) * irho2 * w4;
+      W.noalias() += cyy * (dY * dY.transpose() - dX * dX.transpose());
+      W.noalias() += cxy * (dX * dY.transpose() + dY * dX.transpose());
+    } else {
+      for (int i = 0; i < 7; ++i)
+        for (int j = 0; j < i; ++j) W(i, j) = W(j, i);
+    }
+  }
+  Hz.topLeftCorner<7, 7>() += W;
+  for (int j = 0; j < 2; ++j) {
+    const int ia = 2 * j, ib = 2 * j + 1;
+    const Eigen::Matrix<double, 7, 1> col =
+        Fg[ia] * Jq.block<1, 7>(ib, 0).transpose() - Fg[ib] * Jq.block<1, 7>(ia, 0).transpose();
+    Hz.block<7, 1>(0, 7 + j) += col;
+    Hz.block<1, 7>(7 + j, 0) += col.transpose();
+    Hz(7 + j, 7 + j) += -Fg[ia] * qv[ia] - Fg[ib] * qv[ib];
+  }
+
+  // zeta -> y = [t0, t1, th0, th1, lb0, lb1, kbar]
+  const Eigen::Matrix<double, 7, 6>& Js = sd.J;
+  Eigen::Matrix<double, 11, 1> gy;
+  gy.head<6>() = Js.transpose() * gzeta.head<7>();
+  gy.segment<2>(6) = gzeta.tail<2>();
+  gy.tail<3>() = Fg.tail<3>();
+  Eigen::Matrix<double, 11, 11> Hy;
+  double wsig[7];
+  for (int m = 0; m < 7; ++m) wsig[m] = gzeta[m];
+  const Eigen::Matrix<double, 6, 7> JtH = Js.transpose() * Hz.topLeftCorner<7, 7>();
+  Hy.topLeftCorner<6, 6>() = JtH * Js + sd.contract(wsig);
+  Hy.block<6, 2>(0, 6) = Js.transpose() * Hz.block<7, 2>(0, 7);
+  Hy.block<2, 2>(6, 6) = Hz.block<2, 2>(7, 7);
+  Hy.block<6, 3>(0, 8) = Js.transpose() * Hzp.topRows<7>();
+  Hy.block<2, 3>(6, 8) = Hzp.bottomRows<2>();
+  Hy.bottomRightCorner<3, 3>() = FH.bottomRightCorner<3, 3>();
+  Hy.block<2, 6>(6, 0) = Hy.block<6, 2>(0, 6).transpose();
+  Hy.block<3, 8>(8, 0) = Hy.block<8, 3>(0, 8).transpose();
+  finishVertexDerivs(gy, Hy, t0, t1, r0, r1, grad, hess);
+  return Fv;
+}
+
+double vertexEnergyAutoDiff(const Vec14& v, const VertexFrames& fr, const VertexStiffness& kIn, Vec14& grad,
+                            Mat14& hess, VertexTerms terms) {
+  const VertexStiffness k = selectTerms(kIn, terms);
+  grad.setZero();
+  hess.setZero();
+  if (!(v[11] > 0) || !(v[12] > 0)) return std::numeric_limits<double>::infinity();
+  const Eigen::Vector3d e0 = v.segment<3>(3) - v.segment<3>(0), e1 = v.segment<3>(6) - v.segment<3>(3);
+  const double r0 = e0.norm(), r1 = e1.norm();
+  const Eigen::Vector3d t0 = e0 / r0, t1 = e1 / r1;
+
   // Stage 1: q(t0, t1, th0, th1), from the theta-free geometry G(t0, t1) = (P0, Q0, P1, Q1, psi)
   using D6 = Dual2<6>;
   V3<D6> T0(D6::variable(t0[0], 0), D6::variable(t0[1], 1), D6::variable(t0[2], 2));
@@ -329,54 +619,7 @@ double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffnes
   Hy.bottomLeftCorner<3, 8>() = Hy.topRightCorner<8, 3>().transpose();
   Hy.bottomRightCorner<3, 3>() = FH.bottomRightCorner<3, 3>();
 
-  // Stage 3: t_j = e_j / r_j, dt_j/de_j = P_j / r_j with P_j = I - t_j t_j^T (symmetric).
-  // z = [e0, e1, th0, th1, lb0, lb1, kbar]
-  const Eigen::Matrix3d I3 = Eigen::Matrix3d::Identity();
-  const Eigen::Matrix3d Pr[2] = {(I3 - t0 * t0.transpose()) / r0, (I3 - t1 * t1.transpose()) / r1};
-  Eigen::Matrix<double, 11, 1> gz = gy;
-  Eigen::Matrix<double, 11, 11> Hz;
-  for (int i = 0; i < 2; ++i) {
-    gz.segment<3>(3 * i) = Pr[i] * gy.segment<3>(3 * i);
-    const Eigen::Matrix<double, 3, 5> HiR = Pr[i] * Hy.block<3, 5>(3 * i, 6);
-    Hz.block<3, 5>(3 * i, 6) = HiR;
-    Hz.block<5, 3>(6, 3 * i) = HiR.transpose();
-    for (int j = i; j < 2; ++j) {
-      const Eigen::Matrix3d B = Pr[i] * Hy.block<3, 3>(3 * i, 3 * j) * Pr[j];
-      Hz.block<3, 3>(3 * i, 3 * j) = B;
-      if (j != i) Hz.block<3, 3>(3 * j, 3 * i) = B.transpose();
-    }
-  }
-  Hz.bottomRightCorner<5, 5>() = Hy.bottomRightCorner<5, 5>();
-  for (int j = 0; j < 2; ++j) {
-    const Eigen::Vector3d g = gy.segment<3>(3 * j);
-    const Eigen::Vector3d t = j == 0 ? t0 : t1;
-    const double r = j == 0 ? r0 : r1;
-    const double gt = g.dot(t);
-    const Eigen::Matrix3d S =
-        (3 * gt * t * t.transpose() - g * t.transpose() - t * g.transpose() - gt * I3) / (r * r);
-    Hz.block<3, 3>(3 * j, 3 * j) += S;
-  }
-  // Stage 4: e0 = x1 - x0, e1 = x2 - x1 (x0 -> -e0, x1 -> e0 - e1, x2 -> e1)
-  grad.segment<3>(0) = -gz.segment<3>(0);
-  grad.segment<3>(3) = gz.segment<3>(0) - gz.segment<3>(3);
-  grad.segment<3>(6) = gz.segment<3>(3);
-  grad.tail<5>() = gz.tail<5>();
-  const Eigen::Matrix3d E00 = Hz.block<3, 3>(0, 0), E01 = Hz.block<3, 3>(0, 3), E11 = Hz.block<3, 3>(3, 3);
-  const Eigen::Matrix<double, 3, 5> Z0 = Hz.block<3, 5>(0, 6), Z1 = Hz.block<3, 5>(3, 6);
-  hess.block<3, 3>(0, 0) = E00;
-  hess.block<3, 3>(0, 3) = E01 - E00;
-  hess.block<3, 3>(0, 6) = -E01;
-  hess.block<3, 3>(3, 3) = E00 - E01 - E01.transpose() + E11;
-  hess.block<3, 3>(3, 6) = E01 - E11;
-  hess.block<3, 3>(6, 6) = E11;
-  hess.block<3, 3>(3, 0) = hess.block<3, 3>(0, 3).transpose();
-  hess.block<3, 3>(6, 0) = hess.block<3, 3>(0, 6).transpose();
-  hess.block<3, 3>(6, 3) = hess.block<3, 3>(3, 6).transpose();
-  hess.block<3, 5>(0, 9) = -Z0;
-  hess.block<3, 5>(3, 9) = Z0 - Z1;
-  hess.block<3, 5>(6, 9) = Z1;
-  hess.block<5, 9>(9, 0) = hess.block<9, 5>(0, 9).transpose();
-  hess.bottomRightCorner<5, 5>() = Hz.bottomRightCorner<5, 5>();
+  finishVertexDerivs(gy, Hy, t0, t1, r0, r1, grad, hess);
   return Fv;
 }
 

@@ -62,6 +62,10 @@ double vertexEnergy(const Vec14& vars, const VertexFrames& fr, const VertexStiff
                     VertexTerms terms = VertexTerms::Both);
 double vertexEnergy(const Vec14& vars, const VertexFrames& fr, const VertexStiffness& k,
                     Vec14& grad, Mat14& hess, VertexTerms terms = VertexTerms::Both);
+// The same derivatives by second-order forward AD (Dual2) of the transported frames and reference
+// twist: the test oracle of the closed form above (slower; not used by the assembly).
+double vertexEnergyAutoDiff(const Vec14& vars, const VertexFrames& fr, const VertexStiffness& k,
+                            Vec14& grad, Mat14& hess, VertexTerms terms = VertexTerms::Both);
 
 // Current reference frame director r1 of an edge (parallel transport of the source director).
 Eigen::Vector3d transportedDirector(const Eigen::Vector3d& sourceTangent,
