@@ -78,28 +78,36 @@ struct JointEndConst {
   double srcTheta;
 };
 
-// Joint map without the (linear) position: xa - pos, xb - pos, theta.
+// The part of the joint map that is nonlinear in the joint variables: the edge tangent t_X, the
+// normal offset c n and theta (x_a = pos + off - len t / 2, x_b = pos + off + len t / 2).
 template <class T>
-void jointMapT(const JointEndConst& c, const V3<T>& w, const T& alpha, const T& len, V3<T>& xa,
-               V3<T>& xb, T& theta) {
+void jointMapFrame(const JointEndConst& c, const V3<T>& w, const T& alpha, V3<T>& t, V3<T>& off, T& theta) {
   using std::atan2;
   using std::cos;
   using std::sin;
   const T beta = alpha * (c.label == kLabelA ? -0.5 : 0.5);
   const V3<double> b(c.bs), n0(c.ns), nb(Eigen::Vector3d(c.ns.cross(c.bs)));
   const auto v = scale(b, cos(beta)) + scale(nb, sin(beta));
-  const auto t = rotate(w, v);
+  t = rotate(w, v);
   const auto n = rotate(w, n0);
-  const auto e = scale(t, len);
-  const auto off = scale(n, c.offset);
-  xa = off - scale(e, 0.5);
-  xb = off + scale(e, 0.5);
+  off = scale(n, c.offset);
   const auto r1 = parallelTransport(V3<double>(c.srcT), t, V3<double>(c.srcR));
   const auto r2 = cross(t, r1);
   const auto d2 = scale(n, c.normalSign);
   theta = atan2(-dot(d2, r1), dot(d2, r2));
   const double k = std::round((c.srcTheta - value(theta)) / (2 * kPi));
   theta = theta + 2 * kPi * k;
+}
+
+// Joint map without the (linear) position: xa - pos, xb - pos, theta.
+template <class T>
+void jointMapT(const JointEndConst& c, const V3<T>& w, const T& alpha, const T& len, V3<T>& xa,
+               V3<T>& xb, T& theta) {
+  V3<T> t, off;
+  jointMapFrame(c, w, alpha, t, off, theta);
+  const auto e = scale(t, len);
+  xa = off - scale(e, 0.5);
+  xb = off + scale(e, 0.5);
 }
 
 // One arena per thread count for the whole process: constructing an arena per call costs more
@@ -146,6 +154,13 @@ struct WeaveModel::Stencil {
   // accumulator for slots other segments also touch (joint blocks, shared design variables).
   std::vector<int> slots;
   std::vector<int> gidx;  // M: gradient index (owned) or -1 - k (private accumulator entry k)
+  // Joint-driven stencils without rest-length expansions (endBlock): their driven-driven and
+  // driven-free Hessian entries are summed per segment end in the driven coordinates and mapped
+  // through the joint-map Jacobian once per end (Assembly::endFree); jend is that end, ef[a] the
+  // index of local a (type 0) in the end's free list.
+  bool endBlock = false;
+  int jend = -1;
+  std::array<int, 14> ef{};
 };
 
 struct WeaveModel::Assembly {
@@ -163,6 +178,11 @@ struct WeaveModel::Assembly {
   std::vector<int> diagSlot;                               // per x index
   std::vector<std::array<int, 6>> sampleSlots;             // upper 3x3 of each sample vertex
   mutable std::vector<JointMapDerivs> jm;                  // per segment end, refilled per call
+  // Per segment end: the free globals the end-block stencils couple to the driven variables, the
+  // slots of (joint DoF d, free f) at d * nf + f (encoded as Stencil::slots) and the gradient
+  // indices of the 9 joint DoFs (encoded as Stencil::gidx).
+  std::vector<std::array<std::vector<int>, 2>> endFree, endSlots;
+  std::vector<std::array<std::array<int, 9>, 2>> jointGidx;
 };
 
 // ----------------------------------------------------------------------------------------------
@@ -524,7 +544,10 @@ double WeaveModel::energy(const Eigen::VectorXd& x, const Eigen::VectorXd& p) {
 }
 
 WeaveModel::JointMapDerivs WeaveModel::jointMap(int s, int e) const {
-  using D = Dual2<6>;
+  // Forward AD in the four joint variables the map is nonlinear in (omega, alpha); the terminal
+  // edge length enters linearly (x_a, x_b = pos + off -/+ len t / 2, theta independent of it), so its
+  // derivatives are written out.
+  using D = Dual2<4>;
   const Segment& sg = m_segs[s];
   const SegEnd& se = sg.end[e];
   JointMapDerivs r;
@@ -535,18 +558,32 @@ WeaveModel::JointMapDerivs WeaveModel::jointMap(int s, int e) const {
   JointEndConst jc{jt.bs, jt.ns, se.label, se.offset, se.normalSign, sg.srcT[se.edge], sg.srcR[se.edge],
                    se.sourceTheta};
   const int o = m_jointOffset + 9 * se.crossing;
-  V3<D> w(D::variable(m_x[o + 3], 0), D::variable(m_x[o + 4], 1), D::variable(m_x[o + 5], 2)), xa, xb;
-  D alpha = D::variable(m_x[o + 6], 3);
-  D len = D::variable(m_x[o + 7 + se.label], 4 + se.label);
+  const V3<D> w(D::variable(m_x[o + 3], 0), D::variable(m_x[o + 4], 1), D::variable(m_x[o + 5], 2));
+  const D alpha = D::variable(m_x[o + 6], 3);
+  const double len = m_x[o + 7 + se.label];
+  V3<D> t, off;
   D th;
-  jointMapT(jc, w, alpha, len, xa, xb, th);
-  const D* out[7] = {&xa.x, &xa.y, &xa.z, &xb.x, &xb.y, &xb.z, &th};
-  for (int k = 0; k < 7; ++k) {
-    r.y[k] = out[k]->v + (k < 6 ? m_x[o + (k % 3)] : 0.0);
-    if (k < 6) r.J(k, k % 3) = 1.0;
-    for (int a = 0; a < 6; ++a) r.J(k, 3 + a) = out[k]->g[a];
-    for (int a = 0; a < 6; ++a)
-      for (int b = 0; b < 6; ++b) r.H[k](3 + a, 3 + b) = out[k]->hess(a, b);
+  jointMapFrame(jc, w, alpha, t, off, th);
+  const D* tk[3] = {&t.x, &t.y, &t.z};
+  const D* ok[3] = {&off.x, &off.y, &off.z};
+  const int lc = 7 + se.label;  // column of len_X among the 9 joint DoFs
+  for (int k = 0; k < 6; ++k) {
+    const double sg2 = k < 3 ? -0.5 : 0.5;
+    const D& tt = *tk[k % 3];
+    const D& oo = *ok[k % 3];
+    r.y[k] = m_x[o + (k % 3)] + oo.v + sg2 * len * tt.v;
+    r.J(k, k % 3) = 1.0;
+    for (int a = 0; a < 4; ++a) r.J(k, 3 + a) = oo.g[a] + sg2 * len * tt.g[a];
+    r.J(k, lc) = sg2 * tt.v;
+    for (int a = 0; a < 4; ++a) {
+      for (int b = 0; b < 4; ++b) r.H[k](3 + a, 3 + b) = oo.hess(a, b) + sg2 * len * tt.hess(a, b);
+      r.H[k](3 + a, lc) = r.H[k](lc, 3 + a) = sg2 * tt.g[a];
+    }
+  }
+  r.y[6] = th.v;
+  for (int a = 0; a < 4; ++a) {
+    r.J(6, 3 + a) = th.g[a];
+    for (int b = 0; b < 4; ++b) r.H[6](3 + a, 3 + b) = th.hess(a, b);
   }
   return r;
 }
@@ -957,6 +994,46 @@ void WeaveModel::buildAssembly(bool withDesign) const {
         for (int b = 0; b < 9; ++b) js[a * 9 + b] = findSlot(as->pattern, o + a, o + b);
     }
   }
+  // end blocks (see Stencil::endBlock)
+  as->endFree.assign(S, {});
+  as->endSlots.assign(S, {});
+  as->jointGidx.assign(S, {});
+  for (int s = 0; s < S; ++s) {
+    for (auto& st : as->segStencils[s]) {
+      if (st.direct) continue;
+      bool eligible = true;
+      int e = -1;
+      for (int a = 0; a < st.nloc; ++a) {
+        if (st.type[a] == 2) eligible = false;
+        if (st.type[a] == 1) {
+          if (e >= 0 && st.end[a] != e) eligible = false;
+          e = st.end[a];
+        }
+      }
+      if (!eligible || e < 0) continue;
+      if (as->endFree[s][e].size() + 14 > 32) continue;  // the fixed-capacity end buffers
+      st.endBlock = true;
+      st.jend = e;
+      auto& fl = as->endFree[s][e];
+      for (int a = 0; a < st.nloc; ++a) {
+        if (st.type[a] != 0) continue;
+        const int gl = st.globals[st.m[a]];
+        auto it = std::find(fl.begin(), fl.end(), gl);
+        st.ef[a] = int(it - fl.begin());
+        if (it == fl.end()) fl.push_back(gl);
+      }
+    }
+    for (int e = 0; e < 2; ++e) {
+      const SegEnd& se = m_segs[s].end[e];
+      if (se.crossing < 0) continue;
+      const int o = m_jointOffset + 9 * se.crossing;
+      const auto& fl = as->endFree[s][e];
+      auto& sl = as->endSlots[s][e];
+      sl.resize(9 * fl.size());
+      for (int d = 0; d < 9; ++d)
+        for (size_t f = 0; f < fl.size(); ++f) sl[d * fl.size() + f] = findSlot(as->pattern, o + d, fl[f]);
+    }
+  }
   // ownership: a slot (gradient index) touched by the stencils/joint blocks of one segment only is
   // written directly; the others go through the segments' private accumulators
   {
@@ -1005,8 +1082,25 @@ void WeaveModel::buildAssembly(bool withDesign) const {
           st.gidx[m] = -1 - it->second;
         }
       }
-      for (int e = 0; e < 2; ++e)
+      for (int e = 0; e < 2; ++e) {
         for (int& sl : as->jointSlots[s][e]) sl = privSlot(sl);
+        for (int& sl : as->endSlots[s][e]) sl = privSlot(sl);
+        const SegEnd& se = m_segs[s].end[e];
+        if (se.crossing < 0) continue;
+        for (int d = 0; d < 9; ++d) {
+          const int gi = m_jointOffset + 9 * se.crossing + d;
+          if (ownerG[gi] != -2) {
+            as->jointGidx[s][e][d] = gi;
+            continue;
+          }
+          auto it = gIndex.find(gi);
+          if (it == gIndex.end()) {
+            it = gIndex.emplace(gi, int(as->sharedGrad[s].size())).first;
+            as->sharedGrad[s].push_back(gi);
+          }
+          as->jointGidx[s][e][d] = -1 - it->second;
+        }
+      }
     }
     as->privH.resize(S);
     as->privG.resize(S);
@@ -1070,6 +1164,17 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
         Eigen::Matrix<double, 7, 1> gEnd[2];
         gEnd[0].setZero();
         gEnd[1].setZero();
+        // end blocks: driven-driven (7 x 7) and driven-free (7 x nf) sums in the driven coordinates
+        Eigen::Matrix<double, 7, 7> Hdd[2];
+        Eigen::Matrix<double, 7, Eigen::Dynamic, 0, 7, 32> Hdf[2];
+        bool endGradDone[2] = {false, false};
+        Eigen::Matrix<double, 7, 1> gEndB[2];
+        gEndB[0].setZero();
+        gEndB[1].setZero();
+        for (int e = 0; e < 2; ++e) {
+          Hdd[e].setZero();
+          Hdf[e].setZero(7, Eigen::Index(as.endFree[s][e].size()));
+        }
         for (const Stencil& st : as.segStencils[s]) {
           MatL H;
           Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 14, 1> gl;
@@ -1106,6 +1211,33 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
                 addH(row[st.m[b]], hab);
               }
             }
+            continue;
+          }
+          if (st.endBlock) {
+            const int e = st.jend;
+            const int M = int(st.globals.size());
+            for (int a = 0; a < st.nloc; ++a) {
+              if (st.type[a] == 0) {
+                addG(st.gidx[st.m[a]], gl[a]);
+                if (!wantH) continue;
+                const int* row = &st.slots[st.m[a] * M];
+                for (int b = 0; b < st.nloc; ++b) {
+                  if (st.type[b] != 0) continue;
+                  const double hab = H(a, b);
+                  if (hab != 0.0) addH(row[st.m[b]], hab);
+                }
+              } else if (st.type[a] == 1) {
+                const int ka = st.k[a];
+                gEnd[e][ka] += gl[a];
+                gEndB[e][ka] += gl[a];
+                if (!wantH) continue;
+                for (int b = 0; b < st.nloc; ++b) {
+                  if (st.type[b] == 0) Hdf[e](ka, st.ef[b]) += H(a, b);
+                  else if (st.type[b] == 1) Hdd[e](ka, st.k[b]) += H(a, b);
+                }
+              }
+            }
+            endGradDone[e] = true;
             continue;
           }
           // expansion of each local variable into (global-list index, coefficient) pairs
@@ -1156,14 +1288,28 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
               }
           }
         }
+        // the end-block stencils' driven gradient, mapped once per end: g_q = J^T g_driven (gEnd
+        // also holds the other joint-driven stencils' part, which they expanded themselves)
+        for (int e = 0; e < 2; ++e) {
+          if (sg.end[e].crossing < 0 || !endGradDone[e]) continue;
+          const Eigen::Matrix<double, 9, 1> gq = jm[2 * s + e].J.transpose() * gEndB[e];
+          for (int d = 0; d < 9; ++d) addG(as.jointGidx[s][e][d], gq[d]);
+        }
         if (wantH)
           for (int e = 0; e < 2; ++e) {
             if (sg.end[e].crossing < 0) continue;
-            Eigen::Matrix<double, 9, 9> Hj = Eigen::Matrix<double, 9, 9>::Zero();
+            const auto& Jm = jm[2 * s + e].J;
+            Eigen::Matrix<double, 9, 9> Hj = Jm.transpose() * Hdd[e] * Jm;
             for (int k = 0; k < 7; ++k) Hj += gEnd[e][k] * jm[2 * s + e].H[k];
             const auto& js = as.jointSlots[s][e];
             for (int a = 0; a < 9; ++a)
               for (int b = a; b < 9; ++b) addH(js[a * 9 + b], Hj(a, b));
+            const int nf = int(as.endFree[s][e].size());
+            if (nf == 0) continue;
+            const Eigen::Matrix<double, 9, Eigen::Dynamic, 0, 9, 32> Gf = Jm.transpose() * Hdf[e];
+            const int* es = as.endSlots[s][e].data();
+            for (int d = 0; d < 9; ++d)
+              for (int f = 0; f < nf; ++f) addH(es[d * nf + f], Gf(d, f));
           }
       }
     });
