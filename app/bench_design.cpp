@@ -68,6 +68,7 @@ DesignOptions optionsFor(const json& m, const std::string& data, const DesignBen
   o.graphPath = (std::filesystem::path(data) / name / "graph.obj").string();
   o.resolution = a.resolution;
   o.accuracy = a.accuracy;
+  o.stage1Solver = a.solver;
   o.threads = a.threads;
   o.width = m.at("ribbon_width");
   o.thickness = m.at("ribbon_thickness");

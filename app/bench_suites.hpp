@@ -14,6 +14,7 @@ struct DesignBenchArgs {
   std::string stages = "1,2";
   double timeBudget = 0;
   double accuracy = 0;  // design: > 0 = resolution chosen per model (weft design --accuracy)
+  std::string solver = "auto";  // design: stage-I factorisation (auto, cholmod, ldlt)
 };
 
 // Per model: report.json's fields beside the paper's figures (paper_seconds, paper_sim_fit).

@@ -57,6 +57,7 @@ DesignBenchArgs designArgs(const BenchOptions& o) {
   a.data = o.data; a.models = o.models; a.model = o.model; a.resolution = o.resolution;
   a.threads = o.threads; a.out = o.out; a.stages = o.stages; a.timeBudget = o.timeBudget;
   a.accuracy = o.accuracy;
+  a.solver = o.solver;
   return a;
 }
 
@@ -237,7 +238,7 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--resolution", opts->resolution, "Rod edges per segment (>= 5)")->capture_default_str();
   sub->add_option("--threads", opts->threads, "Worker threads (0 = all cores)")->capture_default_str();
   sub->add_option("--max-iterations", opts->maxIterations, "Newton iteration limit")->capture_default_str();
-  sub->add_option("--solver", opts->solver, "Sparse solver: auto, cholmod, cholmod-simplicial, ldlt")->capture_default_str();
+  sub->add_option("--solver", opts->solver, "Sparse solver: auto, cholmod, cholmod-simplicial, ldlt (design: the stage-I factorisation)")->capture_default_str();
   sub->add_option("--shift-decrease", opts->shiftDecrease, "equilibrium: tau divisor after a shifted Newton step")->capture_default_str();
   sub->add_option("--skip-unshifted-above", opts->skipUnshiftedAbove,
                   "equilibrium: after a shifted step, start at the decayed shift while it is above this (default: solver's)");

@@ -237,6 +237,8 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     s1.restLengthWeight = o.stage1RestLengthWeight;
     s1.smoothingWeight = o.stage1SmoothingWeight;
     s1.maxIterations = o.stage1MaxIterations;
+    if (o.stage1Solver == "cholmod") s1.solver = sim::LinearSolverKind::Cholmod;
+    else if (o.stage1Solver == "ldlt") s1.solver = sim::LinearSolverKind::SimplicialLDLT;
     s1.extraFixedDofs = fixedDofs;
     inverse::StageResult r = inverse::runStage1(model, s1, record, progress);
     // release the pins: the true equilibrium of the stage-I design

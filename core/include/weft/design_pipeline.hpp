@@ -44,6 +44,7 @@ struct DesignOptions {
   std::string initialDesign = "surface";  // stage-I start: "surface" (projected, geodesic) or "straight"
   double stage1RestLengthWeight = 0.001, stage1SmoothingWeight = 0.01;
   int stage1MaxIterations = 500;
+  std::string stage1Solver = "auto";  // auto, cholmod, ldlt (benchmarking the stage-I factorisation)
   int stage2MaxIterationsPerPhase = 200;
   int stage3MaxIterations = 200;
   // Order of the last two stages: true = 1, 2, 3, flip (default; flipping then only acts where

@@ -91,7 +91,15 @@ StageResult runStage1(sim::WeaveModel& model, const Stage1Options& o, const Iter
   mass.tail(np).setConstant(std::isfinite(charLength) ? charLength : 1.0);
   const double massMax = mass.cwiseAbs().maxCoeff() > 0 ? mass.cwiseAbs().maxCoeff() : 1.0;
 
-  sim::SymmetricSolver solver(N >= 3000 ? sim::LinearSolverKind::Cholmod : sim::LinearSolverKind::SimplicialLDLT);
+  // Auto: the equilibrium's rule (LDL^T below autoCholmodMinSize). Measured on the stage-I
+  // Hessians (weft bench design --stages 1 --solver S, 2026-12-14, load 8.5 on 2 cores):
+  // regular_torus_1 (47k DoFs) 10.0 -> 6.6 cpu s, small_pseudo_sphere_1 9.3 -> 6.1 (CHOLMOD
+  // supernodal METIS -> LDL^T AMD; same iterations and objective to 1e-15).
+  sim::LinearSolverKind kind = o.solver;
+  if (kind == sim::LinearSolverKind::Auto)
+    kind = N >= sim::EquilibriumOptions().autoCholmodMinSize ? sim::LinearSolverKind::Cholmod
+                                                             : sim::LinearSolverKind::SimplicialLDLT;
+  sim::SymmetricSolver solver(kind);
   sim::HessianBlocks blocks;
   std::vector<Eigen::Triplet<double>> trip;
   Eigen::SparseMatrix<double> H(N, N);

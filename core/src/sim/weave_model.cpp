@@ -161,6 +161,9 @@ struct WeaveModel::Stencil {
   bool endBlock = false;
   int jend = -1;
   std::array<int, 14> ef{};
+  // Direct and end-block stencils: (local a, gradient index) of the type-0 locals and (a + nloc b,
+  // slot) of their type-0 pairs that have an upper-triangle slot (the scatter without branches).
+  std::vector<std::pair<int, int>> gPlan, hPlan;
 };
 
 struct WeaveModel::Assembly {
@@ -1118,6 +1121,20 @@ void WeaveModel::buildAssembly(bool withDesign) const {
     for (int a = 0; a < 3; ++a)
       for (int b = a; b < 3; ++b) as->sampleSlots[i][k++] = findSlot(as->pattern, d + a, d + b);
   }
+  for (auto& list : as->segStencils)
+    for (auto& st : list) {
+      if (!st.direct && !st.endBlock) continue;
+      const int M = int(st.globals.size());
+      for (int a = 0; a < st.nloc; ++a) {
+        if (st.type[a] != 0) continue;
+        st.gPlan.emplace_back(a, st.gidx[st.m[a]]);
+        for (int b = 0; b < st.nloc; ++b) {
+          if (st.type[b] != 0) continue;
+          const int sl = st.slots[st.m[a] * M + st.m[b]];
+          if (sl != -1) st.hPlan.emplace_back(a + st.nloc * b, sl);
+        }
+      }
+    }
   (withDesign ? m_asmFull.p : m_asmX.p) = as;
 }
 
@@ -1146,7 +1163,6 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
 
   runParallel(m_threads, [&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, S, 2), [&](const tbb::blocked_range<int>& range) {
-      using MatL = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 14, 14>;
       for (int s = range.begin(); s < range.end(); ++s) {
         const Segment& sg = m_segs[s];
         double* ph = as.privH[s].data();
@@ -1175,58 +1191,42 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
           Hdd[e].setZero();
           Hdf[e].setZero(7, Eigen::Index(as.endFree[s][e].size()));
         }
+        Vec7 g7;
+        Mat7 H7;
+        Vec14 g14;
+        Mat14 H14;
         for (const Stencil& st : as.segStencils[s]) {
-          MatL H;
-          Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 14, 1> gl;
+          const double* gl;  // local gradient
+          const double* Hd;  // local Hessian, column-major nloc x nloc
           if (st.kind == 0) {
             const int j = st.idx;
-            Vec7 v, g7;
-            Mat7 Hl;
+            Vec7 v;
             v << sg.pos[j], sg.pos[j + 1], sg.restLen[j];
-            stretchEnergy(v, sg.stiff[j].stretch, sg.rho[j], g7, Hl);
-            gl = g7;
-            H = Hl;
+            stretchEnergy(v, sg.stiff[j].stretch, sg.rho[j], g7, H7);
+            gl = g7.data();
+            Hd = H7.data();
           } else {
             const int i = st.idx;
-            Vec14 v, g14;
-            Mat14 Hl;
+            Vec14 v;
             v << sg.pos[i - 1], sg.pos[i], sg.pos[i + 1], sg.theta[i - 1], sg.theta[i], sg.restLen[i - 1],
                 sg.restLen[i], sg.restKappa[i];
-            vertexEnergy(v, vertexFrames(sg, i), vertexStiffness(sg, i), g14, Hl);
-            gl = g14;
-            H = Hl;
+            vertexEnergy(v, vertexFrames(sg, i), vertexStiffness(sg, i), g14, H14);
+            gl = g14.data();
+            Hd = H14.data();
           }
-          if (st.direct) {
-            // each local variable is one global (coefficient 1): scatter directly
-            const int M = int(st.globals.size());
-            for (int a = 0; a < st.nloc; ++a) {
-              if (st.type[a] != 0) continue;
-              addG(st.gidx[st.m[a]], gl[a]);
-              if (!wantH) continue;
-              const int* row = &st.slots[st.m[a] * M];
-              for (int b = 0; b < st.nloc; ++b) {
-                if (st.type[b] != 0) continue;
-                const double hab = H(a, b);
-                if (hab == 0.0) continue;
-                addH(row[st.m[b]], hab);
-              }
-            }
-            continue;
+          const int ld = st.nloc;
+          auto H = [Hd, ld](int a, int b) { return Hd[a + ld * b]; };
+          if (st.direct || st.endBlock) {
+            // the type-0 locals (one global each, coefficient 1): scatter directly
+            for (const auto& [a, gi] : st.gPlan) addG(gi, gl[a]);
+            if (wantH)
+              for (const auto& [f, sl] : st.hPlan) addH(sl, Hd[f]);
+            if (st.direct) continue;
           }
           if (st.endBlock) {
             const int e = st.jend;
-            const int M = int(st.globals.size());
             for (int a = 0; a < st.nloc; ++a) {
-              if (st.type[a] == 0) {
-                addG(st.gidx[st.m[a]], gl[a]);
-                if (!wantH) continue;
-                const int* row = &st.slots[st.m[a] * M];
-                for (int b = 0; b < st.nloc; ++b) {
-                  if (st.type[b] != 0) continue;
-                  const double hab = H(a, b);
-                  if (hab != 0.0) addH(row[st.m[b]], hab);
-                }
-              } else if (st.type[a] == 1) {
+              if (st.type[a] == 1) {
                 const int ka = st.k[a];
                 gEnd[e][ka] += gl[a];
                 gEndB[e][ka] += gl[a];

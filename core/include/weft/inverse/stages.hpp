@@ -60,6 +60,8 @@ struct Stage1Options {
   int maxIterations = 500;
   double lengthBoundFactor = 0.01;  // lengths >= factor x initial minimum edge rest length
   std::vector<int> extraFixedDofs;  // more x indices to pin (e.g. boundary crossings)
+  // Factorisation of the stage-I Newton system; Auto = the rule in stage1.cpp (measured).
+  sim::LinearSolverKind solver = sim::LinearSolverKind::Auto;
 };
 
 StageResult runStage1(sim::WeaveModel& model, const Stage1Options& options, const IterationCallback& callback,
