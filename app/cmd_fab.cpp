@@ -14,7 +14,7 @@ namespace {
 
 struct FabCli {
   std::string design, out, bed = "1000x610", margin = "10mm", spacing = "3mm", size, tab, paper = "a4",
-                          marks = "holes";
+                          marks = "holes", prefer = "utilisation", breadth;
   weft::fab::FabOptions opts;
 };
 
@@ -43,6 +43,14 @@ int runFabCommand(FabCli& c) {
   if (c.opts.rotations < 1 || c.opts.rotations > 72) throw InputError("--rotations: between 1 and 72");
   if (!(c.opts.pieceAreaFraction >= 0 && c.opts.pieceAreaFraction <= 1))
     throw InputError("--piece-fraction: between 0 (automatic) and 1");
+  if (!c.breadth.empty()) {
+    c.opts.pieceBreadth = mmOption("--piece-breadth", c.breadth);
+    if (!(c.opts.pieceBreadth > 0)) throw InputError("--piece-breadth: must be positive");
+  }
+  if (c.prefer == "utilisation") c.opts.preferFewestPieces = false;
+  else if (c.prefer == "pieces") c.opts.preferFewestPieces = true;
+  else throw InputError("--prefer: use utilisation or pieces, got '" + c.prefer + "'");
+  if (c.opts.threads < 1 || c.opts.threads > 64) throw InputError("--threads: between 1 and 64");
 
   const auto t0 = std::chrono::steady_clock::now();
   Design d = loadDesign(c.design);
@@ -98,6 +106,14 @@ void addFabCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--piece-fraction", c->opts.pieceAreaFraction,
                   "Largest piece bounding box as a fraction of the usable bed (0 = automatic: try several)")
       ->capture_default_str();
+  sub->add_option("--piece-breadth", c->breadth,
+                  "Largest piece breadth (short side of its bounding box, mm): nearly straight pieces that stack "
+                  "densely (default: automatic)");
+  sub->add_option("--prefer", c->prefer,
+                  "Automatic piece size: utilisation (fewest sheets, then densest) or pieces (fewest sheets, then "
+                  "fewest pieces)")
+      ->capture_default_str();
+  sub->add_option("--threads", c->opts.threads, "Threads computing no-fit polygons")->capture_default_str();
   sub->callback([c, &run] { run = [c] { return runFabCommand(*c); }; });
 }
 

@@ -110,10 +110,24 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     res.totalRibbonLength += pl.planar.length;
   }
 
-  // Split + mark + nest once per piece-size limit; keep the fewest sheets, then fewest pieces.
-  std::vector<double> fracs;
-  if (o.pieceAreaFraction > 0) fracs = {std::min(1.0, o.pieceAreaFraction)};
-  else fracs = {0.25, 1.0, 0.5};  // dense first; then the fewest pieces if it ties
+  // Split + mark + nest once per piece-size limit; keep the fewest sheets, then the best
+  // used-area utilisation (or the fewest pieces when asked).
+  struct Variant {
+    double frac, breadth;  // piece-size limits (fraction of the usable bed; breadth in mm, 0 = none)
+  };
+  std::vector<Variant> fracs;
+  // Breadth limits for the automatic variants: a few ribbon widths (nearly straight bands), but
+  // not below a tenth / sixth of the usable bed's short side.
+  const double shortSide = std::min(o.bedWidth, o.bedHeight) - 2 * o.margin;
+  double widest = 0;
+  for (const auto& pl : plans) widest = std::max(widest, pl.width);
+  const double narrowBand = std::max(8 * widest, shortSide / 10), wideBand = std::max(14 * widest, shortSide / 6);
+  if (o.pieceAreaFraction > 0 || o.pieceBreadth > 0)
+    fracs = {{o.pieceAreaFraction > 0 ? std::min(1.0, o.pieceAreaFraction) : 1.0, o.pieceBreadth}};
+  else if (o.preferFewestPieces)
+    fracs = {{1.0, 0}, {0.5, 0}, {0.25, 0}};
+  else  // shorter, straighter pieces nest denser: try those first
+    fracs = {{0.25, 0}, {1.0, narrowBand}, {0.0625, 0}, {1.0, wideBand}, {0.125, 0}, {1.0, 0}, {0.5, 0}};
   const FabResult base = res;
   bool have = false;
   double lastVariant = 0;
@@ -123,7 +137,8 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     // Start another variant only if one more like the last still fits the budget.
     if (have && used + 1.2 * lastVariant > o.budgetSeconds) break;
     FabOptions ov = o;
-    ov.pieceAreaFraction = fracs[v];
+    ov.pieceAreaFraction = fracs[v].frac;
+    ov.pieceBreadth = fracs[v].breadth;
     ov.budgetSeconds = o.budgetSeconds - used;
     if (o.progress) {
       ov.progress = [&, v](double f, const std::string& step) {
@@ -145,21 +160,31 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     } catch (const InputError& e) {
       // A tighter piece-size limit may be impossible where the full bed is not; if even the
       // full bed (f = 1) fails, nothing can work.
-      if (fracs[v] >= 1.0) throw;
+      if (fracs[v].frac >= 1.0 && fracs[v].breadth <= 0) throw;
       lastError = e.what();
       continue;
     }
     detail::addMarks(design, plans, ov, r, joins);
     r.secondsSplit = secondsSince(tv0);
     const auto tn = std::chrono::steady_clock::now();
-    detail::nestPieces(ov, r, tn);
+    // Optional nesting work (more layout trials, compaction) gets an even share of what is left.
+    const double share = (o.budgetSeconds - used) / double(fracs.size() - v);
+    detail::nestPieces(ov, r, tn, secondsSince(tv0) + share);
     r.secondsNest = secondsSince(tn);
     if (r.status == "cancelled") return r;
     lastVariant = secondsSince(tv0);
-    r.pieceAreaFraction = fracs[v];
+    r.pieceAreaFraction = fracs[v].frac;
+    r.pieceBreadth = fracs[v].breadth;
     r.variantsTried = (int)v + 1;
-    if (!have || r.sheets.size() < res.sheets.size() ||
-        (r.sheets.size() == res.sheets.size() && r.pieces.size() < res.pieces.size())) {
+    bool better = !have || r.sheets.size() < res.sheets.size();
+    if (have && r.sheets.size() == res.sheets.size()) {
+      if (o.preferFewestPieces)
+        better = r.pieces.size() < res.pieces.size() ||
+                 (r.pieces.size() == res.pieces.size() && r.utilisationUsed > res.utilisationUsed);
+      else
+        better = r.utilisationUsed > res.utilisationUsed + 1e-9;
+    }
+    if (better) {
       int tried = r.variantsTried;
       res = std::move(r);
       res.variantsTried = tried;
@@ -254,7 +279,12 @@ std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions&
   j["budget_s"] = o.budgetSeconds;
   j["budget_exceeded"] = r.budgetExceeded;
   j["piece_area_fraction"] = r.pieceAreaFraction;
+  j["piece_breadth_mm"] = r.pieceBreadth;
   j["variants_tried"] = r.variantsTried;
+  j["prefer"] = o.preferFewestPieces ? "pieces" : "utilisation";
+  j["nest"] = {{"trials", r.nestTrials}, {"kept_trial", r.nestTrial}, {"nfps", r.nfpsComputed},
+               {"compaction_moves", r.compactionMoves}, {"threads", o.threads},
+               {"nfp_seconds", r.secondsNfp}};
   j["seconds"] = {{"split", r.secondsSplit}, {"nest", r.secondsNest}, {"verify", r.secondsVerify}, {"total", r.secondsTotal}};
   j["warnings"] = r.warnings;
   return j.dump(1);

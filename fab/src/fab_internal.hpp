@@ -44,8 +44,11 @@ struct JoinAtPiece {
 void addMarks(const Design& d, const std::vector<RibbonPlan>& plans, const FabOptions& o, FabResult& result,
               const std::vector<JoinAtPiece>& joins);
 
-// Nests the pieces onto sheets; fills placements and sheet lists.
-void nestPieces(const FabOptions& o, FabResult& result, std::chrono::steady_clock::time_point start);
+// Nests the pieces onto sheets; fills placements and sheet lists. The first layout trial runs
+// to the end (shelf packing past o.budgetSeconds, counted from `start`); further trials and the
+// compaction pass run only while the time since `start` stays below `optionalSeconds`.
+void nestPieces(const FabOptions& o, FabResult& result, std::chrono::steady_clock::time_point start,
+                double optionalSeconds);
 
 // Exact verification of a finished layout (fills the *Found counters).
 void verifyLayout(FabResult& result);

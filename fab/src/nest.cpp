@@ -1,18 +1,36 @@
 // True-shape nesting of ribbon pieces onto sheets (the approach of Packaide: no-fit polygons
-// from exact Minkowski sums, candidate positions on their boundaries).
+// from exact Minkowski sums, candidate positions on their boundaries), tuned for long, thin,
+// concave strips. Millimetres; sheet origin at the lower-left corner.
 //
 // Each piece is nested by its nesting shape (outline grown by >= spacing/2, simplified), so two
 // shapes with disjoint interiors keep the outlines at least `spacing` apart. For a piece B at an
-// orientation, the feasible translations on a sheet are the inner-fit rectangle (B's outline
-// inside the sheet minus the margin) minus the union of the no-fit polygons NFP(A_i, B) of the
-// pieces already there. Candidates are the vertices of that region: rectangle corners, NFP
-// vertices, NFP/rectangle and NFP/NFP edge intersections; each is tested against the NFPs
-// (double arithmetic, with a 1e-7 mm tolerance that the 1e-3 mm growth of the shapes absorbs)
-// and scored by the area of the sheet's occupied bounding box, then by distance to the
-// lower-left corner. The winner is verified exactly (CGAL, true outlines, distance >= spacing,
-// inside the margin) before it is committed; a rejected candidate passes to the next best.
-// Pieces go in decreasing area, first fit over the open sheets. Past the time budget, the
-// remaining pieces are shelf packed by bounding boxes (always valid, less dense).
+// orientation, the feasible translations in a container (the sheet minus the margin, possibly
+// narrowed, see below) are the inner-fit rectangle minus the union of the no-fit polygons
+// NFP(A_i, B) of the pieces already there. Candidates are the vertices of that region: rectangle
+// corners, NFP vertices (also of NFP holes: pockets inside a concave neighbour), NFP/rectangle
+// and NFP/NFP edge intersections. Each is tested against the NFPs (double arithmetic, with a
+// 1e-7 mm tolerance that the 1e-3 mm growth of the shapes absorbs) and scored; the best are
+// verified exactly (CGAL, true outlines, distance >= spacing, inside the margin) before one is
+// committed.
+//
+// Orientations: the piece's best-fit angle turned so that its long side lies along the sheet's
+// long side, then stepped rotations 360/N apart. NFPs depend only on the two pieces and their
+// relative rotation, so they are cached per unordered pair and relative step and rotated
+// (quarter turns exactly) or negated (NFP(B, A) = -NFP(A, B)) on use; missing ones are computed
+// in parallel (TBB).
+//
+// Layout trials share that cache: a "gravity" score (lowest centroid of the piece, then
+// leftmost: bottom-left fill, which lays strips into the concavities of their neighbours) in
+// containers of the full usable width and of narrower widths (strip packing with a fixed width:
+// the height is what grows), and the used-box score (area of the bounding box of everything on
+// the sheet). Pieces go in decreasing area, first fit over the open sheets. The trial with the
+// fewest sheets, then the smallest total used box, is kept; a compaction pass then moves the
+// pieces that define the used box to spots that shrink it (exact checks again). Past the time
+// budget, the remaining pieces of the first trial are shelf packed by bounding boxes (always
+// valid, less dense); later trials run only while the time allows.
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -27,9 +45,11 @@ namespace {
 
 struct Orient {
   double angle = 0;
+  int step = -1;       // k of the stepped rotation base + 2*pi*k/R; -1 for the extra (free) ones
   Polygon shape;       // nesting shape rotated (piece origin at 0)
   Polygon outline;     // outline rotated
   Box shapeBox, outlineBox;
+  Vec2 centroid;       // of the nesting shape
 };
 
 struct Placed {
@@ -41,6 +61,39 @@ struct Placed {
 struct Sheet {
   std::vector<Placed> placed;
   double shapeArea = 0;
+};
+
+struct Placement {
+  int sheet = -1, orient = -1;
+  Vec2 t;
+  Polygon outline;  // placed outline
+};
+
+struct Layout {
+  std::vector<Sheet> sheets;
+  std::vector<Placement> at;
+  bool budgetExceeded = false;
+  int trial = -1;
+  int moves = 0;  // by the compaction pass
+  double usedBoxArea() const {
+    double a = 0;
+    for (const Sheet& s : sheets) {
+      Box b;
+      for (const Placed& p : s.placed) b.add(p.outlineBox);
+      if (!b.empty()) a += b.width() * b.height();
+    }
+    return a;
+  }
+};
+
+enum class Score { UsedBox, Gravity };
+
+enum class Order { Area, Breadth };  // decreasing nesting-shape area / bounding-box breadth
+
+struct Trial {
+  Score score;
+  double widthFraction;  // container width as a fraction of the usable bed width
+  Order order = Order::Area;
 };
 
 struct Candidate {
@@ -60,19 +113,59 @@ double boundaryDistanceTo(const Vec2& p, const Polygon& poly) {
   return d;
 }
 
+Vec2 centroidOf(const Polygon& p) {
+  double a = 0;
+  Vec2 c;
+  for (size_t i = 0, n = p.size(); i < n; ++i) {
+    const Vec2 &u = p[i], &v = p[(i + 1) % n];
+    double w = cross(u, v);
+    a += w;
+    c += (u + v) * w;
+  }
+  return std::fabs(a) > 1e-12 ? c / (3 * a) : (p.empty() ? Vec2() : p[0]);
+}
+
+// Rotation by 2*pi*k/R: exact for quarter turns, cos/sin otherwise.
+Vec2 rotStep(const Vec2& v, int k, int R) {
+  k = ((k % R) + R) % R;
+  if ((4 * k) % R == 0) {
+    switch ((4 * k) / R) {
+      case 0: return v;
+      case 1: return {-v.y, v.x};
+      case 2: return {-v.x, -v.y};
+      default: return {v.y, -v.x};
+    }
+  }
+  const double a = 2 * M_PI * k / R, c = std::cos(a), s = std::sin(a);
+  return {c * v.x - s * v.y, s * v.x + c * v.y};
+}
+
+PolygonWithHoles rotStep(const PolygonWithHoles& p, int k, int R, double sign) {
+  PolygonWithHoles out;
+  auto map = [&](const Polygon& in) {
+    Polygon o;
+    o.reserve(in.size());
+    for (const Vec2& v : in) o.push_back(rotStep(v, k, R) * sign);
+    return o;
+  };
+  out.outer = map(p.outer);
+  for (const Polygon& h : p.holes) out.holes.push_back(map(h));
+  return out;
+}
+
 struct PlacedNfp {
-  const PolygonWithHoles* nfp;
+  PolygonWithHoles nfp;  // in the fixed piece's frame
   Vec2 t;
-  Box box;
+  Box box;  // on the sheet
 };
 
 // Strictly inside the NFP (farther than tol from its boundary): an overlapping position.
 bool blocked(const Vec2& p, const PlacedNfp& n, double tol) {
   Vec2 q = p - n.t;
-  if (!pointInPolygon(q, n.nfp->outer)) return false;
-  for (const Polygon& h : n.nfp->holes)
+  if (!pointInPolygon(q, n.nfp.outer)) return false;
+  for (const Polygon& h : n.nfp.holes)
     if (pointInPolygon(q, h)) return boundaryDistanceTo(q, h) > tol;
-  return boundaryDistanceTo(q, n.nfp->outer) > tol;
+  return boundaryDistanceTo(q, n.nfp.outer) > tol;
 }
 
 bool segIntersect(const Vec2& a, const Vec2& b, const Vec2& c, const Vec2& d, Vec2& x) {
@@ -87,50 +180,74 @@ bool segIntersect(const Vec2& a, const Vec2& b, const Vec2& c, const Vec2& d, Ve
 
 class Nester {
  public:
-  Nester(const FabOptions& o, FabResult& res, std::chrono::steady_clock::time_point start)
-      : m_o(o), m_res(res), m_start(start) {}
+  Nester(const FabOptions& o, FabResult& res, std::chrono::steady_clock::time_point start, double optionalSeconds)
+      : m_o(o), m_res(res), m_start(start), m_optional(optionalSeconds), m_R(std::max(1, o.rotations)) {}
 
   void run() {
     auto& pieces = m_res.pieces;
     m_orients.resize(pieces.size());
-    std::vector<double> area(pieces.size());
+    m_area.resize(pieces.size());
     for (size_t i = 0; i < pieces.size(); ++i) {
       buildOrients((int)i);
-      area[i] = std::fabs(signedArea(pieces[i].nestShape));
+      m_area[i] = std::fabs(signedArea(pieces[i].nestShape));
     }
-    std::vector<int> order(pieces.size());
-    for (size_t i = 0; i < order.size(); ++i) order[i] = (int)i;
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return area[a] > area[b]; });
-    const double sheetArea = m_o.bedWidth * m_o.bedHeight;
-    for (size_t k = 0; k < order.size(); ++k) {
-      int pi = order[k];
-      if (m_o.progress && !m_o.progress(0.3 + 0.6 * k / std::max<size_t>(1, order.size()), "nesting")) {
-        m_res.status = "cancelled";
-        return;
-      }
-      if (elapsed() > m_o.budgetSeconds) {
-        m_res.budgetExceeded = true;
-        shelfPack(std::vector<int>(order.begin() + k, order.end()));
-        break;
-      }
-      bool done = false;
-      for (size_t s = 0; s < m_sheets.size() && !done; ++s) {
-        if (sheetArea - m_sheets[s].shapeArea < 0.9 * area[pi]) continue;
-        done = placeOn((int)s, pi);
-      }
-      if (!done) {
-        m_sheets.emplace_back();
-        done = placeOn((int)m_sheets.size() - 1, pi);
-      }
-      if (!done) {
-        // Cannot happen for a piece that passed the split check; keep the layout valid anyway.
-        m_res.warnings.push_back("piece " + pieces[pi].label + " " + std::to_string(pieces[pi].part) +
-                                 " could not be nested; shelf packed");
-        m_sheets.pop_back();
-        shelfPack({pi});
-      }
+    std::vector<int> byArea(pieces.size()), byBreadth;
+    for (size_t i = 0; i < byArea.size(); ++i) byArea[i] = (int)i;
+    byBreadth = byArea;
+    std::stable_sort(byArea.begin(), byArea.end(), [&](int a, int b) { return m_area[a] > m_area[b]; });
+    auto breadth = [&](int i) {
+      const Box& b = m_orients[i][0].outlineBox;
+      return std::min(b.width(), b.height());
+    };
+    std::stable_sort(byBreadth.begin(), byBreadth.end(), [&](int a, int b) {
+      // Breadth in 5 % buckets, then area.
+      int ba = (int)std::floor(std::log(std::max(breadth(a), 1e-3)) / std::log(1.05));
+      int bb = (int)std::floor(std::log(std::max(breadth(b), 1e-3)) / std::log(1.05));
+      return ba != bb ? ba > bb : m_area[a] > m_area[b];
+    });
+
+    // Trials: bottom-left gravity in the full width, the used-box score, then gravity in
+    // narrower strips (the fixed width makes the height the packed length), also with the
+    // broadest (most curved) pieces first so that the straighter ones fill around them.
+    const std::vector<Trial> trials{
+        {Score::Gravity, 1.0},  {Score::UsedBox, 1.0},  {Score::Gravity, 0.7},
+        {Score::Gravity, 0.5},  {Score::Gravity, 1.0, Order::Breadth}, {Score::Gravity, 0.7, Order::Breadth},
+        {Score::Gravity, 0.85}, {Score::Gravity, 0.6},  {Score::Gravity, 0.5, Order::Breadth},
+        {Score::Gravity, 0.4},  {Score::Gravity, 0.85, Order::Breadth}, {Score::Gravity, 0.6, Order::Breadth},
+        {Score::UsedBox, 0.6},  {Score::Gravity, 0.4, Order::Breadth}, {Score::UsedBox, 1.0, Order::Breadth}};
+    std::vector<Layout> kept;  // the best few layouts, best first
+    auto better = [](const Layout& a, const Layout& b) {
+      return a.sheets.size() < b.sheets.size() ||
+             (a.sheets.size() == b.sheets.size() && a.usedBoxArea() < b.usedBoxArea() * (1 - 1e-9));
+    };
+    bool have = false;
+    double lastTrial = 0;
+    for (size_t k = 0; k < trials.size(); ++k) {
+      const double t0 = elapsed();
+      if (have && t0 + 1.2 * lastTrial > m_optional) break;
+      Layout L;
+      L.at.resize(pieces.size());
+      m_trial = trials[k];
+      m_order = m_trial.order == Order::Area ? byArea : byBreadth;
+      m_abortSheets = have ? (int)kept.front().sheets.size() : -1;
+      const int st = layOut(L, /*mandatory=*/!have);
+      if (st < 0) return;  // cancelled
+      lastTrial = elapsed() - t0;  // later trials reuse the cached NFPs: about as long as the last one
+      if (st == 0) continue;  // aborted (more sheets than the best, a piece too wide, or out of time)
+      ++m_res.nestTrials;
+      L.trial = (int)k;
+      kept.push_back(std::move(L));
+      std::stable_sort(kept.begin(), kept.end(), better);
+      if (kept.size() > 3) kept.pop_back();
+      have = true;
     }
-    finish();
+    // Compact the best few (compaction may reorder them), keep the best.
+    m_trial = Trial{Score::UsedBox, 1.0};
+    for (Layout& L : kept)
+      if (!L.budgetExceeded) compact(L);
+    std::stable_sort(kept.begin(), kept.end(), better);
+    m_res.nestTrial = kept.front().trial;
+    commit(kept.front());
   }
 
  private:
@@ -140,9 +257,33 @@ class Nester {
 
   void buildOrients(int pi) {
     const Piece& p = m_res.pieces[pi];
-    std::vector<double> angles;
-    const int R = std::max(1, m_o.rotations);
-    for (int k = 0; k < R; ++k) angles.push_back(p.fitAngle + 2 * M_PI * k / R);
+    // Long side along the sheet's long side (only if it still fits the usable bed that way).
+    double base = p.fitAngle;
+    {
+      Box b = rotatedBox(p.outline, base);
+      const bool wide = b.width() >= b.height(), bedWide = m_o.bedWidth >= m_o.bedHeight;
+      if (wide != bedWide && b.height() <= m_o.bedWidth - 2 * m_o.margin - 1e-6 &&
+          b.width() <= m_o.bedHeight - 2 * m_o.margin - 1e-6)
+        base += M_PI / 2;
+    }
+    const Polygon shape0 = rotated(p.nestShape, base);
+    auto add = [&](double a, int step, Polygon shape) {
+      Orient o;
+      o.angle = a;
+      o.step = step;
+      o.shape = std::move(shape);
+      o.outline = rotated(p.outline, a);
+      o.shapeBox = boundingBox(o.shape);
+      o.outlineBox = boundingBox(o.outline);
+      o.centroid = centroidOf(o.shape);
+      m_orients[pi].push_back(std::move(o));
+    };
+    for (int k = 0; k < m_R; ++k) {
+      Polygon s;
+      s.reserve(shape0.size());
+      for (const Vec2& v : shape0) s.push_back(rotStep(v, k, m_R));
+      add(base + 2 * M_PI * k / m_R, k, std::move(s));
+    }
     if (m_o.freeRotation) {
       Polygon hull = convexHull(p.nestShape);
       std::vector<std::pair<double, double>> scored;
@@ -153,46 +294,96 @@ class Nester {
         scored.push_back({b.width() * b.height(), a});
       }
       std::sort(scored.begin(), scored.end());
-      for (size_t i = 0; i < std::min<size_t>(2, scored.size()); ++i) {
-        angles.push_back(scored[i].second);
-        angles.push_back(scored[i].second + M_PI);
-      }
-    }
-    for (double a : angles) {
-      Orient o;
-      o.angle = a;
-      o.shape = rotated(p.nestShape, a);
-      o.outline = rotated(p.outline, a);
-      o.shapeBox = boundingBox(o.shape);
-      o.outlineBox = boundingBox(o.outline);
-      m_orients[pi].push_back(std::move(o));
+      for (size_t i = 0; i < std::min<size_t>(2, scored.size()); ++i)
+        for (double a : {scored[i].second, scored[i].second + M_PI}) add(a, -1, rotated(p.nestShape, a));
     }
   }
 
-  const PolygonWithHoles& nfp(int a, int oa, int b, int ob) {
-    auto key = std::make_tuple(a, oa, b, ob);
-    auto it = m_cache.find(key);
-    if (it != m_cache.end()) return it->second;
-    PolygonWithHoles n = noFitPolygon(m_orients[a][oa].shape, m_orients[b][ob].shape);
-    return m_cache.emplace(key, std::move(n)).first->second;
+  // Cache key of the NFP of (a, oa) fixed and (b, ob) moving, and how to map the cached polygon:
+  // cached = NFP(a' at step 0, b' at step r) for a' < b' (stepped orientations), or the full key
+  // for the extra orientations.
+  struct NfpKey {
+    int a, oa, b, ob;
+    bool operator<(const NfpKey& o) const { return std::tie(a, oa, b, ob) < std::tie(o.a, o.oa, o.b, o.ob); }
+  };
+  struct NfpUse {
+    NfpKey key;
+    int rot = 0;       // rotate the cached polygon by this step
+    double sign = 1;   // then negate (-1) when the pair was swapped
+  };
+  NfpUse nfpUse(int a, int oa, int b, int ob) const {
+    const int sa = m_orients[a][oa].step, sb = m_orients[b][ob].step;
+    if (sa < 0 || sb < 0) return {{a, oa, b, ob}, 0, 1};
+    if (a < b) return {{a, 0, b, ((sb - sa) % m_R + m_R) % m_R}, sa, 1};
+    return {{b, 0, a, ((sa - sb) % m_R + m_R) % m_R}, sb, -1};
   }
 
-  // Best few feasible translations of piece pi at orientation oi on sheet s, best first.
-  std::vector<Candidate> candidates(int s, int pi, int oi) {
+  // Computes the missing NFPs of `keys` (in parallel).
+  void ensureNfps(std::vector<NfpKey> keys) {
+    std::sort(keys.begin(), keys.end());
+    keys.erase(std::unique(keys.begin(), keys.end(), [](const NfpKey& x, const NfpKey& y) {
+                 return !(x < y) && !(y < x);
+               }), keys.end());
+    std::vector<NfpKey> missing;
+    for (const NfpKey& k : keys)
+      if (!m_cache.count(k)) missing.push_back(k);
+    if (missing.empty()) return;
+    const double t0 = elapsed();
+    std::vector<PolygonWithHoles> out(missing.size());
+    auto one = [&](size_t i) {
+      const NfpKey& k = missing[i];
+      out[i] = noFitPolygon(m_orients[k.a][k.oa].shape, m_orients[k.b][k.ob].shape);
+    };
+    if (missing.size() > 1 && m_o.threads > 1) {
+      tbb::task_arena arena(m_o.threads);
+      arena.execute([&] { tbb::parallel_for(size_t(0), missing.size(), one); });
+    } else {
+      for (size_t i = 0; i < missing.size(); ++i) one(i);
+    }
+    for (size_t i = 0; i < missing.size(); ++i) m_cache.emplace(missing[i], std::move(out[i]));
+    m_res.nfpsComputed += (int)missing.size();
+    m_res.secondsNfp += elapsed() - t0;
+  }
+
+  PolygonWithHoles nfp(int a, int oa, int b, int ob) {
+    NfpUse u = nfpUse(a, oa, b, ob);
+    auto it = m_cache.find(u.key);
+    if (it == m_cache.end()) {
+      ensureNfps({u.key});
+      it = m_cache.find(u.key);
+    }
+    if (u.rot == 0 && u.sign > 0) return it->second;
+    return rotStep(it->second, u.rot, m_R, u.sign);
+  }
+
+  // The container of the current trial on a sheet: the usable bed, narrowed for strip trials.
+  Box container() const {
+    const double m = m_o.margin;
+    const double w = (m_o.bedWidth - 2 * m) * m_trial.widthFraction;
+    return Box{m, m, m + w, m_o.bedHeight - m};
+  }
+
+  // Best few feasible translations of piece pi at orientation oi on a sheet, best first.
+  std::vector<Candidate> candidates(const Sheet& sh, int pi, int oi) {
     const Orient& O = m_orients[pi][oi];
-    const double eps = 1e-7, m = m_o.margin;
-    Box ifp{m - O.outlineBox.xmin + eps, m - O.outlineBox.ymin + eps, m_o.bedWidth - m - O.outlineBox.xmax - eps,
-            m_o.bedHeight - m - O.outlineBox.ymax - eps};
+    const double eps = 1e-7;
+    const Box c = container();
+    Box ifp{c.xmin - O.outlineBox.xmin + eps, c.ymin - O.outlineBox.ymin + eps, c.xmax - O.outlineBox.xmax - eps,
+            c.ymax - O.outlineBox.ymax - eps};
     if (ifp.xmin > ifp.xmax || ifp.ymin > ifp.ymax) return {};
-    const Sheet& sh = m_sheets[s];
     std::vector<PlacedNfp> nfps;
     Box occupied;
     for (const Placed& pl : sh.placed) {
       occupied.add(pl.outlineBox);
-      const PolygonWithHoles& n = nfp(pl.piece, pl.orient, pi, oi);
-      Box b = shifted(boundingBox(n.outer), pl.t);
+      // Cheap reject by boxes: the NFP lies within the sum of the shapes' boxes.
+      const Box& A = m_orients[pl.piece][pl.orient].shapeBox;
+      Box b{A.xmin - O.shapeBox.xmax + pl.t.x, A.ymin - O.shapeBox.ymax + pl.t.y, A.xmax - O.shapeBox.xmin + pl.t.x,
+            A.ymax - O.shapeBox.ymin + pl.t.y};
       if (!boxesOverlap(b, ifp)) continue;
-      nfps.push_back({&n, pl.t, b});
+      PlacedNfp n{nfp(pl.piece, pl.orient, pi, oi), pl.t, {}};
+      n.box = shifted(boundingBox(n.nfp.outer), pl.t);
+      if (!boxesOverlap(n.box, ifp)) continue;
+      nfps.push_back(std::move(n));
     }
     std::vector<Vec2> pts{{ifp.xmin, ifp.ymin}, {ifp.xmax, ifp.ymin}, {ifp.xmin, ifp.ymax}, {ifp.xmax, ifp.ymax}};
     struct Edge {
@@ -223,8 +414,8 @@ class Nester {
             }
         }
       };
-      addLoop(nfps[k].nfp->outer);
-      for (const Polygon& h : nfps[k].nfp->holes) addLoop(h);
+      addLoop(nfps[k].nfp.outer);
+      for (const Polygon& h : nfps[k].nfp.holes) addLoop(h);
     }
     // Intersections between edges of different NFPs (grid over the inner-fit rectangle).
     if (nfps.size() > 1) {
@@ -263,10 +454,17 @@ class Nester {
         }
       }
       if (!ok) continue;
-      Box u = occupied;
-      u.add(shifted(O.outlineBox, p));
       Box nb = shifted(O.outlineBox, p);
-      double score = u.width() * u.height() + 1e-3 * W * H * ((nb.xmin + nb.xmax) / W + (nb.ymin + nb.ymax) / H);
+      double score;
+      if (m_trial.score == Score::Gravity) {
+        // Bottom-left fill by the centroid: lowest first, then leftmost.
+        const Vec2 g = O.centroid + p;
+        score = g.y + 0.05 * g.x;
+      } else {
+        Box u = occupied;
+        u.add(nb);
+        score = u.width() * u.height() + 1e-3 * W * H * ((nb.xmin + nb.xmax) / W + (nb.ymin + nb.ymax) / H);
+      }
       out.push_back({p, score});
     }
     std::sort(out.begin(), out.end(), [](const Candidate& a, const Candidate& b) { return a.score < b.score; });
@@ -274,50 +472,158 @@ class Nester {
     return out;
   }
 
-  bool verify(int s, int pi, int oi, const Vec2& t, Polygon& placedOutline) {
+  bool verify(const Sheet& sh, int pi, int oi, const Vec2& t, Polygon& placedOutline) {
     const Orient& O = m_orients[pi][oi];
     placedOutline = transformed(m_res.pieces[pi].outline, Rigid2{O.angle, t});
     const double m = m_o.margin;
     for (const Vec2& v : placedOutline)
       if (!(v.x >= m && v.x <= m_o.bedWidth - m && v.y >= m && v.y <= m_o.bedHeight - m)) return false;
     Box b = boundingBox(placedOutline);
-    for (const Placed& pl : m_sheets[s].placed) {
+    for (const Placed& pl : sh.placed) {
+      if (pl.piece == pi) continue;
       if (!boxesOverlap(b, pl.outlineBox, m_o.spacing + 1)) continue;
-      if (!separatedAtLeast(m_res.pieces[pl.piece].placedOutline, placedOutline, m_o.spacing)) return false;
+      if (!separatedAtLeast(m_placedOutline[pl.piece]->outline, placedOutline, m_o.spacing)) return false;
     }
     return true;
   }
 
-  bool placeOn(int s, int pi) {
-    struct Best {
-      int oi = -1;
-      Candidate c{};
-    };
+  // Verified candidates of piece pi on sheet s of L, best first (at most `want`).
+  std::vector<std::pair<Candidate, int>> ranked(const Sheet& sh, int pi) {
+    // The NFPs this piece needs against everything on the sheet, computed in parallel.
+    std::vector<NfpKey> keys;
+    for (const Placed& pl : sh.placed)
+      for (size_t oi = 0; oi < m_orients[pi].size(); ++oi)
+        keys.push_back(nfpUse(pl.piece, pl.orient, pi, (int)oi).key);
+    ensureNfps(std::move(keys));
     std::vector<std::pair<Candidate, int>> all;
     for (size_t oi = 0; oi < m_orients[pi].size(); ++oi)
-      for (const Candidate& c : candidates(s, pi, (int)oi)) all.push_back({c, (int)oi});
+      for (const Candidate& c : candidates(sh, pi, (int)oi)) all.push_back({c, (int)oi});
     std::sort(all.begin(), all.end(), [](auto& a, auto& b) { return a.first.score < b.first.score; });
+    return all;
+  }
+
+  void bindOutlines(Layout& L) {
+    m_placedOutline.assign(L.at.size(), nullptr);
+    for (size_t i = 0; i < L.at.size(); ++i) m_placedOutline[i] = &L.at[i];
+  }
+
+  bool placeOn(Layout& L, int s, int pi) {
+    std::vector<std::pair<Candidate, int>> all = ranked(L.sheets[s], pi);
     for (size_t k = 0; k < std::min<size_t>(all.size(), 8); ++k) {
       Polygon placed;
-      if (!verify(s, pi, all[k].second, all[k].first.t, placed)) continue;
-      Piece& p = m_res.pieces[pi];
-      p.sheet = s;
-      p.place = Rigid2{m_orients[pi][all[k].second].angle, all[k].first.t};
-      p.placedOutline = std::move(placed);
-      m_sheets[s].placed.push_back({pi, all[k].second, all[k].first.t, boundingBox(p.placedOutline)});
-      m_sheets[s].shapeArea += std::fabs(signedArea(p.nestShape));
+      if (!verify(L.sheets[s], pi, all[k].second, all[k].first.t, placed)) continue;
+      commitPlacement(L, s, pi, all[k].second, all[k].first.t, std::move(placed));
       return true;
     }
     return false;
   }
 
+  void commitPlacement(Layout& L, int s, int pi, int oi, const Vec2& t, Polygon placed) {
+    Placement& a = L.at[pi];
+    a.sheet = s;
+    a.orient = oi;
+    a.t = t;
+    a.outline = std::move(placed);
+    L.sheets[s].placed.push_back({pi, oi, t, boundingBox(a.outline)});
+    L.sheets[s].shapeArea += m_area[pi];
+  }
+
+  // One greedy layout for the current trial. Returns 1 done, 0 aborted, -1 cancelled.
+  int layOut(Layout& L, bool mandatory) {
+    bindOutlines(L);
+    const double sheetArea = m_o.bedWidth * m_o.bedHeight;
+    const size_t n = m_order.size();
+    for (size_t k = 0; k < n; ++k) {
+      int pi = m_order[k];
+      if (m_o.progress && !m_o.progress(0.3 + 0.6 * k / std::max<size_t>(1, n), "nesting")) {
+        m_res.status = "cancelled";
+        return -1;
+      }
+      if (elapsed() > m_o.budgetSeconds) {
+        if (!mandatory) return 0;
+        L.budgetExceeded = true;
+        shelfPack(L, std::vector<int>(m_order.begin() + k, m_order.end()));
+        return 1;
+      }
+      bool done = false;
+      for (size_t s = 0; s < L.sheets.size() && !done; ++s) {
+        if (sheetArea - L.sheets[s].shapeArea < 0.9 * m_area[pi]) continue;
+        done = placeOn(L, (int)s, pi);
+      }
+      if (!done) {
+        if (m_abortSheets >= 0 && (int)L.sheets.size() + 1 > m_abortSheets) return 0;
+        L.sheets.emplace_back();
+        done = placeOn(L, (int)L.sheets.size() - 1, pi);
+      }
+      if (!done) {
+        L.sheets.pop_back();
+        if (m_trial.widthFraction < 1.0) return 0;  // too wide for this narrowed container
+        // Cannot happen for a piece that passed the split check; keep the layout valid anyway.
+        m_res.warnings.push_back("piece " + m_res.pieces[pi].label + " " + std::to_string(m_res.pieces[pi].part) +
+                                 " could not be nested; shelf packed");
+        shelfPack(L, {pi});
+      }
+    }
+    return 1;
+  }
+
+  // Moves the pieces that define a sheet's used box to spots that shrink it (used-box score in
+  // the full usable bed, exact checks), while that helps and the time allows.
+  void compact(Layout& L) {
+    bindOutlines(L);
+    for (size_t s = 0; s < L.sheets.size(); ++s) {
+      for (int round = 0; round < 4 * (int)L.sheets[s].placed.size(); ++round) {
+        if (elapsed() > m_optional) return;
+        Sheet& sh = L.sheets[s];
+        Box box;
+        for (const Placed& p : sh.placed) box.add(p.outlineBox);
+        const double area = box.width() * box.height();
+        // Pieces on the box's top or right side, smallest first (easiest to move into a gap).
+        std::vector<int> edge;
+        for (size_t i = 0; i < sh.placed.size(); ++i) {
+          const Box& b = sh.placed[i].outlineBox;
+          if (b.ymax >= box.ymax - 1e-9 || b.xmax >= box.xmax - 1e-9 || b.ymin <= box.ymin + 1e-9 ||
+              b.xmin <= box.xmin + 1e-9)
+            edge.push_back((int)i);
+        }
+        std::sort(edge.begin(), edge.end(),
+                  [&](int a, int b) { return m_area[sh.placed[a].piece] < m_area[sh.placed[b].piece]; });
+        bool improved = false;
+        for (int idx : edge) {
+          if (elapsed() > m_optional) return;
+          Sheet rest = sh;
+          rest.placed.erase(rest.placed.begin() + idx);
+          const int pi = sh.placed[idx].piece;
+          Box others;
+          for (const Placed& p : rest.placed) others.add(p.outlineBox);
+          int tries = 0;
+          for (auto& c : ranked(rest, pi)) {
+            Box u = others;
+            u.add(shifted(m_orients[pi][c.second].outlineBox, c.first.t));
+            if (u.width() * u.height() >= area * (1 - 1e-6)) continue;
+            if (++tries > 8) break;
+            Polygon placed;
+            if (!verify(rest, pi, c.second, c.first.t, placed)) continue;
+            rest.shapeArea -= m_area[pi];
+            L.sheets[s] = std::move(rest);
+            commitPlacement(L, (int)s, pi, c.second, c.first.t, std::move(placed));
+            ++L.moves;
+            improved = true;
+            break;
+          }
+          if (improved) break;
+        }
+        if (!improved) break;
+      }
+    }
+  }
+
   // Bounding-box shelves on fresh sheets (fallback past the budget).
-  void shelfPack(const std::vector<int>& rest) {
+  void shelfPack(Layout& L, const std::vector<int>& rest) {
     const double m = m_o.margin, gap = m_o.spacing + 0.01;
     double x = m, y = m, rowH = 0;
     int s = -1;
     for (int pi : rest) {
-      Piece& p = m_res.pieces[pi];
       int oi = 0;  // the fit angle
       const Orient& O = m_orients[pi][oi];
       double w = O.outlineBox.width(), h = O.outlineBox.height();
@@ -327,31 +633,37 @@ class Nester {
         rowH = 0;
       }
       if (s < 0 || y + h > m_o.bedHeight - m) {
-        m_sheets.emplace_back();
-        s = (int)m_sheets.size() - 1;
+        L.sheets.emplace_back();
+        s = (int)L.sheets.size() - 1;
         x = m;
         y = m;
         rowH = 0;
       }
       Vec2 t{x - O.outlineBox.xmin + 1e-6, y - O.outlineBox.ymin + 1e-6};
-      p.sheet = s;
-      p.place = Rigid2{O.angle, t};
-      p.placedOutline = transformed(p.outline, p.place);
-      m_sheets[s].placed.push_back({pi, oi, t, boundingBox(p.placedOutline)});
+      commitPlacement(L, s, pi, oi, t, transformed(m_res.pieces[pi].outline, Rigid2{O.angle, t}));
       x += w + gap;
       rowH = std::max(rowH, h);
     }
   }
 
-  void finish() {
+  void commit(const Layout& L) {
+    for (size_t i = 0; i < m_res.pieces.size(); ++i) {
+      Piece& p = m_res.pieces[i];
+      const Placement& a = L.at[i];
+      p.sheet = a.sheet;
+      p.place = Rigid2{m_orients[i][a.orient].angle, a.t};
+      p.placedOutline = a.outline;
+    }
+    m_res.budgetExceeded = L.budgetExceeded;
+    m_res.compactionMoves = L.moves;
     m_res.sheets.clear();
     const double sheetArea = m_o.bedWidth * m_o.bedHeight;
     double used = 0, usedBoxes = 0;
-    for (size_t s = 0; s < m_sheets.size(); ++s) {
+    for (size_t s = 0; s < L.sheets.size(); ++s) {
       SheetInfo si;
       si.index = (int)s;
       Box occ;
-      for (const Placed& pl : m_sheets[s].placed) {
+      for (const Placed& pl : L.sheets[s].placed) {
         si.pieces.push_back(pl.piece);
         si.usedArea += m_res.pieces[pl.piece].area;
         occ.add(pl.outlineBox);
@@ -362,22 +674,29 @@ class Nester {
       m_res.sheets.push_back(si);
     }
     m_res.totalOutlineArea = used;
-    m_res.utilisation = m_sheets.empty() ? 0 : used / (sheetArea * m_sheets.size());
+    m_res.utilisation = L.sheets.empty() ? 0 : used / (sheetArea * L.sheets.size());
     m_res.utilisationUsed = usedBoxes > 0 ? used / usedBoxes : 0;
   }
 
   const FabOptions& m_o;
   FabResult& m_res;
   std::chrono::steady_clock::time_point m_start;
+  double m_optional;  // optional trials and compaction stop at this many seconds
+  int m_R;
+  Trial m_trial{Score::Gravity, 1.0};
+  int m_abortSheets = -1;
   std::vector<std::vector<Orient>> m_orients;
-  std::vector<Sheet> m_sheets;
-  std::map<std::tuple<int, int, int, int>, PolygonWithHoles> m_cache;
+  std::vector<double> m_area;
+  std::vector<int> m_order;
+  std::vector<const Placement*> m_placedOutline;
+  std::map<NfpKey, PolygonWithHoles> m_cache;
 };
 
 }  // namespace
 
-void nestPieces(const FabOptions& o, FabResult& result, std::chrono::steady_clock::time_point start) {
-  Nester n(o, result, start);
+void nestPieces(const FabOptions& o, FabResult& result, std::chrono::steady_clock::time_point start,
+                double optionalSeconds) {
+  Nester n(o, result, start, std::min(optionalSeconds, o.budgetSeconds));
   n.run();
 }
 

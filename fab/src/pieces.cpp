@@ -78,7 +78,7 @@ namespace detail {
 namespace {
 
 // Best rotation at which the hull fits the usable bed; returns false if none.
-bool fitAngle(const Polygon& hull, double w, double h, double maxArea, double& angle) {
+bool fitAngle(const Polygon& hull, double w, double h, double maxArea, double maxBreadth, double& angle) {
   std::vector<double> cands;
   for (int i = 0; i < 180; ++i) cands.push_back(i * M_PI / 180);
   for (size_t i = 0; i < hull.size(); ++i) {
@@ -91,7 +91,8 @@ bool fitAngle(const Polygon& hull, double w, double h, double maxArea, double& a
   bool found = false;
   for (double a : cands) {
     Box b = rotatedBox(hull, a);
-    if (b.width() <= w && b.height() <= h && b.width() * b.height() <= maxArea) {
+    if (b.width() <= w && b.height() <= h && b.width() * b.height() <= maxArea &&
+        std::min(b.width(), b.height()) <= maxBreadth) {
       double score = b.width() * b.height();
       if (score < best) best = score, angle = a, found = true;
     }
@@ -115,7 +116,8 @@ void buildPieceGeometry(const PlanarRibbon& r, double s0, double s1, const FabOp
   Polygon hull = convexHull(piece.outline);
   const double uw = o.bedWidth - 2 * o.margin - safety, uh = o.bedHeight - 2 * o.margin - safety;
   const double frac = o.pieceAreaFraction > 0 ? std::min(1.0, o.pieceAreaFraction) : 1.0;
-  check.fits = fitAngle(hull, uw, uh, frac * uw * uh, piece.fitAngle);
+  const double breadth = o.pieceBreadth > 0 ? o.pieceBreadth : INFINITY;
+  check.fits = fitAngle(hull, uw, uh, frac * uw * uh, breadth, piece.fitAngle);
   if (!check.fits) return;
   check.outlineSimple = isSimplePolygon(piece.outline);
   if (!check.outlineSimple) return;

@@ -147,6 +147,7 @@ TEST_CASE("closed ribbons reconnect with an overlap tab", "[fab]") {
   SECTION("a planar circle cannot carry its own tab: two pieces") {
     Design d = test::circleDesign(60, 120, 10);
     FabOptions o;
+    o.preferFewestPieces = true;  // the default prefers density and may split shorter
     FabResult r = runFab(d, o);
     checkLayout(d, o, r);
     CHECK(r.pieces.size() == 2);
@@ -177,6 +178,7 @@ TEST_CASE("S-curve stays one piece and carries label and arrow", "[fab]") {
 TEST_CASE("self-overlapping spiral is split where it meets itself", "[fab]") {
   Design d = test::spiralDesign();
   FabOptions o;
+  o.preferFewestPieces = true;  // the default prefers density and may split shorter
   FabResult r = runFab(d, o);
   checkLayout(d, o, r);
   CHECK(r.pieces.size() == 2);

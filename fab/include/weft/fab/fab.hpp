@@ -53,15 +53,25 @@ struct FabOptions {
   MarkStyle marks = MarkStyle::Holes;
   double holeDiameter = 1.1;       // mm, pin holes at crossings
   double tabLength = 0;            // mm overlap tab; 0: max(20 mm, 2 ribbon widths)
-  int rotations = 4;               // stepped rotations tried per piece (multiples of 360/n)
+  int rotations = 2;               // stepped rotations tried per piece (multiples of 360/n)
   bool freeRotation = false;       // also try orientations aligned with the piece's hull edges
   double budgetSeconds = 60;       // nesting time budget; past it, remaining pieces are shelf packed
   double simplifyTolerance = 0.4;  // mm, nesting shapes simplify the centerline this much
   // Largest bounding box (at the piece's best rotation) a piece may have, as a fraction of the
   // usable bed. 1 gives the fewest pieces; smaller values split sprawling curved pieces into
-  // shorter ones that nest densely. 0 (auto): try 1/4, 1 and 1/2 and keep the layout with the
-  // fewest sheets, then the fewest pieces (order 1/4, 1, 1/2 while the budget allows).
+  // shorter ones that nest densely. 0 (auto): try 1/4, a breadth limit of 8 widths, 1/16, 14
+  // widths, 1/8, 1 and 1/2 (in that order, while the budget allows) and keep the layout with the
+  // fewest sheets, then the best used-area utilisation.
   double pieceAreaFraction = 0;
+  // > 0: also limit every piece's breadth (the short side of its best-fit bounding box) to this
+  // many mm, so curved pieces stay nearly straight bands that stack in rows. 0: no limit (the
+  // automatic choice also tries 8 and 14 ribbon widths, at least 1/10 and 1/6 of the usable
+  // bed's short side).
+  double pieceBreadth = 0;
+  // Automatic choice between piece-size variants: fewest sheets, then the best used-area
+  // utilisation; with preferFewestPieces, fewest sheets, then the fewest pieces.
+  bool preferFewestPieces = false;
+  int threads = 2;                 // threads computing no-fit polygons (TBB)
   std::string paper = "a4";        // a4 | letter
   double paperOverlap = 10;        // mm shared by neighbouring template pages
   // Progress hook: fraction in [0,1] and the current step; return false to cancel.
@@ -124,7 +134,13 @@ struct FabResult {
   double totalRibbonLength = 0;    // mm, sum of ribbon rest lengths
   bool budgetExceeded = false;
   double pieceAreaFraction = 1;  // the piece-size limit of the kept layout
+  double pieceBreadth = 0;       // and its breadth limit (mm, 0 = none)
   int variantsTried = 1;
+  // Nesting of the kept variant: layout trials completed, which one was kept (index into the
+  // nester's trial list: 0 gravity full width, 1 used box, then gravity in narrower strips),
+  // no-fit polygons computed, pieces moved by the compaction pass.
+  int nestTrials = 0, nestTrial = -1, nfpsComputed = 0, compactionMoves = 0;
+  double secondsNfp = 0;  // wall seconds spent computing no-fit polygons (kept variant)
   int overlapsFound = 0, offSheetFound = 0, nonSimpleFound = 0;  // exact verification counts
   double secondsSplit = 0, secondsNest = 0, secondsVerify = 0;  // of the kept variant
   double secondsTotal = 0;  // all variants
