@@ -90,9 +90,15 @@ DesignOptions optionsFor(const json& m, const std::string& data, const DesignBen
   o.stages.clear();
   for (auto& s : split(a.stages)) {
     if (s == "all") o.stages.insert({"1", "2", "flip", "3"});
-    else o.stages.insert(s);
+    else if (s == "paper") {
+      // the paper's Table 1: stages I and II only where models.json says two_stages_only
+      if (m.value("two_stages_only", false)) o.stages.insert({"1", "2"});
+      else o.stages.insert({"1", "2", "flip", "3"});
+    } else if (s == "1" || s == "2" || s == "3" || s == "flip") o.stages.insert(s);
+    else if (s != "none") throw InputError("--stages: unknown stage '" + s + "' (use 1,2,3,flip, all, paper or none)");
   }
   o.timeBudgetSeconds = a.timeBudget;
+  o.optimizer = a.optimizer;
   return o;
 }
 
@@ -108,6 +114,7 @@ json runOne(const json& m, const std::string& data, const DesignBenchArgs& a) {
   r["paper_sim_fit"] = m.at("paper_sim_fit");
   r["peak_rss_mb"] = peakRssMb();
   r["stages_requested"] = a.stages;
+  r["optimizer"] = a.optimizer;
   return r;
 }
 

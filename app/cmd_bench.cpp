@@ -50,6 +50,7 @@ struct BenchOptions {
   std::string stages = "1,2";  // design, tradeoff: stages to run
   double timeBudget = 0;       // design, tradeoff: stage-II budget per model (0 = none)
   double accuracy = 0;         // design: > 0 = resolution chosen per model from this accuracy
+  std::string optimizer = "lbfgs";  // design, tradeoff: stage-II optimiser
 };
 
 DesignBenchArgs designArgs(const BenchOptions& o) {
@@ -58,6 +59,7 @@ DesignBenchArgs designArgs(const BenchOptions& o) {
   a.threads = o.threads; a.out = o.out; a.stages = o.stages; a.timeBudget = o.timeBudget;
   a.accuracy = o.accuracy;
   a.solver = o.solver;
+  a.optimizer = o.optimizer;
   return a;
 }
 
@@ -247,8 +249,10 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--ordering", opts->ordering, "Fill-reducing ordering: default, amd, metis, nesdis")->capture_default_str();
   sub->add_option("--out", opts->out, "Write results as JSON here");
   sub->add_option("--model", opts->model, "tradeoff: the model to sweep");
-  sub->add_option("--stages", opts->stages, "design, tradeoff: stages to run")->capture_default_str();
+  sub->add_option("--stages", opts->stages, "design, tradeoff: stages to run (comma list of 1,2,3,flip; all; or paper = 1,2 where models.json says two_stages_only, else all)")->capture_default_str();
   sub->add_option("--accuracy", opts->accuracy, "design: choose each model's resolution from this accuracy (as weft design --accuracy) instead of --resolution");
+  sub->add_option("--optimizer", opts->optimizer, "design, tradeoff: stage-II optimiser, lbfgs or gauss-newton")
+      ->capture_default_str();
   sub->add_option("--time-budget", opts->timeBudget, "design, tradeoff: stage-II time budget per model (s, 0 = none)");
   sub->callback([opts, &run] {
     run = [opts] {

@@ -264,6 +264,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     s2.jointWeight = att.jointWeight;
     s2.maxIterationsPerPhase = o.stage2MaxIterationsPerPhase;
     s2.timeBudgetSeconds = o.timeBudgetSeconds;
+    s2.optimizer = o.optimizer == "gauss-newton" ? inverse::DesignOptimizer::GaussNewton : inverse::DesignOptimizer::Lbfgs;
     return s2;
   };
   if (o.stages.count("2") && !skip2) {
@@ -365,7 +366,8 @@ nlohmann::json designOptionsJson(const DesignOptions& o) {
           {"feature_joint_weight", o.featureJointWeight}, {"initial_design", o.initialDesign},
           {"stage1_rest_length_weight", o.stage1RestLengthWeight}, {"stage1_smoothing_weight", o.stage1SmoothingWeight},
           {"stage2_max_iterations_per_phase", o.stage2MaxIterationsPerPhase}, {"init_design", o.initDesign},
-          {"stage3_max_iterations", o.stage3MaxIterations}, {"stage3_before_flip", o.stage3BeforeFlip}};
+          {"stage3_max_iterations", o.stage3MaxIterations}, {"stage3_before_flip", o.stage3BeforeFlip},
+          {"optimizer", o.optimizer}};
 }
 
 std::vector<Eigen::Vector3d> ribbonSurfaceCorners(const Design& d) {
@@ -396,6 +398,8 @@ DesignRun runDesign(const DesignOptions& options, Progress* progress) {
   for (auto& s : o.stages)
     if (s != "1" && s != "2" && s != "3" && s != "flip" && s != "none")
       throw InputError("--stages: unknown stage '" + s + "' (use 1, 2, 3, flip, all or none)");
+  if (o.optimizer != "lbfgs" && o.optimizer != "gauss-newton")
+    throw InputError("--optimizer: expected lbfgs or gauss-newton, got '" + o.optimizer + "'");
   if (o.initialDesign != "surface" && o.initialDesign != "straight")
     throw InputError("--initial-design: expected surface or straight, got '" + o.initialDesign + "'");
   DesignRun run;

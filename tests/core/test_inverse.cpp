@@ -120,3 +120,144 @@ TEST_CASE("stage I converges and lowers its objective; stage II lowers J") {
   CHECK(std::isfinite(r2.objective));
   CHECK(m.getDoFs().allFinite());
 }
+
+namespace {
+// A random design around the cap's straight state, at a tight equilibrium.
+Eigen::VectorXd perturbedCapDesign(CapScene& sc, unsigned seed) {
+  sim::WeaveModel& m = *sc.model;
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> N01;
+  Eigen::VectorXd p = m.getDesign();
+  for (int s = 0; s < m.numSegments(); ++s) {
+    for (int i = 1; i <= m.resolution() - 1; ++i) p[m.restKappaIndex(s, i)] += 0.02 * N01(rng);
+    p[m.restLengthIndex(s)] *= 1.0 + 0.02 * N01(rng);
+  }
+  m.setDesign(p);
+  tightEquilibrium(m);
+  return p;
+}
+}  // namespace
+
+TEST_CASE("Gauss-Newton product: exact Hessian of E(x*(p), p) + S(p) without the target term, O(h^2)") {
+  CapScene sc(6);
+  sim::WeaveModel& m = *sc.model;
+  const Eigen::VectorXd p = perturbedCapDesign(sc, 11);
+  inverse::Stage2Options o;
+  o.targetWeight = 0;  // the Gauss-Newton product is then the exact Hessian of J
+  inverse::DesignObjective J(m, sc.surface, sc.targets, o);
+  const Eigen::VectorXd x0 = m.getDoFs();
+  const std::vector<double> f0 = m.sourceFrames();
+  const Eigen::VectorXd g0 = J.adjointGradient(m, nullptr, {});
+  std::mt19937 rng(5);
+  std::normal_distribution<double> N01;
+  Eigen::VectorXd d(p.size());
+  for (int i = 0; i < d.size(); ++i) d[i] = N01(rng);
+  d /= d.norm();
+  const Eigen::VectorXd Hd = J.gaussNewtonProduct(d);
+  REQUIRE(Hd.size() == p.size());
+  REQUIRE(Hd.norm() > 1e-8);
+  auto gradAt = [&](double h) {
+    m.setSourceFrames(f0);
+    m.setDoFs(x0);
+    m.setDesign(p + h * d);
+    tightEquilibrium(m);
+    return Eigen::VectorXd(J.adjointGradient(m, nullptr, {}));
+  };
+  std::vector<double> hs = {4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5};
+  std::vector<double> err;
+  for (double h : hs) err.push_back(((gradAt(h) - gradAt(-h)) / (2 * h) - Hd).norm() / Hd.norm());
+  std::ostringstream errs;
+  for (double e : err) errs << e << " ";
+  INFO("relative errors: " << errs.str());
+  const double best = *std::min_element(err.begin(), err.end());
+  CHECK(best <= 1e-6);
+  CHECK(err[1] < 0.35 * err[0]);
+  CHECK(err[2] < 0.35 * err[1]);
+}
+
+TEST_CASE("Gauss-Newton product: the state sensitivity -H^-1 E_xp v matches central differences of x*(p)") {
+  CapScene sc(6);
+  sim::WeaveModel& m = *sc.model;
+  const Eigen::VectorXd p = perturbedCapDesign(sc, 13);
+  inverse::Stage2Options o;
+  inverse::DesignObjective J(m, sc.surface, sc.targets, o);
+  const std::vector<double> f0 = m.sourceFrames();
+  J.adjointGradient(m, nullptr, {});  // factorises H at this equilibrium
+  const Eigen::VectorXd x0 = m.getDoFs();
+  std::mt19937 rng(9);
+  std::normal_distribution<double> N01;
+  Eigen::VectorXd d(p.size());
+  for (int i = 0; i < d.size(); ++i) d[i] = N01(rng);
+  d /= d.norm();
+  const Eigen::VectorXd dx = J.predictStateChange(d);
+  REQUIRE(dx.size() == x0.size());
+  REQUIRE(dx.norm() > 1e-8);
+  // positions only: the equilibrium solve re-centres the frames, which re-parametrises the angles
+  std::vector<int> pos;
+  for (int s = 0; s < m.numSegments(); ++s)
+    for (int v = 0; v <= m.resolution(); ++v)
+      if (m.vertexDof(s, v) >= 0)
+        for (int k = 0; k < 3; ++k) pos.push_back(m.vertexDof(s, v) + k);
+  for (int c = 0; c < m.numCrossings(); ++c)
+    for (int k = 0; k < 3; ++k) pos.push_back(m.crossingDofOffset(c) + k);
+  auto restrict = [&](const Eigen::VectorXd& x) {
+    Eigen::VectorXd out(pos.size());
+    for (size_t i = 0; i < pos.size(); ++i) out[i] = x[pos[i]];
+    return out;
+  };
+  const Eigen::VectorXd dxPos = restrict(dx);
+  REQUIRE(dxPos.norm() > 1e-8);
+  auto xAt = [&](double h) {
+    m.setSourceFrames(f0);
+    m.setDoFs(x0);
+    m.setDesign(p + h * d);
+    tightEquilibrium(m);
+    return restrict(m.getDoFs());
+  };
+  std::vector<double> hs = {4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5};
+  std::vector<double> err;
+  for (double h : hs) err.push_back(((xAt(h) - xAt(-h)) / (2 * h) - dxPos).norm() / dxPos.norm());
+  std::ostringstream errs;
+  for (double e : err) errs << e << " ";
+  INFO("relative errors: " << errs.str());
+  const double best = *std::min_element(err.begin(), err.end());
+  CHECK(best <= 1e-6);
+  CHECK(err[1] < 0.35 * err[0]);
+}
+
+TEST_CASE("Gauss-Newton product: the target term's Hessian in x matches central differences of its gradient") {
+  CapScene sc(6);
+  sim::WeaveModel& m = *sc.model;
+  perturbedCapDesign(sc, 17);
+  inverse::Stage2Options o, o0;
+  o0.targetWeight = 0;
+  inverse::DesignObjective J(m, sc.surface, sc.targets, o), J0(m, sc.surface, sc.targets, o0);
+  J.adjointGradient(m, nullptr, {});
+  const Eigen::VectorXd x0 = m.getDoFs();
+  // the target term's x-gradient: J's minus the same objective without it
+  auto gT = [&](const Eigen::VectorXd& x) {
+    m.setDoFs(x);
+    Eigen::VectorXd g, g0;
+    J.evaluate(m, &g, nullptr);
+    J0.evaluate(m, &g0, nullptr);
+    return Eigen::VectorXd(g - g0);
+  };
+  std::mt19937 rng(21);
+  std::normal_distribution<double> N01;
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(x0.size());
+  for (int s = 0; s < m.numSegments(); ++s)
+    for (int v = 0; v <= m.resolution(); ++v)
+      if (m.vertexDof(s, v) >= 0)
+        for (int k = 0; k < 3; ++k) u[m.vertexDof(s, v) + k] = N01(rng);
+  for (int c = 0; c < m.numCrossings(); ++c)
+    for (int k = 0; k < 3; ++k) u[m.crossingDofOffset(c) + k] = N01(rng);
+  u /= u.norm();
+  const Eigen::VectorXd Hu = J.targetHessianProduct(u);
+  REQUIRE(Hu.norm() > 1e-8);
+  // the distance to a triangle mesh is piecewise smooth: small steps keep each closest point on its
+  // feature (face, edge or vertex), where W is exact; the FD is then exact up to rounding
+  const double h = 1e-7;
+  const double err = ((gT(x0 + h * u) - gT(x0 - h * u)) / (2 * h) - Hu).norm() / Hu.norm();
+  INFO("relative error " << err);
+  CHECK(err <= 1e-5);
+}

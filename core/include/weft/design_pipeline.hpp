@@ -46,6 +46,9 @@ struct DesignOptions {
   int stage1MaxIterations = 500;
   std::string stage1Solver = "auto";  // auto, cholmod, ldlt (benchmarking the stage-I factorisation)
   int stage2MaxIterationsPerPhase = 200;
+  // Stage-II optimiser: "lbfgs" (NLopt L-BFGS with bounds) or "gauss-newton" (trust-region
+  // Newton-CG on the Gauss-Newton Hessian of J). Stage III always uses L-BFGS.
+  std::string optimizer = "lbfgs";
   int stage3MaxIterations = 200;
   // Order of the last two stages: true = 1, 2, 3, flip (default; flipping then only acts where
   // stage III left separation), false = 1, 2, flip, 3. Measured on simple_hemoglobin_5_1 at

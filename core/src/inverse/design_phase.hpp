@@ -21,6 +21,10 @@ struct PhaseResult {
   bool iterationLimit = false;  // maxeval reached
   bool foundGood = false;       // at least one successful equilibrium
   bool goalReached = false;     // the inspector stopped the run (its design is kept)
+  std::string optimizer = "lbfgs";  // or "gauss-newton"
+  int hessianProducts = 0;      // Gauss-Newton Hessian-vector products (CG iterations)
+  int rejectedSteps = 0;        // trust-region steps not accepted (including failed equilibria)
+  int unstableRejected = 0;     // of which: the trial equilibrium was unstable (indefinite Hessian)
   std::string describe() const;
 };
 
@@ -28,11 +32,20 @@ struct PhaseResult {
 // reported (it may fill more fields); returning true stops the phase and keeps that design.
 using PhaseInspector = std::function<bool(const sim::WeaveModel&, IterationRecord&)>;
 
-// `options` supplies the equilibrium settings, fixed DoFs, relative tolerance and time budget
+// `options` supplies the optimiser (options.optimizer; the Gauss-Newton trust region needs an
+// objective without a contact term), the equilibrium settings, fixed DoFs, relative tolerance and time budget
 // (measured from t0); `maxEvaluations` bounds the objective evaluations.
 PhaseResult optimiseDesignPhase(sim::WeaveModel& model, DesignObjective& objective, const Stage2Options& options,
                                 int maxEvaluations, const std::string& stage, const std::string& phase,
                                 std::chrono::steady_clock::time_point t0, const IterationCallback& callback,
                                 Progress* progress, const PhaseInspector& inspect = {});
+
+// The Gauss-Newton trust-region variant (what optimiseDesignPhase calls for
+// DesignOptimizer::GaussNewton).
+PhaseResult optimiseDesignPhaseGaussNewton(sim::WeaveModel& model, DesignObjective& objective,
+                                           const Stage2Options& options, int maxEvaluations, const std::string& stage,
+                                           const std::string& phase, std::chrono::steady_clock::time_point t0,
+                                           const IterationCallback& callback, Progress* progress,
+                                           const PhaseInspector& inspect = {});
 
 }  // namespace weft::inverse::detail

@@ -47,7 +47,10 @@ DesignObjective::DesignObjective(const sim::WeaveModel& model, std::shared_ptr<c
   const int n = model.resolution();
   for (int s = 0; s < model.numSegments(); ++s)
     for (int v = 0; v <= n; ++v)
-      if (model.vertexDof(s, v) >= 0) m_samples.push_back({s, v});
+      if (model.vertexDof(s, v) >= 0) {
+        m_samples.push_back({s, v});
+        m_sampleDof.push_back(model.vertexDof(s, v));
+      }
   const int J = model.numCrossings();
   std::vector<char> feature(J, 0);
   for (int c : o.featureCrossings) if (c >= 0 && c < J) feature[c] = 1;
@@ -66,6 +69,13 @@ DesignObjective::DesignObjective(const sim::WeaveModel& model, std::shared_ptr<c
   m_targetWeight = o.targetWeight;
   m_restLengthWeight = o.restLengthWeight;
   m_smoothingWeight = o.smoothingWeight;
+  // Gauss-Newton data: the crossing term 1/2 w |y - node|^2 has the Hessian w I
+  m_crossingDiag = Eigen::VectorXd::Zero(model.numSimDofs());
+  for (int c = 0; c < J; ++c) m_crossingDiag.segment<3>(model.crossingDofOffset(c)).array() += m_crossingWeight[c];
+  std::vector<Eigen::Triplet<double>> st;
+  m_reg->smoothingHessianTriplets(st, 1.0, 0);
+  m_smoothHess.resize(model.numDesignDofs(), model.numDesignDofs());
+  m_smoothHess.setFromTriplets(st.begin(), st.end());
 }
 
 DesignObjectiveParts DesignObjective::evaluate(const sim::WeaveModel& model, Eigen::VectorXd* gx,
@@ -118,6 +128,20 @@ Eigen::VectorXd DesignObjective::adjointGradient(sim::WeaveModel& model, DesignO
   Eigen::VectorXd gx, gp;
   DesignObjectiveParts pr = evaluate(model, &gx, &gp);
   if (parts) *parts = pr;
+  if (m_surface) {
+    // d2/dx2 of 1/2 |x - P(x)|^2 = I - dP/dx (for the Gauss-Newton product)
+    std::vector<Eigen::Vector3d> pts(m_samples.size());
+    for (size_t i = 0; i < m_samples.size(); ++i) pts[i] = model.segmentPoints(m_samples[i].first)[m_samples[i].second];
+    std::vector<ClosestPoint> cp = m_surface->closest(pts);
+    m_sampleHess.resize(pts.size());
+    for (size_t i = 0; i < pts.size(); ++i) {
+      const Eigen::Vector3d& u = cp[i].direction;
+      Eigen::Matrix3d Hs = Eigen::Matrix3d::Identity();
+      if (cp[i].featureDim == 2) Hs = u * u.transpose();
+      else if (cp[i].featureDim == 1) Hs -= u * u.transpose();
+      m_sampleHess[i] = m_sampleWeight * Hs;
+    }
+  }
   sim::HessianBlocks& blocks = m_blocks;
   model.hessian(blocks);
   std::vector<char> fixed(model.numSimDofs(), 0);
@@ -135,6 +159,7 @@ Eigen::VectorXd DesignObjective::adjointGradient(sim::WeaveModel& model, DesignO
   m_factorised = false;
   Eigen::SparseMatrix<double>& H = blocks.xx;
   bool ok = solver.factorize(H);
+  m_lastShifted = !ok;
   if (!ok) {
     Eigen::VectorXd M = model.lumpedMassDiagonal();
     double hmax = 0;
@@ -169,6 +194,40 @@ Eigen::VectorXd DesignObjective::predictStateChange(const Eigen::VectorXd& dp) c
   return dx;
 }
 
+Eigen::VectorXd DesignObjective::targetHessianProduct(const Eigen::VectorXd& dx) const {
+  const double bt = m_targetWeight / (m_l0 * m_l0);
+  Eigen::VectorXd out = bt * m_crossingDiag.cwiseProduct(dx);
+  for (size_t i = 0; i < m_sampleHess.size(); ++i) {
+    const int k = m_sampleDof[i];
+    out.segment<3>(k) += bt * (m_sampleHess[i] * dx.segment<3>(k));
+  }
+  return out;
+}
+
+Eigen::VectorXd DesignObjective::gaussNewtonProduct(const Eigen::VectorXd& v) const {
+  if (!m_factorised || !m_solver) return {};
+  const double a = m_elasticWeight / m_E0;
+  const double bt = m_targetWeight / (m_l0 * m_l0);
+  // linearised state change dx = -H^-1 E_xp v (as the warm-start prediction)
+  Eigen::VectorXd rhs = -(m_blocks.xp * v);
+  for (int i : m_fixed) rhs[i] = 0;
+  Eigen::VectorXd dx = m_solver->solve(rhs);
+  for (int i : m_fixed) dx[i] = 0;
+  // D^T W dx = -E_px H^-1 (W dx)
+  Eigen::VectorXd wdx = targetHessianProduct(dx);
+  for (int i : m_fixed) wdx[i] = 0;
+  Eigen::VectorXd y = m_solver->solve(wdx);
+  for (int i : m_fixed) y[i] = 0;
+  Eigen::VectorXd out = m_blocks.pp.selfadjointView<Eigen::Upper>() * v;
+  out *= a;
+  Eigen::VectorXd ax = a * dx - y;
+  out += m_blocks.xp.transpose() * ax;
+  Eigen::VectorXd sv = m_smoothHess.selfadjointView<Eigen::Upper>() * v;
+  out += m_smoothingWeight * sv;
+  if (!out.allFinite()) return {};
+  return out;
+}
+
 namespace {
 
 struct Stage2Context {
@@ -199,11 +258,11 @@ double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
   sim::WeaveModel& m = *c.model;
   if (c.progress && c.progress->cancelled()) {
     c.cancelled = true;
-    nlopt_force_stop(c.opt);
+    if (c.opt) nlopt_force_stop(c.opt);
   }
   if (c.options->timeBudgetSeconds > 0 && since(c.t0) > c.options->timeBudgetSeconds) {
     c.outOfTime = true;
-    nlopt_force_stop(c.opt);
+    if (c.opt) nlopt_force_stop(c.opt);
   }
   Eigen::Map<const Eigen::VectorXd> p(pv, n);
   ++c.evaluations;
@@ -260,12 +319,26 @@ double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
     // the stage's goal is reached at this design: keep it (even if an earlier one had a lower J)
     c.goalReached = true;
     c.jBest = J; c.pBest = p; c.xBest = c.xGood; c.fBest = c.fGood;
-    nlopt_force_stop(c.opt);
+    if (c.opt) nlopt_force_stop(c.opt);
   }
   if (c.callback && *c.callback) (*c.callback)(r);
   if (c.progress)
     c.progress->report("stage " + c.stage, -1, "phase " + c.phase + " evaluation " + std::to_string(c.evaluations));
   return J;
+}
+
+// bounds: |kappa| <= 2 pi, L >= 0.125 min L (recomputed per phase); clamps p into them
+void designBounds(const sim::WeaveModel& model, Eigen::VectorXd& p, std::vector<double>& lb, std::vector<double>& ub) {
+  const int np = model.numDesignDofs();
+  lb.assign(np, -2 * M_PI);
+  ub.assign(np, 2 * M_PI);
+  double minL = std::numeric_limits<double>::infinity();
+  for (int s = 0; s < model.numSegments(); ++s) minL = std::min(minL, p[model.restLengthIndex(s)]);
+  for (int s = 0; s < model.numSegments(); ++s) {
+    lb[model.restLengthIndex(s)] = 0.125 * minL;
+    ub[model.restLengthIndex(s)] = HUGE_VAL;
+  }
+  for (int i = 0; i < np; ++i) p[i] = std::min(std::max(p[i], lb[i]), ub[i]);
 }
 
 }  // namespace
@@ -276,6 +349,10 @@ std::string detail::PhaseResult::describe() const {
                           : success      ? "converged"
                           : outOfTime    ? "time budget reached"
                                          : "stopped (nlopt " + std::to_string(nloptResult) + ")";
+  if (optimizer == "gauss-newton")
+    return how + " (gauss-newton), " + std::to_string(evaluations) + " evaluations, " + std::to_string(hessianProducts) +
+           " Hessian products, " + std::to_string(rejectedSteps) + " steps rejected (" + std::to_string(failures) +
+           " failed equilibria, " + std::to_string(unstableRejected) + " unstable)";
   return how + ", " + std::to_string(evaluations) + " evaluations, " + std::to_string(failures) +
          " rejected (equilibrium failed), " + std::to_string(restarts) + " restarts";
 }
@@ -285,6 +362,9 @@ detail::PhaseResult detail::optimiseDesignPhase(sim::WeaveModel& model, DesignOb
                                                 const std::string& phase, Clock::time_point t0,
                                                 const IterationCallback& callback, Progress* progress,
                                                 const PhaseInspector& inspect) {
+  if (o.optimizer == DesignOptimizer::GaussNewton)
+    return optimiseDesignPhaseGaussNewton(model, objective, o, maxEvaluations, stage, phase, t0, callback, progress,
+                                          inspect);
   Stage2Context c;
   c.inspect = &inspect;
   c.model = &model;
@@ -302,15 +382,8 @@ detail::PhaseResult detail::optimiseDesignPhase(sim::WeaveModel& model, DesignOb
   c.pGood = p;
   c.jBest = c.jGood = std::numeric_limits<double>::infinity();
   c.gGood = Eigen::VectorXd::Zero(np);
-  // bounds: |kappa| <= 2 pi, L >= 0.125 min L (recomputed per phase)
-  std::vector<double> lb(np, -2 * M_PI), ub(np, 2 * M_PI);
-  double minL = std::numeric_limits<double>::infinity();
-  for (int s = 0; s < model.numSegments(); ++s) minL = std::min(minL, p[model.restLengthIndex(s)]);
-  for (int s = 0; s < model.numSegments(); ++s) {
-    lb[model.restLengthIndex(s)] = 0.125 * minL;
-    ub[model.restLengthIndex(s)] = HUGE_VAL;
-  }
-  for (int i = 0; i < np; ++i) p[i] = std::min(std::max(p[i], lb[i]), ub[i]);
+  std::vector<double> lb, ub;
+  designBounds(model, p, lb, ub);
   // L-BFGS with bounds; when it gives up (a run of failed equilibria corrupts its line search),
   // restart it from the best design so far with a fresh memory, a few times per phase.
   nlopt_result r = NLOPT_FAILURE;
@@ -354,6 +427,180 @@ detail::PhaseResult detail::optimiseDesignPhase(sim::WeaveModel& model, DesignOb
   pr.outOfTime = c.outOfTime;
   pr.success = r == NLOPT_SUCCESS || r == NLOPT_FTOL_REACHED || r == NLOPT_XTOL_REACHED;
   pr.iterationLimit = r == NLOPT_MAXEVAL_REACHED;
+  pr.foundGood = std::isfinite(c.jBest);
+  pr.goalReached = c.goalReached;
+  return pr;
+}
+
+// Trust-region Newton-CG (Steihaug-Toint) on the Gauss-Newton Hessian of J, in scaled variables
+// u = p / d (d = 1 for curvatures, the mean rest length for lengths). Variables at a bound whose
+// gradient pushes outwards are frozen for the step; the step is clamped into the bounds and its
+// model decrease recomputed. A failed equilibrium is a rejected step (the radius shrinks), so a
+// run of failures cannot derail the search as it can L-BFGS's line search.
+detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& model, DesignObjective& objective,
+                                                           const Stage2Options& o, int maxEvaluations,
+                                                           const std::string& stage, const std::string& phase,
+                                                           Clock::time_point t0, const IterationCallback& callback,
+                                                           Progress* progress, const PhaseInspector& inspect) {
+  // Each rejected step shrinks the radius 4x, so evaluations must not fail for want of Newton
+  // iterations: on small_pseudo_sphere_1's last phase (attraction 1e-5, soft open boundary) 34 of
+  // 78 evaluations hit a 50-iteration limit at |g| ~1e-6 and the radius collapsed to 1e-9; with
+  // 200 none failed and the phase converged in 41 evaluations.
+  Stage2Options og = o;
+  og.equilibriumIterations = std::max(o.equilibriumIterations, 200);
+  Stage2Context c;
+  c.inspect = &inspect;
+  c.model = &model;
+  c.objective = &objective;
+  c.options = &og;
+  c.callback = &callback;
+  c.progress = progress;
+  c.stage = stage;
+  c.phase = phase;
+  c.t0 = t0;
+  const int np = model.numDesignDofs();
+  Eigen::VectorXd p = model.getDesign();
+  std::vector<double> lb, ub;
+  designBounds(model, p, lb, ub);
+  c.xGood = model.getDoFs();
+  c.fGood = model.sourceFrames();
+  c.pGood = p;
+  c.jBest = c.jGood = std::numeric_limits<double>::infinity();
+  c.gGood = Eigen::VectorXd::Zero(np);
+  c.evaluations = 0;
+  PhaseResult pr;
+  pr.optimizer = "gauss-newton";
+  Eigen::VectorXd d = Eigen::VectorXd::Ones(np);
+  {
+    double meanL = 0;
+    for (int s = 0; s < model.numSegments(); ++s) meanL += p[model.restLengthIndex(s)];
+    meanL /= std::max(1, model.numSegments());
+    if (meanL > 0)
+      for (int s = 0; s < model.numSegments(); ++s) d[model.restLengthIndex(s)] = meanL;
+  }
+  Eigen::VectorXd g(np), gTrial(np);
+  double J = stage2Objective((unsigned)np, p.data(), g.data(), &c);
+  bool haveState = c.failures == 0 && std::isfinite(J);
+  bool stable = !objective.lastHessianIndefinite();
+  double radius = 0.1 * std::sqrt((double)np), g0 = -1;
+  int stalls = 0;
+  auto hessU = [&](const Eigen::VectorXd& v, const std::vector<char>& freeVar) {
+    Eigen::VectorXd pv = d.cwiseProduct(v);
+    Eigen::VectorXd hv = objective.gaussNewtonProduct(pv);
+    ++pr.hessianProducts;
+    if (hv.size() != np) return hv;
+    hv = d.cwiseProduct(hv);
+    for (int i = 0; i < np; ++i)
+      if (!freeVar[i]) hv[i] = 0;
+    return hv;
+  };
+  while (haveState && c.evaluations < maxEvaluations && !c.cancelled && !c.outOfTime && !c.goalReached) {
+    std::vector<char> freeVar(np, 1);
+    for (int i = 0; i < np; ++i)
+      if ((p[i] <= lb[i] && g[i] > 0) || (p[i] >= ub[i] && g[i] < 0)) freeVar[i] = 0;
+    Eigen::VectorXd gu = d.cwiseProduct(g);
+    for (int i = 0; i < np; ++i)
+      if (!freeVar[i]) gu[i] = 0;
+    const double gn = gu.norm();
+    if (g0 < 0) g0 = gn;
+    if (!(gn > 1e-12 * std::max(g0, 1e-300))) { pr.success = true; break; }
+    // Steihaug CG on min g.s + 1/2 s.H.s, |s| <= radius, with Eisenstat-Walker forcing
+    Eigen::VectorXd s = Eigen::VectorXd::Zero(np), r = -gu, dir = r;
+    double rr = r.squaredNorm();
+    // CG to 1% of the gradient: the products cost two triangular solves each, far less than the
+    // equilibrium each step needs (Eisenstat-Walker forcing up to 0.5 gave linear convergence)
+    const double cgTol = 1e-2 * gn;
+    bool noProduct = false;
+    auto toBoundary = [&](const Eigen::VectorXd& sv, const Eigen::VectorXd& dv) {
+      const double a = dv.squaredNorm(), b = 2 * sv.dot(dv), cc = sv.squaredNorm() - radius * radius;
+      const double tau = (-b + std::sqrt(std::max(0.0, b * b - 4 * a * cc))) / (2 * a);
+      return Eigen::VectorXd(sv + tau * dv);
+    };
+    for (int k = 0; k < 200; ++k) {
+      Eigen::VectorXd hd = hessU(dir, freeVar);
+      if (hd.size() != np) { noProduct = true; break; }
+      const double dhd = dir.dot(hd);
+      if (!(dhd > 0)) { s = toBoundary(s, dir); break; }
+      const double alpha = rr / dhd;
+      if ((s + alpha * dir).norm() >= radius) { s = toBoundary(s, dir); break; }
+      s += alpha * dir;
+      r -= alpha * hd;
+      const double rrNew = r.squaredNorm();
+      if (std::sqrt(rrNew) <= cgTol) break;
+      dir = r + (rrNew / rr) * dir;
+      rr = rrNew;
+    }
+    if (noProduct || !s.allFinite() || s.squaredNorm() == 0) {
+      // no factorisation (or no step): a scaled steepest-descent step to the radius
+      s = -gu * (radius / std::max(gn, 1e-300));
+    }
+    Eigen::VectorXd pTrial = p + d.cwiseProduct(s);
+    for (int i = 0; i < np; ++i) pTrial[i] = std::min(std::max(pTrial[i], lb[i]), ub[i]);
+    Eigen::VectorXd su = (pTrial - p).cwiseQuotient(d);
+    Eigen::VectorXd hsu = hessU(su, std::vector<char>(np, 1));
+    double predicted = -gu.dot(su);
+    if (hsu.size() == np) predicted -= 0.5 * su.dot(hsu);
+    // the model promises less than the equilibria's precision: converged
+    if (predicted > 0 && predicted < 1e-9 * std::abs(J)) { pr.success = true; break; }
+    if (!(predicted > 0)) {
+      radius *= 0.25;
+      ++pr.rejectedSteps;
+      if (radius < 1e-10) break;
+      continue;
+    }
+    // remember the accepted iterate (the evaluation moves the context's state to the trial)
+    const Eigen::VectorXd xSave = c.xGood, pSave = c.pGood, gSave = c.gGood;
+    const std::vector<double> fSave = c.fGood;
+    const double jSave = c.jGood;
+    const int failuresBefore = c.failures;
+    const double jTrial = stage2Objective((unsigned)np, pTrial.data(), gTrial.data(), &c);
+    bool failed = c.failures > failuresBefore;
+    // do not step from a stable equilibrium onto an unstable one (a saddle of the energy): the
+    // design would sit on a branch that snaps (J is discontinuous there)
+    if (!failed && stable && objective.lastHessianIndefinite()) {
+      failed = true;
+      ++pr.unstableRejected;
+    }
+    const double rho = failed ? -1.0 : (J - jTrial) / predicted;
+    const double stepNorm = su.norm();
+    if (rho < 0.25) radius = 0.25 * stepNorm;
+    else if (rho > 0.75 && stepNorm > 0.99 * radius) radius = 2 * radius;
+    if (!failed && rho > 1e-4) {
+      const double decrease = J - jTrial;
+      stable = !objective.lastHessianIndefinite();
+      p = pTrial;
+      g = gTrial;
+      stalls = decrease < o.relativeTolerance * std::abs(J) ? stalls + 1 : 0;
+      J = jTrial;
+      if (stalls >= 3) { pr.success = true; break; }
+      continue;
+    }
+    ++pr.rejectedSteps;
+    if (c.failures == failuresBefore) {
+      // back to the accepted iterate, and its factorisation for the next Hessian products
+      model.setDesign(pSave);
+      model.setSourceFrames(fSave);
+      model.setDoFs(xSave);
+      objective.adjointGradient(model, nullptr, o.fixedDofs);
+      c.xGood = model.getDoFs();
+      c.fGood = model.sourceFrames();
+      c.pGood = pSave;
+      c.gGood = gSave;
+      c.jGood = jSave;
+    }
+    if (radius < 1e-10) break;
+  }
+  // the accepted iterate (every accepted step lowered J; trial points may have been unstable)
+  if (haveState) {
+    model.setDesign(c.pGood);
+    model.setSourceFrames(c.fGood);
+    model.setDoFs(c.xGood);
+  }
+  pr.evaluations = c.evaluations;
+  pr.failures = c.failures;
+  pr.cancelled = c.cancelled;
+  pr.outOfTime = c.outOfTime;
+  pr.iterationLimit = !pr.success && c.evaluations >= maxEvaluations;
   pr.foundGood = std::isfinite(c.jBest);
   pr.goalReached = c.goalReached;
   return pr;

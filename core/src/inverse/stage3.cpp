@@ -78,7 +78,10 @@ Stage3Result runStage3(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuer
     r.maxSeparation = s.max;
     return o.stopWhenSeparated && s.separating == 0;
   };
-  detail::PhaseResult pr = detail::optimiseDesignPhase(model, objective, o.design, o.maxIterations, "3", "1", t0,
+  // L-BFGS: the Gauss-Newton Hessian has no contact term
+  Stage2Options phaseOptions = o.design;
+  phaseOptions.optimizer = DesignOptimizer::Lbfgs;
+  detail::PhaseResult pr = detail::optimiseDesignPhase(model, objective, phaseOptions, o.maxIterations, "3", "1", t0,
                                                        callback, progress, inspect);
   if (pr.cancelled) throw Cancelled();
   eo.gradientTolerance = std::min(eo.gradientTolerance, 1e-9);

@@ -67,7 +67,11 @@ struct Stage1Options {
 StageResult runStage1(sim::WeaveModel& model, const Stage1Options& options, const IterationCallback& callback,
                       Progress* progress);
 
+// Optimiser of the stage-II phases: NLopt's L-BFGS with bounds, or a trust-region Newton-CG
+// (Steihaug) on the Gauss-Newton Hessian of J (DesignObjective::gaussNewtonProduct).
+enum class DesignOptimizer { Lbfgs, GaussNewton };
 struct Stage2Options {
+  DesignOptimizer optimizer = DesignOptimizer::Lbfgs;
   double targetWeight = 5e5;        // beta (divided by l0^2)
   double restLengthWeight = 0.1;    // rw (divided by rl0)
   double smoothingWeight = 10;      // sw
@@ -107,6 +111,22 @@ class DesignObjective {
   // First-order equilibrium prediction dx = -H^-1 Hxp dp from the last adjointGradient() call's
   // factorisation (empty vector if there is none).
   Eigen::VectorXd predictStateChange(const Eigen::VectorXd& dp) const;
+  // Gauss-Newton Hessian of J(p) applied to v, at the equilibrium and with the factorisation of the
+  // last adjointGradient() call (empty vector if there is none):
+  //   a (E_pp - E_px H^-1 E_xp) v   (exact: the Hessian of E(x*(p), p), since E_x = 0 there)
+  // + D^T W D v, D = dx*/dp = -H^-1 E_xp, W = d2T/dx2 (the distance to the target changes only
+  //   along the normal of the closest face: W = w (I - dP/dx)); the Gauss-Newton part is that
+  //   T_x . d2x*/dp2 is dropped
+  // + sw d2S/dp2 v (exact; the rest-length term is linear).
+  // Two solves with the stored factorisation per product. The contact term of stage III is not
+  // included.
+  Eigen::VectorXd gaussNewtonProduct(const Eigen::VectorXd& v) const;
+  // The target term's Hessian in x applied to dx (beta/l0^2 W dx, W as above), at the state of the
+  // last adjointGradient() call.
+  Eigen::VectorXd targetHessianProduct(const Eigen::VectorXd& dx) const;
+  // Whether the last adjointGradient() call found the equilibrium Hessian indefinite (an unstable
+  // equilibrium; the adjoint then used a shifted matrix).
+  bool lastHessianIndefinite() const { return m_lastShifted; }
   double& targetWeight() { return m_targetWeight; }
   double& elasticWeight() { return m_elasticWeight; }  // multiplies E / E0 (1 unless levelled)
   double e0() const { return m_E0; }
@@ -121,6 +141,7 @@ class DesignObjective {
   std::shared_ptr<const SurfaceQuery> m_surface;
   std::vector<Eigen::Vector3d> m_targets;
   std::vector<std::pair<int, int>> m_samples;  // (segment, rod vertex) of free centreline vertices
+  std::vector<int> m_sampleDof;                // their first x index
   std::vector<double> m_crossingWeight;
   double m_sampleWeight = 0;
   double m_E0 = 1, m_l0 = 1, m_rl0 = 1;
@@ -134,7 +155,13 @@ class DesignObjective {
   mutable std::unique_ptr<sim::SymmetricSolver> m_solver;
   mutable sim::HessianBlocks m_blocks;
   mutable bool m_factorised = false;
+  mutable bool m_lastShifted = false;
   mutable std::vector<int> m_fixed;
+  Eigen::VectorXd m_crossingDiag;            // d2T/dx2 of the crossing-to-node term per x DoF, unscaled
+  // d2T/dx2 per surface sample, unscaled: w (I - dP/dx) at the last adjointGradient() state (I - n n^T
+  // w n n^T on a face interior, I - e e^T on an edge, I at a vertex)
+  mutable std::vector<Eigen::Matrix3d> m_sampleHess;
+  Eigen::SparseMatrix<double> m_smoothHess;  // d2S/dp2 (upper triangle), unweighted
 };
 
 // Separation forces of the interior crossings (reference-notes §8.1; defined in flipping.cpp).
