@@ -261,3 +261,41 @@ TEST_CASE("Gauss-Newton product: the target term's Hessian in x matches central 
   INFO("relative error " << err);
   CHECK(err <= 1e-5);
 }
+
+TEST_CASE("stage II Gauss-Newton trust region: converges, reaches L-BFGS's objective in fewer evaluations") {
+  // the same stage-I start for both optimisers
+  CapScene sc(6);
+  sim::WeaveModel& m = *sc.model;
+  inverse::initializeDesignFromSurface(m, *sc.surface);
+  m.setAttractionWeight(1e-5);
+  inverse::Stage1Options s1;
+  s1.restLengthWeight = 0.1;
+  s1.smoothingWeight = 10;
+  REQUIRE(inverse::runStage1(m, s1, {}, nullptr).converged);
+  sim::solveEquilibrium(m, {});
+  const sim::WeaveModel start = m;
+  auto run = [&](inverse::DesignOptimizer opt, int evaluations, std::vector<double>& J) {
+    m = start;
+    inverse::Stage2Options s2;
+    s2.optimizer = opt;
+    s2.attractionSchedule = {0.0316, 1e-5};
+    s2.maxIterationsPerPhase = evaluations;
+    return inverse::runStage2(m, sc.surface, sc.targets, s2,
+                              [&](const inverse::IterationRecord& r) { J.push_back(r.objective); }, nullptr);
+  };
+  std::vector<double> jg, jl;
+  auto rg = run(inverse::DesignOptimizer::GaussNewton, 60, jg);
+  const double finalG = rg.objective;
+  const int evalG = rg.iterations;
+  INFO("Gauss-Newton: " << rg.status << ", J " << finalG);
+  CHECK(rg.converged);
+  CHECK(rg.status.find("gauss-newton") != std::string::npos);
+  CHECK(std::isfinite(finalG));
+  CHECK(m.getDoFs().allFinite());
+  REQUIRE(jg.size() >= 2);
+  CHECK(finalG < jg.front());
+  auto rl = run(inverse::DesignOptimizer::Lbfgs, evalG, jl);
+  INFO("L-BFGS with as many evaluations: " << rl.status << ", J " << rl.objective);
+  // with the same number of equilibrium solves L-BFGS is not better (measured: it is worse)
+  CHECK(finalG <= rl.objective * (1 + 1e-6));
+}
