@@ -1,11 +1,13 @@
 // Per-stencil discrete elastic rod energies with exact gradients and Hessians.
 //
-// The vertex stencil is differentiated in stages to keep the forward-mode cost low:
-//   1. the five geometric quantities q = (kappa^0_0, kappa^0_1, kappa^1_0, kappa^1_1, m) as
-//      functions of (t_{i-1}, t_i, theta_{i-1}, theta_i) with Dual2<8> (t treated as free 3-vectors);
-//   2. the quadratic form F(q, lbar_{i-1}, lbar_i, kappaBar) with Dual2<8>;
-//   3. chain rule F o q, then t = e/|e| (analytic normalisation derivatives), then e = x' - x.
-// See docs/sim.md for the formulas.
+// The vertex stencil is differentiated in stages, all in closed form (docs/sim.md §2.1):
+//   1. the theta-free geometry (P0, Q0, P1, Q1, psi) as rational functions of seven scalar products
+//      sigma of the tangents and transported directors (SigmaDerivs, EdgeFrameDerivs), then the five
+//      quantities q = (kappa^0_0, kappa^0_1, kappa^1_0, kappa^1_1, m) in (sigma, theta_{i-1}, theta_i);
+//   2. the quadratic form F(q, lbar_{i-1}, lbar_i, kappaBar) (vertexFormDerivs);
+//   3. chain rule F o q o sigma, then t = e/|e| (normalisation derivatives), then e = x' - x.
+// vertexEnergyAutoDiff computes the same with second-order forward AD (Dual2) of stage 1: the
+// test oracle of the closed form (tests/core/test_sim_rod.cpp).
 #include "weft/sim/rod_stencils.hpp"
 
 #include <Eigen/Geometry>
