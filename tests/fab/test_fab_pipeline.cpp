@@ -367,3 +367,50 @@ TEST_CASE("over/under symbols: one per crossing mark, filled where the ribbon go
   for (const Symbol& s : overUnderSymbols(f, rf))
     if (s.crossing == f.ribbons[0].crossings[0].crossing) CHECK(s.filled == f.ribbons[0].crossings[0].over);
 }
+
+// Identical curved strips (arcs, sine waves) nest into each other's concavity: parallel copies
+// stacked at the spacing, so the used box is far smaller than the sum of their bounding boxes.
+// The thresholds sit below the measured values (arcs 0.459, waves 0.474 on 2026-12-14; a
+// translated stack of these arcs cannot be concentric, so its steep ends need a vertical pitch
+// of (width + spacing) / cos 45 degrees) and far above what bounding-box packing can reach
+// (each strip fills only 13-14 % of its own box).
+TEST_CASE("identical curved strips interlock: used-area utilisation", "[fab][nest]") {
+  auto strips = [](int count, int edges, double edgeLength, double width, auto turn) {
+    Design d;
+    for (int i = 0; i < count; ++i) {
+      DesignRibbon r = test::arcRibbon(i + 1, edges, edgeLength, 0.0, width, false);
+      for (int k = 1; k < edges; ++k) r.turningAngles[k] = turn(k);
+      d.ribbons.push_back(r);
+    }
+    return d;
+  };
+  struct Case {
+    const char* name;
+    Design d;
+    double minUsed;
+  };
+  // 12 arcs: 400 mm, 90 degrees of turning (radius ~255 mm), 10 mm wide.
+  // 10 sine waves: 600 mm, one full period, peak turning 1.2 degrees per 5 mm edge, 8 mm wide.
+  std::vector<Case> cases{
+      {"arcs", strips(12, 80, 5.0, 10, [](int) { return (M_PI / 2) / 80; }), 0.42},
+      {"waves", strips(10, 120, 5.0, 8, [](int k) { return 0.021 * std::sin(2 * M_PI * k / 120); }), 0.44}};
+  for (Case& c : cases) {
+    INFO(c.name);
+    FabOptions o;
+    o.pieceAreaFraction = 1;  // one piece per strip: this tests the nester, not the splitting
+    FabResult r = runFab(c.d, o);
+    checkLayout(c.d, o, r);
+    REQUIRE(r.pieces.size() == c.d.ribbons.size());
+    REQUIRE(r.sheets.size() == 1);
+    // Sum of the strips' own (best-fit) bounding boxes: what box packing could at best fill.
+    double boxes = 0, area = 0;
+    for (const Piece& p : r.pieces) {
+      Box b = boundingBox(p.placedOutline);
+      boxes += b.width() * b.height();
+      area += p.area;
+    }
+    INFO("used-area utilisation " << r.utilisationUsed << ", own boxes " << area / boxes);
+    CHECK(r.utilisationUsed > c.minUsed);
+    CHECK(r.utilisationUsed > 2.5 * area / boxes);
+  }
+}
