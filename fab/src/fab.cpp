@@ -117,20 +117,21 @@ FabResult runFab(const Design& design, const FabOptions& o) {
   };
   std::vector<Variant> fracs;
   // Breadth limits for the automatic variants: a few ribbon widths (nearly straight bands), but
-  // not below a tenth / sixth of the usable bed's short side.
+  // not below a twentieth / tenth of the usable bed's short side.
   const double shortSide = std::min(o.bedWidth, o.bedHeight) - 2 * o.margin;
   double widest = 0;
   for (const auto& pl : plans) widest = std::max(widest, pl.width);
-  const double narrowBand = std::max(8 * widest, shortSide / 10), wideBand = std::max(14 * widest, shortSide / 6);
+  const double narrowBand = std::max(8 * widest, shortSide / 20), wideBand = std::max(14 * widest, shortSide / 10);
   if (o.pieceAreaFraction > 0 || o.pieceBreadth > 0)
     fracs = {{o.pieceAreaFraction > 0 ? std::min(1.0, o.pieceAreaFraction) : 1.0, o.pieceBreadth}};
   else if (o.preferFewestPieces)
     fracs = {{1.0, 0}, {0.5, 0}, {0.25, 0}};
   else  // shorter, straighter pieces nest denser: try those first
-    fracs = {{0.25, 0}, {1.0, narrowBand}, {0.0625, 0}, {1.0, wideBand}, {0.125, 0}, {1.0, 0}, {0.5, 0}};
+    fracs = {{1.0, narrowBand}, {0.25, 0}, {1.0, wideBand}, {0.0625, 0}, {0.125, 0}, {1.0, 0}, {0.5, 0}};
   const FabResult base = res;
   bool have = false;
-  double lastVariant = 0;
+  double lastVariant = 0, lastNest = 0;
+  size_t lastPieces = 0;
   std::string lastError;
   for (size_t v = 0; v < fracs.size(); ++v) {
     const double used = secondsSince(start);
@@ -164,6 +165,12 @@ FabResult runFab(const Design& design, const FabOptions& o) {
       lastError = e.what();
       continue;
     }
+    // Nesting time grows with the square of the piece count (pairs of no-fit polygons): skip a
+    // variant that would not finish within the budget (it would end shelf packed).
+    if (have && lastPieces > 0) {
+      const double ratio = double(r.pieces.size()) / lastPieces;
+      if (secondsSince(start) + lastNest * ratio * ratio > o.budgetSeconds) continue;
+    }
     detail::addMarks(design, plans, ov, r, joins);
     r.secondsSplit = secondsSince(tv0);
     const auto tn = std::chrono::steady_clock::now();
@@ -173,6 +180,8 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     r.secondsNest = secondsSince(tn);
     if (r.status == "cancelled") return r;
     lastVariant = secondsSince(tv0);
+    lastNest = r.secondsNest;
+    lastPieces = r.pieces.size();
     r.pieceAreaFraction = fracs[v].frac;
     r.pieceBreadth = fracs[v].breadth;
     r.variantsTried = (int)v + 1;

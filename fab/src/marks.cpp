@@ -36,6 +36,14 @@ Mark textMark(const Frame& f, double u, const std::string& s, double h) {
   m.angle = std::atan2(t.y, t.x);
   m.text = s;
   m.height = h;
+  // One cell per character along the centreline, centred at u: the label bends with the strip.
+  const double adv = s.empty() ? 0 : textWidth(s, h) / (double)s.size();
+  for (size_t k = 0; k < s.size(); ++k) {
+    double uk = std::clamp(u + ((double)k + 0.5 - 0.5 * (double)s.size()) * adv, 0.0, f.length());
+    Vec2 tk;
+    m.glyphCenters.push_back(f.at(uk, &tk));
+    m.glyphAngles.push_back(std::atan2(tk.y, tk.x));
+  }
   return m;
 }
 

@@ -230,9 +230,13 @@ class Nester {
       m_trial = trials[k];
       m_order = m_trial.order == Order::Area ? byArea : byBreadth;
       m_abortSheets = have ? (int)kept.front().sheets.size() : -1;
+      const double nfp0 = m_res.secondsNfp;
       const int st = layOut(L, /*mandatory=*/!have);
       if (st < 0) return;  // cancelled
-      lastTrial = elapsed() - t0;  // later trials reuse the cached NFPs: about as long as the last one
+      // Later trials reuse the cached NFPs: about as long as the last one without its NFP time.
+      lastTrial = std::max(0.0, elapsed() - t0 - (m_res.secondsNfp - nfp0));
+      if (k == 0)  // the NFPs are paid for: allow the cheap trials a third of that time at least
+        m_optional = std::min(m_o.budgetSeconds, std::max(m_optional, elapsed() + 0.35 * (elapsed() - t0)));
       if (st == 0) continue;  // aborted (more sheets than the best, a piece too wide, or out of time)
       ++m_res.nestTrials;
       L.trial = (int)k;

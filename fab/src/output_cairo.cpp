@@ -110,6 +110,42 @@ struct Painter {
     cairo_fill(cr);
     cairo_restore(cr);
   }
+
+  // Text along the centreline: one glyph per cell (sheet-frame centres and baseline angles),
+  // read left to right: if the baseline runs leftward on the page, the characters go into the
+  // cells in reverse order, turned over.
+  void curvedText(const std::string& s, const std::vector<Vec2>& centers, const std::vector<double>& angles,
+                  double size) {
+    if (s.empty() || centers.size() != s.size() || angles.size() != s.size()) return;
+    Vec2 a0 = toC(centers.front()), a1 = toC(centers.back());
+    double mean = 0;
+    for (double a : angles) mean += std::cos(a);  // page x component of the baseline
+    const bool flip = s.size() > 1 ? (a1.x < a0.x) : (mean < 0);
+    cairo_save(cr);
+    cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    cairo_set_font_size(cr, size);
+    cairo_text_extents_t all;
+    cairo_text_extents(cr, s.c_str(), &all);
+    cairo_new_path(cr);
+    for (size_t k = 0; k < s.size(); ++k) {
+      const size_t cell = flip ? s.size() - 1 - k : k;
+      const char ch[2] = {s[k], 0};
+      if (ch[0] == ' ') continue;
+      cairo_text_extents_t e;
+      cairo_text_extents(cr, ch, &e);
+      Vec2 c = toC(centers[cell]);
+      cairo_save(cr);
+      cairo_translate(cr, c.x, c.y);
+      cairo_rotate(cr, -angles[cell] + (flip ? M_PI : 0.0));  // y flip
+      cairo_move_to(cr, -0.5 * e.width - e.x_bearing, -0.5 * all.height - all.y_bearing);
+      cairo_text_path(cr, ch);
+      cairo_restore(cr);
+    }
+    if (medium == Medium::Laser) cairo_set_source_rgb(cr, 0, 0, 0);
+    else cairo_set_source_rgb(cr, 0.25, 0.25, 0.25);
+    cairo_fill(cr);
+    cairo_restore(cr);
+  }
 };
 
 void drawPiece(Painter& P, const Piece& p) {
@@ -118,7 +154,15 @@ void drawPiece(Painter& P, const Piece& p) {
     for (const Mark& m : p.marks) {
       MarkKind want = pass == 0 ? MarkKind::Engrave : pass == 1 ? MarkKind::Score : MarkKind::Cut;
       if (m.kind != want) continue;
-      if (m.shape == Mark::Shape::Text) {
+      if (m.shape == Mark::Shape::Text && !m.glyphCenters.empty()) {
+        std::vector<Vec2> cs;
+        std::vector<double> as;
+        for (size_t k = 0; k < m.glyphCenters.size(); ++k) {
+          cs.push_back(p.place.apply(m.glyphCenters[k]));
+          as.push_back(p.place.applyAngle(m.glyphAngles[k]));
+        }
+        P.curvedText(m.text, cs, as, m.height);
+      } else if (m.shape == Mark::Shape::Text) {
         P.text(m.text, p.place.apply(m.center), p.place.applyAngle(m.angle), m.height);
       } else if (m.shape == Mark::Shape::Circle) {
         P.circle(p.place.apply(m.center), m.radius, m.kind, m.filled);

@@ -414,3 +414,51 @@ TEST_CASE("identical curved strips interlock: used-area utilisation", "[fab][nes
     CHECK(r.utilisationUsed > 2.5 * area / boxes);
   }
 }
+
+// Labels follow the centreline: on a tightly curved strip (radius 20 mm, 10 mm wide) every
+// character cell sits on the centreline, turned with the local tangent, and its whole cell
+// (textWidth / size wide, text height tall) lies inside the cut outline.
+TEST_CASE("labels on curved pieces follow the centreline and stay inside the strip", "[fab][labels]") {
+  Design d;
+  d.ribbons.push_back(test::arcRibbon(12, 100, 1.0, 0.05, 10, false));  // 100 mm at radius 20 mm
+  RibbonCrossingRef c;
+  c.crossing = 345;
+  c.arclength = 50;
+  c.edge = 50;
+  d.ribbons[0].crossings.push_back(c);
+  FabOptions o;
+  FabResult r = runFab(d, o);
+  checkLayout(d, o, r);
+  int texts = 0, glyphs = 0;
+  for (const Piece& p : r.pieces) {
+    std::vector<double> cum = cumulativeLengths(p.centerline);
+    for (const Mark& m : p.marks) {
+      if (m.shape != Mark::Shape::Text) continue;
+      ++texts;
+      REQUIRE(m.glyphCenters.size() == m.text.size());
+      REQUIRE(m.glyphAngles.size() == m.text.size());
+      const double adv = 0.62 * m.height;  // fab's character cell (detail::textWidth)
+      for (size_t k = 0; k < m.text.size(); ++k) {
+        ++glyphs;
+        const Vec2 g = m.glyphCenters[k];
+        double onLine = INFINITY;
+        for (size_t i = 0; i + 1 < p.centerline.size(); ++i)
+          onLine = std::min(onLine, pointSegmentDistance(g, p.centerline[i], p.centerline[i + 1]));
+        CHECK(onLine < 1e-9);
+        const Vec2 t{std::cos(m.glyphAngles[k]), std::sin(m.glyphAngles[k])}, n{-t.y, t.x};
+        for (double a : {-0.5, 0.5})
+          for (double b : {-0.5, 0.5}) CHECK(pointInPolygon(g + t * (a * adv) + n * (b * m.height), p.outline));
+      }
+      // The cells turn with the strip: a multi-character label bends by the arc's turning.
+      if (m.text.size() >= 3) {
+        double turn = m.glyphAngles.back() - m.glyphAngles.front();
+        double span = (m.glyphCenters.back() - m.glyphCenters.front()).norm();
+        CHECK(std::fabs(turn) == Approx(span / 20).epsilon(0.1));  // curvature 1/20 mm
+      }
+    }
+  }
+  CHECK(texts >= 2);  // the ribbon label and the crossing id at least
+  CHECK(glyphs >= 5);
+  auto dir = test::tempDir("fab-curved-labels");
+  REQUIRE_NOTHROW(writeFabOutputs(r, d, o, dir.string()));
+}

@@ -42,6 +42,11 @@ struct Mark {
   std::string text;          // Text
   double angle = 0;          // Text baseline direction (radians)
   double height = 3;         // Text cap height (mm)
+  // Text that follows the centreline (curved pieces): per character of `text`, the centre of
+  // its cell (detail::textWidth / size wide) on the centreline and the local baseline direction
+  // (piece frame). Empty: straight text at center / angle.
+  std::vector<Vec2> glyphCenters;
+  std::vector<double> glyphAngles;
 };
 
 struct FabOptions {
@@ -59,13 +64,13 @@ struct FabOptions {
   double simplifyTolerance = 0.4;  // mm, nesting shapes simplify the centerline this much
   // Largest bounding box (at the piece's best rotation) a piece may have, as a fraction of the
   // usable bed. 1 gives the fewest pieces; smaller values split sprawling curved pieces into
-  // shorter ones that nest densely. 0 (auto): try 1/4, a breadth limit of 8 widths, 1/16, 14
-  // widths, 1/8, 1 and 1/2 (in that order, while the budget allows) and keep the layout with the
+  // shorter ones that nest densely. 0 (auto): try a breadth limit of 8 widths, 1/4, 14 widths,
+  // 1/16, 1/8, 1 and 1/2 (in that order, while the budget allows) and keep the layout with the
   // fewest sheets, then the best used-area utilisation.
   double pieceAreaFraction = 0;
   // > 0: also limit every piece's breadth (the short side of its best-fit bounding box) to this
   // many mm, so curved pieces stay nearly straight bands that stack in rows. 0: no limit (the
-  // automatic choice also tries 8 and 14 ribbon widths, at least 1/10 and 1/6 of the usable
+  // automatic choice also tries 8 and 14 ribbon widths, at least 1/20 and 1/10 of the usable
   // bed's short side).
   double pieceBreadth = 0;
   // Automatic choice between piece-size variants: fewest sheets, then the best used-area
