@@ -20,6 +20,7 @@
 #include "weft/mesh_io.hpp"
 #include "weft/render/camera.hpp"
 #include "weft/render/render_design.hpp"
+#include "weft/resolution.hpp"
 
 namespace weft::gui {
 namespace fs = std::filesystem;
@@ -131,6 +132,7 @@ GuiApp::GuiApp(render::GlBackend& backend) : m_backend(backend), m_t0(nowSeconds
   m_outDir = (fs::current_path() / "weft-gui").string();
   m_options.stages = {"1", "2"};
   m_options.resolution = 10;
+  m_accuracy = kDefaultAccuracy;
   log(0, "weft desktop UI, GL " + m_renderer->glVersion() + " (" + m_backend.name() + ")");
 }
 
@@ -398,6 +400,7 @@ void GuiApp::startLoadDesign(const std::string& path) {
       if (!targetPath.empty()) m_options.targetPath = targetPath;
       if (!graphPath.empty()) m_options.graphPath = graphPath;
       m_options.resolution = d->resolution;
+      m_autoResolution = false;  // keep the loaded design's resolution
       m_convergence.clear();
       m_stageReports.clear();
       setDesign(d);
@@ -768,8 +771,19 @@ void GuiApp::drawParametersPanel() {
   m_widgets.inputDouble("Smoothing weight", &m_options.stage1SmoothingWeight, 0.005, "%.4f", idle);
   helpMarker("Smoothness of the rest curvature along each ribbon in stage I.");
   sectionLabel("Optimisation");
-  m_widgets.inputInt("Resolution", &m_options.resolution, idle);
-  helpMarker("Rod edges per segment between crossings (>= 5; the paper uses 20).");
+  // editing the accuracy turns the automatic choice on, editing the resolution turns it off
+  m_widgets.checkbox("Resolution from accuracy", &m_autoResolution, idle);
+  helpMarker("Choose the lowest resolution whose predicted rod discretisation sag is at most the "
+             "accuracy (a fraction of the bounding-box diagonal, the unit of sim_fit).");
+  if (m_widgets.inputDouble("Accuracy", &m_accuracy, 5e-5, "%.1e", idle)) m_autoResolution = true;
+  m_accuracy = std::clamp(m_accuracy, 1e-6, 0.1);
+  if (m_widgets.inputInt("Resolution", &m_options.resolution, idle)) m_autoResolution = false;
+  helpMarker("Rod edges per segment between crossings (>= 5; the paper uses 20). Used when the "
+             "resolution is not chosen from the accuracy.");
+  m_options.accuracy = m_autoResolution ? m_accuracy : 0;
+  m_widgets.combo("Stage-II optimiser", &m_optimizerIndex, {"L-BFGS", "Gauss-Newton trust region"}, idle);
+  helpMarker("L-BFGS (NLopt) or a trust-region Newton-CG on the Gauss-Newton Hessian of the design objective.");
+  m_options.optimizer = m_optimizerIndex == 1 ? "gauss-newton" : "lbfgs";
   m_widgets.inputText("Stages", &m_stagesText, idle, "1,2,3,flip | all | none");
   helpMarker("Comma list of 1, 2, 3, flip; or all; or none (topology design only).");
   m_widgets.inputInt("Threads", &m_options.threads, idle);

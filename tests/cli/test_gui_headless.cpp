@@ -177,7 +177,10 @@ TEST_CASE("weft gui --headless: sphere_1 loaded at low resolution, topology run,
     {"action": "click", "label": "Run design"},
     {"action": "wait", "until": "idle", "timeout_s": 60},
     {"action": "set", "label": "Labels", "value": true},
-    {"action": "screenshot", "path": ")" + (dir / "sphere.png").string() + R"("}
+    {"action": "screenshot", "path": ")" + (dir / "sphere.png").string() + R"("},
+    {"action": "set", "label": "Accuracy", "value": 0.002},
+    {"action": "click", "label": "Run design"},
+    {"action": "wait", "until": "idle", "timeout_s": 60}
   ]})");
   Run r = runGui("--script ui.json --size 1024x700", dir);
   INFO(r.err);
@@ -185,6 +188,9 @@ TEST_CASE("weft gui --headless: sphere_1 loaded at low resolution, topology run,
   CHECK(fs::is_regular_file(dir / "out/design/design.json"));
   std::string report = slurp(dir / "out/design/report.json");
   CHECK(report.find("\"crossings\": 90") != std::string::npos);  // models.json: sphere_1 has 90
+  // the second run: editing the accuracy switched the resolution back to the automatic choice
+  CHECK(report.find("\"resolution_choice\"") != std::string::npos);
+  CHECK(report.find("\"accuracy\": 0.002") != std::string::npos);
   PngStats s = pngStats(dir / "sphere.png");
   CHECK(s.width == 1024);
   CHECK(s.colours > 200);
