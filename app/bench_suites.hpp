@@ -15,7 +15,7 @@ struct DesignBenchArgs {
   double timeBudget = 0;
   double accuracy = 0;  // design: > 0 = resolution chosen per model (weft design --accuracy)
   std::string solver = "auto";  // design: stage-I factorisation (auto, cholmod, ldlt)
-  std::string optimizer = "lbfgs";  // stage-II optimiser (weft design --optimizer)
+  std::string optimizer = "gauss-newton";  // stage-II optimiser (weft design --optimizer)
 };
 
 // Per model: report.json's fields beside the paper's figures (paper_seconds, paper_sim_fit).

@@ -50,7 +50,7 @@ struct BenchOptions {
   std::string stages = "1,2";  // design, tradeoff: stages to run
   double timeBudget = 0;       // design, tradeoff: stage-II budget per model (0 = none)
   double accuracy = 0;         // design: > 0 = resolution chosen per model from this accuracy
-  std::string optimizer = "lbfgs";  // design, tradeoff: stage-II optimiser
+  std::string optimizer = "gauss-newton";  // design, tradeoff: stage-II optimiser
 };
 
 DesignBenchArgs designArgs(const BenchOptions& o) {

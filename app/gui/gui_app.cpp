@@ -781,7 +781,7 @@ void GuiApp::drawParametersPanel() {
   helpMarker("Rod edges per segment between crossings (>= 5; the paper uses 20). Used when the "
              "resolution is not chosen from the accuracy.");
   m_options.accuracy = m_autoResolution ? m_accuracy : 0;
-  m_widgets.combo("Stage-II optimiser", &m_optimizerIndex, {"L-BFGS", "Gauss-Newton trust region"}, idle);
+  m_widgets.combo("Stage-II optimiser", &m_optimizerIndex, {"L-BFGS", "Gauss-Newton trust region (default)"}, idle);
   helpMarker("L-BFGS (NLopt) or a trust-region Newton-CG on the Gauss-Newton Hessian of the design objective.");
   m_options.optimizer = m_optimizerIndex == 1 ? "gauss-newton" : "lbfgs";
   m_widgets.inputText("Stages", &m_stagesText, idle, "1,2,3,flip | all | none");

@@ -120,7 +120,7 @@ class GuiApp {
   std::string m_stagesText = "1,2";
   bool m_autoResolution = true;   // resolution chosen from m_options.accuracy (weft design's default)
   double m_accuracy = 2.5e-4;     // weft::kDefaultAccuracy
-  int m_optimizerIndex = 0;       // 0 lbfgs, 1 gauss-newton
+  int m_optimizerIndex = 1;       // 0 lbfgs, 1 gauss-newton (the default)
   fab::FabOptions m_fabOptions;
   int m_paper = 0, m_marks = 0;
   std::string m_outDir;

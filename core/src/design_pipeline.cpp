@@ -264,7 +264,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     s2.jointWeight = att.jointWeight;
     s2.maxIterationsPerPhase = o.stage2MaxIterationsPerPhase;
     s2.timeBudgetSeconds = o.timeBudgetSeconds;
-    s2.optimizer = o.optimizer == "gauss-newton" ? inverse::DesignOptimizer::GaussNewton : inverse::DesignOptimizer::Lbfgs;
+    s2.optimizer = o.optimizer == "lbfgs" ? inverse::DesignOptimizer::Lbfgs : inverse::DesignOptimizer::GaussNewton;
     return s2;
   };
   if (o.stages.count("2") && !skip2) {

@@ -48,7 +48,7 @@ struct DesignOptions {
   int stage2MaxIterationsPerPhase = 200;
   // Stage-II optimiser: "lbfgs" (NLopt L-BFGS with bounds) or "gauss-newton" (trust-region
   // Newton-CG on the Gauss-Newton Hessian of J). Stage III always uses L-BFGS.
-  std::string optimizer = "lbfgs";
+  std::string optimizer = "gauss-newton";
   int stage3MaxIterations = 200;
   // Order of the last two stages: true = 1, 2, 3, flip (default; flipping then only acts where
   // stage III left separation), false = 1, 2, flip, 3. Measured on simple_hemoglobin_5_1 at

@@ -71,7 +71,10 @@ StageResult runStage1(sim::WeaveModel& model, const Stage1Options& options, cons
 // (Steihaug) on the Gauss-Newton Hessian of J (DesignObjective::gaussNewtonProduct).
 enum class DesignOptimizer { Lbfgs, GaussNewton };
 struct Stage2Options {
-  DesignOptimizer optimizer = DesignOptimizer::Lbfgs;
+  // Gauss-Newton by default: measured 2-5x less CPU than L-BFGS on sphere_1, simple_hemoglobin_5_1,
+  // regular_torus_1 and small_pseudo_sphere_1 at equal or better sim_fit except the pseudosphere
+  // (README "Status and limitations")
+  DesignOptimizer optimizer = DesignOptimizer::GaussNewton;
   double targetWeight = 5e5;        // beta (divided by l0^2)
   double restLengthWeight = 0.1;    // rw (divided by rl0)
   double smoothingWeight = 10;      // sw
