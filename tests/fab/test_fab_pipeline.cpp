@@ -116,6 +116,42 @@ TEST_CASE("no-fit polygon of two squares is the square of the summed sizes", "[f
   CHECK(signedArea(nu.outer) > 0);
 }
 
+// The nester caches one NFP per unordered pair and relative rotation and maps it on use; that
+// rests on NFP(R A, R B) = R NFP(A, B) (exact for quarter turns) and NFP(B, A) = -NFP(A, B).
+TEST_CASE("no-fit polygons turn with the pair and negate when swapped", "[fab][nest]") {
+  // Two concave strips (an L and a U): the NFP has holes or pockets worth keeping.
+  Polygon a{{0, 0}, {40, 0}, {40, 8}, {8, 8}, {8, 30}, {0, 30}};
+  Polygon b{{0, 0}, {30, 0}, {30, 20}, {24, 20}, {24, 6}, {6, 6}, {6, 20}, {0, 20}};
+  auto quarter = [](const Polygon& p, int k) {
+    Polygon o;
+    for (Vec2 v : p) {
+      for (int i = 0; i < k; ++i) v = Vec2(-v.y, v.x);
+      o.push_back(v);
+    }
+    return o;
+  };
+  auto sameLoop = [](const Polygon& x, const Polygon& y) {
+    // Same vertex cycle up to the starting vertex (exact: quarter turns and negation are exact).
+    if (x.size() != y.size()) return false;
+    for (size_t s0 = 0; s0 < y.size(); ++s0) {
+      bool all = true;
+      for (size_t i = 0; i < x.size() && all; ++i) all = x[i].x == y[(i + s0) % y.size()].x && x[i].y == y[(i + s0) % y.size()].y;
+      if (all) return true;
+    }
+    return false;
+  };
+  PolygonWithHoles n = noFitPolygon(a, b);
+  REQUIRE(n.outer.size() >= 8);
+  for (int k = 1; k < 4; ++k) {
+    PolygonWithHoles nk = noFitPolygon(quarter(a, k), quarter(b, k));
+    CHECK(sameLoop(nk.outer, quarter(n.outer, k)));
+    CHECK(nk.holes.size() == n.holes.size());
+  }
+  PolygonWithHoles swapped = noFitPolygon(b, a);
+  CHECK(sameLoop(swapped.outer, quarter(n.outer, 2)));  // -p is the half turn
+  CHECK(signedArea(swapped.outer) == Approx(signedArea(n.outer)));
+}
+
 TEST_CASE("exact separation test is sharp at the spacing", "[fab]") {
   Polygon a{{0, 0}, {10, 0}, {10, 10}, {0, 10}};
   Polygon b{{13, 0}, {20, 0}, {20, 10}, {13, 10}};  // gap exactly 3
