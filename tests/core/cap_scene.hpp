@@ -4,6 +4,7 @@
 #pragma once
 #include <catch2/catch.hpp>
 #include <memory>
+#include <random>
 #include <vector>
 
 #include "fixtures.hpp"
@@ -50,6 +51,22 @@ inline double tightEquilibrium(sim::WeaveModel& m) {
   INFO("equilibrium: " << r.status << ", |g| " << r.gradientNorm << " after " << r.iterations);
   REQUIRE((r.converged || r.gradientNorm < 1e-8));
   return r.gradientNorm;
+}
+
+// A random design around the cap's straight state (rest curvatures + kappaScale N(0,1), rest
+// lengths x (1 + 0.02 N(0,1))), set on the model and brought to a tight equilibrium; returns it.
+inline Eigen::VectorXd perturbedCapDesign(CapScene& sc, unsigned seed, double kappaScale = 0.02) {
+  sim::WeaveModel& m = *sc.model;
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> N01;
+  Eigen::VectorXd p = m.getDesign();
+  for (int s = 0; s < m.numSegments(); ++s) {
+    for (int i = 1; i <= m.resolution() - 1; ++i) p[m.restKappaIndex(s, i)] += kappaScale * N01(rng);
+    p[m.restLengthIndex(s)] *= 1.0 + 0.02 * N01(rng);
+  }
+  m.setDesign(p);
+  tightEquilibrium(m);
+  return p;
 }
 
 }  // namespace weft::test

@@ -17,6 +17,7 @@
 
 using namespace weft;
 using weft::test::CapScene;
+using weft::test::perturbedCapDesign;
 using weft::test::tightEquilibrium;
 
 TEST_CASE("smoothing regulariser: gradient and Hessian are exact") {
@@ -53,15 +54,9 @@ TEST_CASE("stage II adjoint gradient matches central differences of J(x*(p)), er
   CapScene sc(6);
   sim::WeaveModel& m = *sc.model;
   // a non-trivial design: random rest curvatures and lengths around the straight state
-  std::mt19937 rng(7);
+  const Eigen::VectorXd p = perturbedCapDesign(sc, 7);
+  std::mt19937 rng(8);
   std::normal_distribution<double> N01;
-  Eigen::VectorXd p = m.getDesign();
-  for (int s = 0; s < m.numSegments(); ++s) {
-    for (int i = 1; i <= m.resolution() - 1; ++i) p[m.restKappaIndex(s, i)] += 0.02 * N01(rng);
-    p[m.restLengthIndex(s)] *= 1.0 + 0.02 * N01(rng);
-  }
-  m.setDesign(p);
-  tightEquilibrium(m);
   inverse::Stage2Options o;
   inverse::DesignObjective J(m, sc.surface, sc.targets, o);
   const Eigen::VectorXd x0 = m.getDoFs();
@@ -121,22 +116,6 @@ TEST_CASE("stage I converges and lowers its objective; stage II lowers J") {
   CHECK(m.getDoFs().allFinite());
 }
 
-namespace {
-// A random design around the cap's straight state, at a tight equilibrium.
-Eigen::VectorXd perturbedCapDesign(CapScene& sc, unsigned seed) {
-  sim::WeaveModel& m = *sc.model;
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> N01;
-  Eigen::VectorXd p = m.getDesign();
-  for (int s = 0; s < m.numSegments(); ++s) {
-    for (int i = 1; i <= m.resolution() - 1; ++i) p[m.restKappaIndex(s, i)] += 0.02 * N01(rng);
-    p[m.restLengthIndex(s)] *= 1.0 + 0.02 * N01(rng);
-  }
-  m.setDesign(p);
-  tightEquilibrium(m);
-  return p;
-}
-}  // namespace
 
 TEST_CASE("Gauss-Newton product: exact Hessian of E(x*(p), p) + S(p) without the target term, O(h^2)") {
   CapScene sc(6);

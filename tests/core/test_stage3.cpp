@@ -62,15 +62,9 @@ double centrelineFit(const sim::WeaveModel& m, const SurfaceQuery& s) {
 TEST_CASE("stage III adjoint gradient of J + w_c C matches central differences, error O(h^2)", "[stage3]") {
   CapScene sc(6);
   sim::WeaveModel& m = *sc.model;
-  std::mt19937 rng(19);
+  const Eigen::VectorXd p = weft::test::perturbedCapDesign(sc, 19, 0.05);
+  std::mt19937 rng(20);
   std::normal_distribution<double> N01;
-  Eigen::VectorXd p = m.getDesign();
-  for (int s = 0; s < m.numSegments(); ++s) {
-    for (int i = 1; i <= m.resolution() - 1; ++i) p[m.restKappaIndex(s, i)] += 0.05 * N01(rng);
-    p[m.restLengthIndex(s)] *= 1.0 + 0.02 * N01(rng);
-  }
-  m.setDesign(p);
-  tightEquilibrium(m);
   m.updateSourceFrames();
   inverse::Stage2Options o;
   inverse::DesignObjective J(m, sc.surface, sc.targets, o);

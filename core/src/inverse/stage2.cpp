@@ -327,6 +327,26 @@ double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
   return J;
 }
 
+// A phase's evaluation context, starting from the model's current design and equilibrium.
+void initContext(Stage2Context& c, sim::WeaveModel& model, DesignObjective& objective, const Stage2Options& o,
+                 const std::string& stage, const std::string& phase, Clock::time_point t0,
+                 const IterationCallback& callback, Progress* progress, const detail::PhaseInspector& inspect) {
+  c.inspect = &inspect;
+  c.model = &model;
+  c.objective = &objective;
+  c.options = &o;
+  c.callback = &callback;
+  c.progress = progress;
+  c.stage = stage;
+  c.phase = phase;
+  c.t0 = t0;
+  c.xGood = model.getDoFs();
+  c.fGood = model.sourceFrames();
+  c.pGood = model.getDesign();
+  c.jBest = c.jGood = std::numeric_limits<double>::infinity();
+  c.gGood = Eigen::VectorXd::Zero(model.numDesignDofs());
+}
+
 // bounds: |kappa| <= 2 pi, L >= 0.125 min L (recomputed per phase); clamps p into them
 void designBounds(const sim::WeaveModel& model, Eigen::VectorXd& p, std::vector<double>& lb, std::vector<double>& ub) {
   const int np = model.numDesignDofs();
@@ -366,22 +386,9 @@ detail::PhaseResult detail::optimiseDesignPhase(sim::WeaveModel& model, DesignOb
     return optimiseDesignPhaseGaussNewton(model, objective, o, maxEvaluations, stage, phase, t0, callback, progress,
                                           inspect);
   Stage2Context c;
-  c.inspect = &inspect;
-  c.model = &model;
-  c.objective = &objective;
-  c.options = &o;
-  c.callback = &callback;
-  c.progress = progress;
-  c.stage = stage;
-  c.phase = phase;
-  c.t0 = t0;
+  initContext(c, model, objective, o, stage, phase, t0, callback, progress, inspect);
   const int np = model.numDesignDofs();
   Eigen::VectorXd p = model.getDesign();
-  c.xGood = model.getDoFs();
-  c.fGood = model.sourceFrames();
-  c.pGood = p;
-  c.jBest = c.jGood = std::numeric_limits<double>::infinity();
-  c.gGood = Eigen::VectorXd::Zero(np);
   std::vector<double> lb, ub;
   designBounds(model, p, lb, ub);
   // L-BFGS with bounds; when it gives up (a run of failed equilibria corrupts its line search),
@@ -449,24 +456,11 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
   Stage2Options og = o;
   og.equilibriumIterations = std::max(o.equilibriumIterations, 200);
   Stage2Context c;
-  c.inspect = &inspect;
-  c.model = &model;
-  c.objective = &objective;
-  c.options = &og;
-  c.callback = &callback;
-  c.progress = progress;
-  c.stage = stage;
-  c.phase = phase;
-  c.t0 = t0;
+  initContext(c, model, objective, og, stage, phase, t0, callback, progress, inspect);
   const int np = model.numDesignDofs();
   Eigen::VectorXd p = model.getDesign();
   std::vector<double> lb, ub;
   designBounds(model, p, lb, ub);
-  c.xGood = model.getDoFs();
-  c.fGood = model.sourceFrames();
-  c.pGood = p;
-  c.jBest = c.jGood = std::numeric_limits<double>::infinity();
-  c.gGood = Eigen::VectorXd::Zero(np);
   c.evaluations = 0;
   PhaseResult pr;
   pr.optimizer = "gauss-newton";
