@@ -126,6 +126,9 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--optimizer", c->opts.optimizer,
                   "Stage-II optimiser: lbfgs or gauss-newton (trust-region Newton-CG on the Gauss-Newton Hessian)")
       ->capture_default_str();
+  sub->add_option("--stage3-optimizer", c->opts.stage3Optimizer,
+                  "Stage-III optimiser: lbfgs or gauss-newton (its Hessian model omits the contact term)")
+      ->capture_default_str();
   sub->add_option("--initial-design", c->opts.initialDesign, "Stage-I start: surface (projected, geodesic curvature) or straight")->capture_default_str();
   sub->add_option("--time-budget", c->opts.timeBudgetSeconds, "Time budget in seconds of stage II and, separately, of stage III (0 = none)");
   sub->add_flag("--flip-before-stage3", c->flipFirst, "Run the flipping stage before stage III (default: stage III first)");

@@ -157,6 +157,8 @@ TEST_CASE("stage III lowers the total separation force and keeps the fit", "[sta
   const double diag = 2.0 * std::sqrt(3.0) * 0.35;  // a length scale of the cap
   inverse::Stage3Options s3;
   s3.maxIterations = 40;
+  s3.optimizer = GENERATE(inverse::DesignOptimizer::Lbfgs, inverse::DesignOptimizer::GaussNewton);
+  INFO("optimizer " << (s3.optimizer == inverse::DesignOptimizer::Lbfgs ? "lbfgs" : "gauss-newton"));
   std::vector<double> J, Cv;
   auto r = inverse::runStage3(m, sc.surface, sc.targets, s3,
                               [&](const inverse::IterationRecord& it) {

@@ -548,6 +548,9 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
     const double jSave = c.jGood;
     const int failuresBefore = c.failures;
     const double jTrial = stage2Objective((unsigned)np, pTrial.data(), gTrial.data(), &c);
+    // the inspector's goal (stage III: nothing separates) counts only on a step that lowers J
+    if (c.goalReached && !(jTrial < J)) c.goalReached = false;
+    if (c.goalReached) break;
     bool failed = c.failures > failuresBefore;
     // do not step from a stable equilibrium onto an unstable one (a saddle of the energy): the
     // design would sit on a branch that snaps (J is discontinuous there)

@@ -78,9 +78,8 @@ Stage3Result runStage3(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuer
     r.maxSeparation = s.max;
     return o.stopWhenSeparated && s.separating == 0;
   };
-  // L-BFGS: the Gauss-Newton Hessian has no contact term
   Stage2Options phaseOptions = o.design;
-  phaseOptions.optimizer = DesignOptimizer::Lbfgs;
+  phaseOptions.optimizer = o.optimizer;
   detail::PhaseResult pr = detail::optimiseDesignPhase(model, objective, phaseOptions, o.maxIterations, "3", "1", t0,
                                                        callback, progress, inspect);
   if (pr.cancelled) throw Cancelled();

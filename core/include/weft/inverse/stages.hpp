@@ -189,6 +189,9 @@ struct Stage3Options {
   // Stop as soon as an evaluated design has no separating interior crossing (the paper's goal for
   // this stage) and keep it, instead of trading more fit for lower contact forces.
   bool stopWhenSeparated = true;
+  // L-BFGS, or the Gauss-Newton trust region with the contact term in J and its gradient but not
+  // in the Hessian model (the trust region absorbs the missing curvature)
+  DesignOptimizer optimizer = DesignOptimizer::Lbfgs;
 };
 
 struct Stage3Result {
