@@ -32,4 +32,9 @@ weft_add_suite(weft_render_tests render weft_render weft_core)
 weft_add_suite(weft_cli_tests cli weft_core)
 if(TARGET weft_cli_tests)
   add_dependencies(weft_cli_tests weft)
+  if(WEFT_SANITIZE)
+    # ASan + UBSan at -O1 run weft ~10x slower: the CLI tests' wall-clock limits scale by this
+    # (tests/cli/run_process.hpp; the environment variable WEFT_TEST_TIME_SCALE overrides it).
+    target_compile_definitions(weft_cli_tests PRIVATE WEFT_TEST_TIME_SCALE=10)
+  endif()
 endif()

@@ -91,7 +91,9 @@ std::string hashFile(const std::string& path) {
   return buf;
 }
 
-void saveDesign(const Design& d, const std::string& path) {
+void saveDesign(const Design& d, const std::string& path) { writeFileAtomically(path, designJsonText(d)); }
+
+std::string designJsonText(const Design& d) {
   json j;
   j["schema"] = d.schema;
   j["stage"] = d.stage;
@@ -133,7 +135,7 @@ void saveDesign(const Design& d, const std::string& path) {
   } catch (const json::exception& e) {
     throw std::runtime_error(std::string("cannot serialise design: ") + e.what());
   }
-  writeFileAtomically(path, text + "\n");
+  return text + "\n";
 }
 
 Design loadDesign(const std::string& path) { return parseDesign(readFileBytes(path, size_t(1) << 30), path); }

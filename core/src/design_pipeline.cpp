@@ -505,8 +505,11 @@ nlohmann::json designReportJson(const DesignRun& run) {
 
 void writeDesignOutputs(const DesignRun& run, const std::string& dir) {
   ensureOutputDir(dir);
-  saveDesign(run.design, dir + "/design.json");
-  writeFileAtomically(dir + "/report.json", designReportJson(run).dump(1) + "\n");
+  // One set: the four files replace the previous ones together or not at all (a full disk while
+  // writing weave.obj must not leave a new design.json next to an old report.json).
+  FileSetWriter files;
+  files.add(dir + "/design.json", designJsonText(run.design));
+  files.add(dir + "/report.json", designReportJson(run).dump(1) + "\n");
   std::ostringstream csv;
   csv << "stage,phase,seconds,objective,elastic,target,regularization,smoothing,contact,sim_fit,gradient_norm,"
          "separating_crossings,max_separation_force\n";
@@ -517,7 +520,7 @@ void writeDesignOutputs(const DesignRun& run, const std::string& dir) {
                   r.contact, r.simFit, r.gradientNorm, r.separating, r.maxSeparation);
     csv << buf;
   }
-  writeFileAtomically(dir + "/convergence.csv", csv.str());
+  files.add(dir + "/convergence.csv", csv.str());
   // weave.obj: the ribbon mid-surfaces (x +- w/2 d1), per-vertex distance to the target.
   std::vector<Eigen::Vector3d> verts;
   std::ostringstream faces;
@@ -563,7 +566,8 @@ void writeDesignOutputs(const DesignRun& run, const std::string& dir) {
     os << buf;
   }
   os << faces.str();
-  writeFileAtomically(dir + "/weave.obj", os.str());
+  files.add(dir + "/weave.obj", os.str());
+  files.commit();
 }
 
 ReloadCheck checkDesignReload(const Design& d) {

@@ -41,7 +41,11 @@ void commitTemporaryFile(const std::string& tmp, const std::string& path) {
   }
 }
 
-void writeFileAtomically(const std::string& path, const std::string& bytes) {
+namespace {
+
+// Writes `bytes` to a new temporary next to `path` (flushed and fsync'ed) and returns its name;
+// throws InputError naming `path` (the temporary removed) on any failure.
+std::string writeTemporary(const std::string& path, const std::string& bytes) {
   fs::path parent = fs::path(path).parent_path();
   std::error_code ec;
   if (!parent.empty() && !fs::is_directory(parent, ec))
@@ -60,7 +64,34 @@ void writeFileAtomically(const std::string& path, const std::string& bytes) {
     throw InputError(path, 0,
                      std::string("cannot write: ") + std::strerror(err ? err : ENOSPC));
   }
-  commitTemporaryFile(tmp, path);
+  return tmp;
+}
+
+}  // namespace
+
+void writeFileAtomically(const std::string& path, const std::string& bytes) {
+  commitTemporaryFile(writeTemporary(path, bytes), path);
+}
+
+FileSetWriter::~FileSetWriter() {
+  for (const auto& s : m_staged) discardTemporaryFile(s.first);
+}
+
+void FileSetWriter::add(const std::string& path, const std::string& bytes) {
+  m_staged.emplace_back(writeTemporary(path, bytes), path);
+}
+
+void FileSetWriter::commit() {
+  auto staged = std::move(m_staged);
+  m_staged.clear();
+  for (size_t k = 0; k < staged.size(); ++k) {
+    try {
+      commitTemporaryFile(staged[k].first, staged[k].second);
+    } catch (...) {
+      for (size_t j = k + 1; j < staged.size(); ++j) discardTemporaryFile(staged[j].first);
+      throw;
+    }
+  }
 }
 
 void ensureOutputDir(const std::string& dir) {

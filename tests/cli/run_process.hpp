@@ -1,7 +1,8 @@
 // Runs the weft executable (or any program) as a child process for the CLI tests: argv without a
 // shell, stdout/stderr captured to files, stdin from /dev/null, a wall-clock timeout (SIGKILL),
 // an optional hook run in the child before exec (setrlimit, signal dispositions), and asynchronous
-// children that a test can signal mid-run (fault tests).
+// children that a test can signal mid-run (fault tests). Every wall-clock limit is multiplied by
+// timeScale(): 1 in a normal build, more in a sanitizer build (ASan + UBSan run weft ~10x slower).
 #pragma once
 #include <fcntl.h>
 #include <signal.h>
@@ -10,6 +11,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -21,6 +23,25 @@
 
 namespace weft::test {
 
+// Factor for the tests' wall-clock limits (timeouts, "within N s" checks): the environment variable
+// WEFT_TEST_TIME_SCALE when set to a positive number, else the compile definition of the same name
+// (tests/CMakeLists.txt sets it in -DWEFT_SANITIZE=ON builds), else 1.
+inline double timeScale() {
+  static const double scale = [] {
+    if (const char* e = std::getenv("WEFT_TEST_TIME_SCALE")) {
+      char* end = nullptr;
+      double v = std::strtod(e, &end);
+      if (end != e && std::isfinite(v) && v > 0) return v;
+    }
+#ifdef WEFT_TEST_TIME_SCALE
+    return double(WEFT_TEST_TIME_SCALE);
+#else
+    return 1.0;
+#endif
+  }();
+  return scale;
+}
+
 struct ProcResult {
   int exitCode = -1;      // exit status, or -1 when killed by a signal
   int signal = 0;         // the terminating signal, 0 if it exited
@@ -30,7 +51,7 @@ struct ProcResult {
 };
 
 struct ProcOptions {
-  double timeoutSeconds = 60;
+  double timeoutSeconds = 60;         // wall clock, multiplied by timeScale()
   std::string cwd;                    // empty = inherit
   std::function<void()> inChild;      // runs in the child after fork, before exec
   std::vector<std::string> extraEnv;  // "NAME=value" added to the environment
@@ -98,10 +119,10 @@ class ChildProcess {
     if (r == m_pid) finish(st);
     return !m_done;
   }
-  // Waits (up to the timeout, then SIGKILL) and returns the outcome.
+  // Waits (up to timeoutSeconds x timeScale(), then SIGKILL) and returns the outcome.
   ProcResult wait() {
     while (running()) {
-      if (elapsed() > m_opts.timeoutSeconds) {
+      if (elapsed() > m_opts.timeoutSeconds * timeScale()) {
         ::kill(m_pid, SIGKILL);
         m_result.timedOut = true;
         int st = 0;

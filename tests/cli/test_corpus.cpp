@@ -15,7 +15,9 @@ namespace fs = std::filesystem;
 namespace {
 
 const fs::path kCorpus = fs::path(WEFT_SOURCE_DIR) / "tests" / "corpus";
-constexpr double kMaxSeconds = 5.0;  // "within seconds" (each case takes ~0.2 s when idle)
+// "within seconds": 5 s per case in a normal build (each takes ~0.2 s when idle), times
+// weft::test::timeScale() in a sanitizer build.
+constexpr double kMaxSeconds = 5.0;
 
 std::string trim(const std::string& s) {
   size_t a = s.find_first_not_of(" \t"), b = s.find_last_not_of(" \t\r");
@@ -88,7 +90,7 @@ void runCase(const std::string& label, const std::vector<std::string>& args, con
   CHECK(r.signal == 0);
   CHECK(r.exitCode == 2);
   CHECK(weft::test::countLines(r.err) == 1);
-  CHECK(r.seconds < kMaxSeconds);
+  CHECK(r.seconds < kMaxSeconds * weft::test::timeScale());
   if (!mustName.empty()) CHECK(r.err.find(mustName) != std::string::npos);
   // EXPECTED: parts separated by " ... ", found in this order
   size_t from = 0;

@@ -4,13 +4,17 @@
 // leaves the last stage checkpoint intact and `--resume` finishes from it; a full disk
 // (RLIMIT_FSIZE with SIGXFSZ ignored, which also binds root) and an unwritable output folder
 // end with one clear line, a non-zero exit and the previous outputs byte-for-byte intact, with no
-// temporary files left. Also: the same input and thread count give bit-identical designs.
+// temporary files left; design's four output files are replaced as one set or not at all. Also:
+// the same input and thread count give bit-identical designs.
+// Wall-clock limits scale with weft::test::timeScale() (sanitizer builds run weft ~10x slower);
+// the interrupt/resume runs give stage II a time budget, so each run is a few seconds in any build.
 #include <sys/resource.h>
 
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "cli/run_process.hpp"
@@ -62,6 +66,16 @@ bool hasTemporaries(const fs::path& dir) {
   return false;
 }
 
+// The interrupt/resume tests are about stopping and continuing, not about stage II converging:
+// a 2 s stage-II budget bounds every run (the SIGINT lands in stage II either way).
+const std::vector<std::string> kResumeStages = {"--stages", "1,2,flip", "--time-budget", "2"};
+
+std::vector<std::string> withFlags(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+// Rows of convergence.csv whose first column (the stage: 1, 2, 3 or flip) is `stage`.
 int stageRows(const fs::path& csv, const std::string& stage) {
   std::ifstream in(csv);
   std::string line;
@@ -74,24 +88,26 @@ int stageRows(const fs::path& csv, const std::string& stage) {
 ProcResult interruptAfterCheckpoint(const Inputs& in, const fs::path& out, int sig) {
   ProcOptions po;
   po.timeoutSeconds = 240;
-  ChildProcess child(designArgs(in, out, {"--stages", "1,2,flip"}), po);
+  ChildProcess child(designArgs(in, out, kResumeStages), po);
   const fs::path cp = out / "checkpoint.json";
-  while (child.running() && !fs::exists(cp) && child.elapsed() < 200)
+  while (child.running() && !fs::exists(cp) && child.elapsed() < 200 * weft::test::timeScale())
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   child.sendSignal(sig);
   return child.wait();
 }
 
 void checkResumed(const Inputs& in, const fs::path& out, const nlohmann::json& reference) {
+  const std::string saved = readJson(out / "checkpoint.json").value("stage", "");
   ProcOptions po;
   po.timeoutSeconds = 240;
-  ProcResult r = weft::test::runProcess(designArgs(in, out, {"--stages", "1,2,flip", "--resume"}), po);
+  ProcResult r = weft::test::runProcess(designArgs(in, out, withFlags(kResumeStages, {"--resume"})), po);
   INFO("resume stderr: " << r.err);
   REQUIRE(r.exitCode == 0);
   auto rep = readJson(out / "report.json");
   for (const char* s : {"stage1", "stage2", "stage3", "flip"}) CHECK(rep[s]["ran"] == reference[s]["ran"]);
   CHECK(rep["last_stage"] == reference["last_stage"]);
-  CHECK(stageRows(out / "convergence.csv", "stage1") == 0);  // stage I came from the checkpoint
+  if (saved == "stage1") CHECK(stageRows(out / "convergence.csv", "2") > 0);  // stage II ran here
+  CHECK(stageRows(out / "convergence.csv", "1") == 0);  // stage I came from the checkpoint
   CHECK(std::isfinite(rep["sim_fit"].get<double>()));
   CHECK(fs::exists(out / "design.json"));
   CHECK(!hasTemporaries(out));
@@ -103,8 +119,9 @@ TEST_CASE("weft design: SIGINT and SIGTERM save a checkpoint, exit 130, and --re
   Inputs in = makeInputs("faults-int");
   ProcOptions po;
   po.timeoutSeconds = 240;
-  ProcResult ref = weft::test::runProcess(designArgs(in, in.dir / "ref", {"--stages", "1,2,flip"}), po);
+  ProcResult ref = weft::test::runProcess(designArgs(in, in.dir / "ref", kResumeStages), po);
   REQUIRE(ref.exitCode == 0);
+  REQUIRE(stageRows(in.dir / "ref" / "convergence.csv", "1") > 0);  // the row count below can fail
   const auto reference = readJson(in.dir / "ref" / "report.json");
   REQUIRE(reference["stage1"]["ran"] == true);
   REQUIRE(reference["stage2"]["ran"] == true);
@@ -188,6 +205,33 @@ TEST_CASE("full disk: a write that cannot complete is one clear error and leaves
   CHECK(!hasTemporaries(in.dir));
 }
 
+TEST_CASE("weft design: the output files are replaced as one set or not at all", "[faults]") {
+  Inputs in = makeInputs("faults-set", 2);
+  fs::path out = in.dir / "out";
+  ProcResult first = weft::test::runProcess(designArgs(in, out, {"--stages", "none"}));
+  REQUIRE(first.exitCode == 0);
+  std::map<std::string, std::string> before;
+  for (const char* f : {"design.json", "report.json", "convergence.csv"})
+    before[f] = weft::test::slurpFile(out / f);
+  // weave.obj, the last file written, cannot be replaced: its name is taken by a folder
+  fs::remove(out / "weave.obj");
+  fs::create_directories(out / "weave.obj");
+  ProcResult r = weft::test::runProcess(designArgs(in, out, {"--stages", "none"}, 1, 6));
+  INFO("stderr: " << r.err);
+  CHECK(r.exitCode == 2);
+  CHECK(weft::test::countLines(r.err) == 1);
+  CHECK(r.err.find("weave.obj") != std::string::npos);
+  for (const auto& [f, bytes] : before) CHECK(weft::test::slurpFile(out / f) == bytes);  // none replaced
+  CHECK(!hasTemporaries(out));
+  // the same run without the obstacle does replace them (so the check above can fail)
+  fs::remove(out / "weave.obj");
+  ProcResult ok = weft::test::runProcess(designArgs(in, out, {"--stages", "none"}, 1, 6));
+  REQUIRE(ok.exitCode == 0);
+  CHECK(weft::test::slurpFile(out / "design.json") != before["design.json"]);
+  CHECK(fs::is_regular_file(out / "weave.obj"));
+  CHECK(!hasTemporaries(out));
+}
+
 TEST_CASE("unwritable output folder: one clear line, non-zero exit, nothing written", "[faults]") {
   Inputs in = makeInputs("faults-unwritable", 2);
   // A folder under a regular file cannot be created, even by root (ENOTDIR).
@@ -227,7 +271,8 @@ TEST_CASE("unwritable output folder: one clear line, non-zero exit, nothing writ
   }
 }
 
-TEST_CASE("determinism: the same input and thread count give bit-identical designs", "[faults][determinism]") {
+// [slow]: two full stage I + II runs, minutes under ASan; the Release run (./weft.sh test) has it.
+TEST_CASE("determinism: the same input and thread count give bit-identical designs", "[faults][determinism][slow]") {
   Inputs in = makeInputs("determinism", 3);
   std::vector<nlohmann::json> designs;
   for (int k = 0; k < 2; ++k) {

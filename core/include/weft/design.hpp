@@ -88,6 +88,8 @@ Design loadDesign(const std::string& path);
 Design parseDesign(const std::string& bytes, const std::string& name);
 // Writes design.json atomically (temporary file + rename).
 void saveDesign(const Design& design, const std::string& path);
+// The bytes saveDesign writes (for writers that stage several files as one set).
+std::string designJsonText(const Design& design);
 
 // Content hash used in design.json (FNV-1a 64 of the file bytes, 16 hex digits; "" if unreadable).
 std::string hashFile(const std::string& path);

@@ -130,7 +130,8 @@ DesignRun runDesign(const DesignOptions& options, Progress* progress);
 // report.json content (DESIGN.md §5 contract fields and more).
 nlohmann::json designReportJson(const DesignRun& run);
 
-// Writes design.json, report.json, convergence.csv and weave.obj into `dir` (created if needed).
+// Writes design.json, report.json, convergence.csv and weave.obj into `dir` (created if needed)
+// as one set: all four replace the previous files, or (on any error) none does.
 void writeDesignOutputs(const DesignRun& run, const std::string& dir);
 
 // Surface corners of every rod edge (x +- w/2 d1 +- t/2 d2 at both ends), the point set of the

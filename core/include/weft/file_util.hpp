@@ -2,6 +2,8 @@
 // rename) so that a crash, a kill or a full disk never leaves a half-written output behind.
 #pragma once
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace weft {
 
@@ -14,6 +16,24 @@ void writeFileAtomically(const std::string& path, const std::string& bytes);
 std::string temporaryPathFor(const std::string& path);
 void commitTemporaryFile(const std::string& tmp, const std::string& path);
 void discardTemporaryFile(const std::string& tmp);
+
+// Several files written as one set (all or nothing): add() writes each file to a temporary next
+// to it (the checks and errors of writeFileAtomically), commit() renames them all into place once
+// every add() succeeded. A set destroyed without commit() (an exception, a full disk) removes its
+// temporaries and leaves every previous file as it was. The renames are in one folder, so after
+// the last write the only failure left is a rename, e.g. onto a directory, which add() refuses.
+class FileSetWriter {
+ public:
+  FileSetWriter() = default;
+  FileSetWriter(const FileSetWriter&) = delete;
+  FileSetWriter& operator=(const FileSetWriter&) = delete;
+  ~FileSetWriter();
+  void add(const std::string& path, const std::string& bytes);
+  void commit();
+
+ private:
+  std::vector<std::pair<std::string, std::string>> m_staged;  // temporary -> final path
+};
 
 // Creates a folder (and parents) for outputs; throws InputError if it cannot be created or is a file.
 void ensureOutputDir(const std::string& dir);
