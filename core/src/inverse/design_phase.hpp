@@ -25,6 +25,7 @@ struct PhaseResult {
   int hessianProducts = 0;      // Gauss-Newton Hessian-vector products (CG iterations)
   int rejectedSteps = 0;        // trust-region steps not accepted (including failed equilibria)
   int unstableRejected = 0;     // of which: the trial equilibrium was unstable (indefinite Hessian)
+  int infeasibleRejected = 0;   // of which: the feasibility check refused the trial
   std::string describe() const;
 };
 
@@ -42,10 +43,18 @@ PhaseResult optimiseDesignPhase(sim::WeaveModel& model, DesignObjective& objecti
 
 // The Gauss-Newton trust-region variant (what optimiseDesignPhase calls for
 // DesignOptimizer::GaussNewton).
+// `feasible` (optional) is checked at every trial equilibrium; a trial it refuses is a rejected
+// step (stage III's polish: no step may make a crossing separate again).
+using Feasibility = std::function<bool(const sim::WeaveModel&)>;
 PhaseResult optimiseDesignPhaseGaussNewton(sim::WeaveModel& model, DesignObjective& objective,
                                            const Stage2Options& options, int maxEvaluations, const std::string& stage,
                                            const std::string& phase, std::chrono::steady_clock::time_point t0,
                                            const IterationCallback& callback, Progress* progress,
-                                           const PhaseInspector& inspect = {});
+                                           const PhaseInspector& inspect = {}, const Feasibility& feasible = {});
+
+// The stage-II weight levelling (reference-notes §7.4) of the objective's target weight at the
+// model's current equilibrium: raised to the elastic term while the fit is poor (max distance
+// > 3% of the diagonal), and to the regularisers when they exceed it.
+void levelTargetWeight(DesignObjective& objective, const sim::WeaveModel& model, const SurfaceQuery& surface);
 
 }  // namespace weft::inverse::detail

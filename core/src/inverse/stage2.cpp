@@ -372,7 +372,8 @@ std::string detail::PhaseResult::describe() const {
   if (optimizer == "gauss-newton")
     return how + " (gauss-newton), " + std::to_string(evaluations) + " evaluations, " + std::to_string(hessianProducts) +
            " Hessian products, " + std::to_string(rejectedSteps) + " steps rejected (" + std::to_string(failures) +
-           " failed equilibria, " + std::to_string(unstableRejected) + " unstable)";
+           " failed equilibria, " + std::to_string(unstableRejected) + " unstable" +
+           (infeasibleRejected ? ", " + std::to_string(infeasibleRejected) + " infeasible" : "") + ")";
   return how + ", " + std::to_string(evaluations) + " evaluations, " + std::to_string(failures) +
          " rejected (equilibrium failed), " + std::to_string(restarts) + " restarts";
 }
@@ -448,7 +449,8 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
                                                            const Stage2Options& o, int maxEvaluations,
                                                            const std::string& stage, const std::string& phase,
                                                            Clock::time_point t0, const IterationCallback& callback,
-                                                           Progress* progress, const PhaseInspector& inspect) {
+                                                           Progress* progress, const PhaseInspector& inspect,
+                                                           const Feasibility& feasible) {
   // Each rejected step shrinks the radius 4x, so evaluations must not fail for want of Newton
   // iterations: on small_pseudo_sphere_1's last phase (attraction 1e-5, soft open boundary) 34 of
   // 78 evaluations hit a 50-iteration limit at |g| ~1e-6 and the radius collapsed to 1e-9; with
@@ -558,6 +560,10 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
       failed = true;
       ++pr.unstableRejected;
     }
+    if (!failed && feasible && !feasible(model)) {
+      failed = true;
+      ++pr.infeasibleRejected;
+    }
     const double rho = failed ? -1.0 : (J - jTrial) / predicted;
     const double stepNorm = su.norm();
     if (rho < 0.25) radius = 0.25 * stepNorm;
@@ -603,6 +609,19 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
   return pr;
 }
 
+void detail::levelTargetWeight(DesignObjective& objective, const sim::WeaveModel& model, const SurfaceQuery& surface) {
+  DesignObjectiveParts v = objective.evaluate(model, nullptr, nullptr);
+  std::vector<Eigen::Vector3d> pts = allRodPoints(model);
+  double maxDist = 0;
+  for (auto& q : surface.closest(pts)) maxDist = std::max(maxDist, std::sqrt(q.squaredDistance));
+  const double l0 = bboxDiagonal(pts);
+  if (v.target > 0 && v.elastic > v.target && maxDist > 0.03 * l0) {
+    objective.targetWeight() *= v.elastic / v.target;
+    v.target = v.elastic;
+  }
+  if (v.target > 0 && v.restLength + v.smoothing > v.target) objective.targetWeight() *= (v.restLength + v.smoothing) / v.target;
+}
+
 StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
                       const std::vector<Eigen::Vector3d>& targets, const Stage2Options& o,
                       const IterationCallback& callback, Progress* progress) {
@@ -620,15 +639,7 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
     model.setAttractionWeight(o.attractionSchedule[phase]);
     sim::EquilibriumResult er = sim::solveEquilibrium(model, eo);
     if (!er.converged) { res.status = "equilibrium failed at the start of phase " + phaseName; allConverged = false; }
-    if (o.levelWeights) {
-      DesignObjectiveParts v = objective.evaluate(model, nullptr, nullptr);
-      std::vector<Eigen::Vector3d> pts = allRodPoints(model);
-      double maxDist = 0;
-      for (auto& q : surface->closest(pts)) maxDist = std::max(maxDist, std::sqrt(q.squaredDistance));
-      double l0 = bboxDiagonal(pts);
-      if (v.target > 0 && v.elastic > v.target && maxDist > 0.03 * l0) objective.targetWeight() *= v.elastic / v.target, v.target *= v.elastic / v.target;
-      if (v.target > 0 && v.restLength + v.smoothing > v.target) objective.targetWeight() *= (v.restLength + v.smoothing) / v.target;
-    }
+    if (o.levelWeights) detail::levelTargetWeight(objective, model, *surface);
     detail::PhaseResult pr = detail::optimiseDesignPhase(model, objective, o, o.maxIterationsPerPhase, "2", phaseName,
                                                          t0, callback, progress);
     totalIterations += pr.evaluations;

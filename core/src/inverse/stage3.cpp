@@ -83,18 +83,41 @@ Stage3Result runStage3(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuer
   detail::PhaseResult pr = detail::optimiseDesignPhase(model, objective, phaseOptions, o.maxIterations, "3", "1", t0,
                                                        callback, progress, inspect);
   if (pr.cancelled) throw Cancelled();
+  std::string polished;
+  if (pr.goalReached && o.polishEvaluations > 0) {
+    // recover fit: the stage-II objective (no contact term) on the trust region, refusing any step
+    // after which a crossing separates or comes within a margin of it (1e-3 |eps|, so that the
+    // final tight equilibrium cannot tip a crossing at f_n ~ 0 over)
+    DesignObjective fit(model, surface, targets, o.design);
+    if (o.levelWeights) detail::levelTargetWeight(fit, model, *surface);
+    Stage2Options po = o.design;
+    po.optimizer = DesignOptimizer::GaussNewton;
+    const double j0 = fit.evaluate(model, nullptr, nullptr).total();
+    detail::PhaseResult pp = detail::optimiseDesignPhaseGaussNewton(
+        model, fit, po, o.polishEvaluations, "3", "polish", t0, callback, progress, {},
+        [margin = 1e-3 * std::abs(res.threshold)](const sim::WeaveModel& m) {
+          const SeparationSummary s = separationForces(m);
+          for (size_t c = 0; c < s.normalForce.size(); ++c)
+            if (m.network().crossings()[c].valence == 4 && s.normalForce[c] > -margin) return false;
+          return true;
+        });
+    if (pp.cancelled) throw Cancelled();
+    polished = "; polished without separation: J " + fmt(j0) + " -> " + fmt(fit.evaluate(model, nullptr, nullptr).total()) +
+               " (" + pp.describe() + ")";
+    res.stage.iterations += pp.evaluations;
+  }
   eo.gradientTolerance = std::min(eo.gradientTolerance, 1e-9);
   sim::EquilibriumResult er = sim::solveEquilibrium(model, eo);
   if (!er.converged && er.gradientNorm < 1e-7) er.converged = true;  // stalled at the energy's precision
   res.after = separationForces(model);
-  res.stage.iterations = pr.evaluations;
+  res.stage.iterations += pr.evaluations;
   res.stage.converged = (pr.success || pr.goalReached) && er.converged && pr.foundGood;
   res.stage.objective = objective.evaluate(model, nullptr, nullptr).total();
   res.stage.status = pr.describe() + (er0.converged ? "" : "; start equilibrium: " + er0.status) +
                      (er.converged ? "" : "; final equilibrium: " + er.status) + "; eps " + fmt(res.threshold) +
                      (levelled.empty() ? "" : "; levelled: " + levelled) + "; separating crossings " +
                      std::to_string(res.before.separating) + " -> " + std::to_string(res.after.separating) +
-                     ", max separation " + fmt(res.before.max) + " -> " + fmt(res.after.max);
+                     ", max separation " + fmt(res.before.max) + " -> " + fmt(res.after.max) + polished;
   res.stage.seconds = since();
   return res;
 }

@@ -192,6 +192,10 @@ struct Stage3Options {
   // L-BFGS, or the Gauss-Newton trust region with the contact term in J and its gradient but not
   // in the Hessian model (the trust region absorbs the missing curvature)
   DesignOptimizer optimizer = DesignOptimizer::Lbfgs;
+  // After the goal is reached: up to this many evaluations of the stage-II objective (no contact
+  // term) on the Gauss-Newton trust region, rejecting every step after which a crossing separates,
+  // to win back the fit the contact term cost (0 = off).
+  int polishEvaluations = 60;
 };
 
 struct Stage3Result {
