@@ -183,7 +183,7 @@ TEST_CASE("design: stage III after stage II reports separation, checkpoints, res
     if (r.stage == "3") {
       ++rows3;
       CHECK(r.separating >= 0);
-      CHECK(r.contact > 0);
+      if (r.phase != "polish") CHECK(r.contact > 0);  // the polish minimises J without the contact term
     }
   CHECK(rows3 >= 1);  // one row per successful evaluation (rejected ones have none)
   CHECK(rows3 <= s3["iterations"].get<int>());

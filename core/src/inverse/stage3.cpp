@@ -94,7 +94,13 @@ Stage3Result runStage3(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuer
     po.optimizer = DesignOptimizer::GaussNewton;
     const double j0 = fit.evaluate(model, nullptr, nullptr).total();
     detail::PhaseResult pp = detail::optimiseDesignPhaseGaussNewton(
-        model, fit, po, o.polishEvaluations, "3", "polish", t0, callback, progress, {},
+        model, fit, po, o.polishEvaluations, "3", "polish", t0, callback, progress,
+        [](const sim::WeaveModel& m, IterationRecord& r) {
+          const SeparationSummary s = separationForces(m);
+          r.separating = s.separating;
+          r.maxSeparation = s.max;
+          return false;
+        },
         [margin = 1e-3 * std::abs(res.threshold)](const sim::WeaveModel& m) {
           const SeparationSummary s = separationForces(m);
           for (size_t c = 0; c < s.normalForce.size(); ++c)
