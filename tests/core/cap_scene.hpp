@@ -9,6 +9,7 @@
 
 #include "fixtures.hpp"
 #include "weft/builtin_targets.hpp"
+#include "weft/inverse/stages.hpp"
 #include "weft/ribbon_network.hpp"
 #include "weft/sim/equilibrium.hpp"
 #include "weft/sim/weave_model.hpp"
@@ -67,6 +68,29 @@ inline Eigen::VectorXd perturbedCapDesign(CapScene& sc, unsigned seed, double ka
   m.setDesign(p);
   tightEquilibrium(m);
   return p;
+}
+
+// Stage I on the cap from the surface-projected design (rest-length weight 0.1, smoothing 10, as
+// the simulation-core issue's figures), then the equilibrium at attraction 1e-5.
+inline inverse::StageResult runCapStage1(CapScene& sc) {
+  sim::WeaveModel& m = *sc.model;
+  inverse::initializeDesignFromSurface(m, *sc.surface);
+  m.setAttractionWeight(1e-5);
+  inverse::Stage1Options s1;
+  s1.restLengthWeight = 0.1;
+  s1.smoothingWeight = 10;
+  inverse::StageResult r = inverse::runStage1(m, s1, {}, nullptr);
+  sim::solveEquilibrium(m, {});
+  return r;
+}
+
+// A unit vector of n independent N(0,1) draws.
+inline Eigen::VectorXd randomUnitDirection(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> N01;
+  Eigen::VectorXd d(n);
+  for (int i = 0; i < n; ++i) d[i] = N01(rng);
+  return d / d.norm();
 }
 
 }  // namespace weft::test

@@ -55,17 +55,13 @@ TEST_CASE("stage II adjoint gradient matches central differences of J(x*(p)), er
   sim::WeaveModel& m = *sc.model;
   // a non-trivial design: random rest curvatures and lengths around the straight state
   const Eigen::VectorXd p = perturbedCapDesign(sc, 7);
-  std::mt19937 rng(8);
-  std::normal_distribution<double> N01;
   inverse::Stage2Options o;
   inverse::DesignObjective J(m, sc.surface, sc.targets, o);
   const Eigen::VectorXd x0 = m.getDoFs();
   Eigen::VectorXd g = J.adjointGradient(m, nullptr, {});
   REQUIRE(g.allFinite());
   REQUIRE(g.norm() > 1e-8);
-  Eigen::VectorXd d(p.size());
-  for (int i = 0; i < d.size(); ++i) d[i] = N01(rng);
-  d /= d.norm();
+  const Eigen::VectorXd d = weft::test::randomUnitDirection(p.size(), 8);
   const double exact = g.dot(d);
   REQUIRE(std::abs(exact) > 1e-10);
   auto Jat = [&](double h) {
@@ -127,11 +123,7 @@ TEST_CASE("Gauss-Newton product: exact Hessian of E(x*(p), p) + S(p) without the
   const Eigen::VectorXd x0 = m.getDoFs();
   const std::vector<double> f0 = m.sourceFrames();
   const Eigen::VectorXd g0 = J.adjointGradient(m, nullptr, {});
-  std::mt19937 rng(5);
-  std::normal_distribution<double> N01;
-  Eigen::VectorXd d(p.size());
-  for (int i = 0; i < d.size(); ++i) d[i] = N01(rng);
-  d /= d.norm();
+  const Eigen::VectorXd d = weft::test::randomUnitDirection(p.size(), 5);
   const Eigen::VectorXd Hd = J.gaussNewtonProduct(d);
   REQUIRE(Hd.size() == p.size());
   REQUIRE(Hd.norm() > 1e-8);
@@ -163,11 +155,7 @@ TEST_CASE("Gauss-Newton product: the state sensitivity -H^-1 E_xp v matches cent
   const std::vector<double> f0 = m.sourceFrames();
   J.adjointGradient(m, nullptr, {});  // factorises H at this equilibrium
   const Eigen::VectorXd x0 = m.getDoFs();
-  std::mt19937 rng(9);
-  std::normal_distribution<double> N01;
-  Eigen::VectorXd d(p.size());
-  for (int i = 0; i < d.size(); ++i) d[i] = N01(rng);
-  d /= d.norm();
+  const Eigen::VectorXd d = weft::test::randomUnitDirection(p.size(), 9);
   const Eigen::VectorXd dx = J.predictStateChange(d);
   REQUIRE(dx.size() == x0.size());
   REQUIRE(dx.norm() > 1e-8);
@@ -245,13 +233,7 @@ TEST_CASE("stage II Gauss-Newton trust region: converges, reaches L-BFGS's objec
   // the same stage-I start for both optimisers
   CapScene sc(6);
   sim::WeaveModel& m = *sc.model;
-  inverse::initializeDesignFromSurface(m, *sc.surface);
-  m.setAttractionWeight(1e-5);
-  inverse::Stage1Options s1;
-  s1.restLengthWeight = 0.1;
-  s1.smoothingWeight = 10;
-  REQUIRE(inverse::runStage1(m, s1, {}, nullptr).converged);
-  sim::solveEquilibrium(m, {});
+  REQUIRE(weft::test::runCapStage1(sc).converged);
   const sim::WeaveModel start = m;
   auto run = [&](inverse::DesignOptimizer opt, int evaluations, std::vector<double>& J) {
     m = start;

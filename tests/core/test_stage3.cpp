@@ -125,13 +125,7 @@ TEST_CASE("stage III adjoint gradient of J + w_c C matches central differences, 
 TEST_CASE("stage III lowers the total separation force and keeps the fit", "[stage3]") {
   CapScene sc(6);
   sim::WeaveModel& m = *sc.model;
-  inverse::initializeDesignFromSurface(m, *sc.surface);
-  m.setAttractionWeight(1e-5);
-  inverse::Stage1Options s1;
-  s1.restLengthWeight = 0.1;
-  s1.smoothingWeight = 10;
-  inverse::runStage1(m, s1, {}, nullptr);
-  sim::solveEquilibrium(m, {});
+  weft::test::runCapStage1(sc);
   inverse::Stage2Options s2;
   s2.attractionSchedule = {1e-5};
   s2.maxIterationsPerPhase = 20;
