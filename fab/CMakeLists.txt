@@ -7,3 +7,10 @@ target_include_directories(weft_fab PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(weft_fab PUBLIC weft_core PRIVATE CGAL::CGAL PkgConfig::CAIRO TBB::tbb)
 target_compile_options(weft_fab PRIVATE -Wall -Wextra)
+if(WEFT_SANITIZE)
+  # UBSan's vptr check reports CGAL's arrangement DCEL downcasts (Arrangement_2_iterators.h,
+  # reached from the Minkowski sums of the no-fit polygons) although the objects have the derived
+  # type; the runtime suppression (tests/sanitize/ubsan.supp) did not catch them when the NFPs run
+  # on TBB worker threads. The rest of UBSan and ASan stay on for this library.
+  target_compile_options(weft_fab PRIVATE -fno-sanitize=vptr)
+endif()
