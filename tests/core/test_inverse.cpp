@@ -7,6 +7,7 @@
 #include "cap_scene.hpp"
 #include "fixtures.hpp"
 #include "test_support.hpp"
+#include "test_sim_fd.hpp"
 #include "weft/builtin_targets.hpp"
 #include "weft/inverse/regularization.hpp"
 #include "weft/inverse/stages.hpp"
@@ -134,16 +135,10 @@ TEST_CASE("Gauss-Newton product: exact Hessian of E(x*(p), p) + S(p) without the
     tightEquilibrium(m);
     return Eigen::VectorXd(J.adjointGradient(m, nullptr, {}));
   };
-  std::vector<double> hs = {4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5};
-  std::vector<double> err;
-  for (double h : hs) err.push_back(((gradAt(h) - gradAt(-h)) / (2 * h) - Hd).norm() / Hd.norm());
-  std::ostringstream errs;
-  for (double e : err) errs << e << " ";
-  INFO("relative errors: " << errs.str());
-  const double best = *std::min_element(err.begin(), err.end());
-  CHECK(best <= 1e-6);
-  CHECK(err[1] < 0.35 * err[0]);
-  CHECK(err[2] < 0.35 * err[1]);
+  const weft::test::FdResult fd = weft::test::fdCheck(gradAt, Hd, 4e-3, 7);
+  INFO(fd.describe());
+  CHECK(fd.bestError <= 1e-6);
+  CHECK(fd.secondOrder);
 }
 
 TEST_CASE("Gauss-Newton product: the state sensitivity -H^-1 E_xp v matches central differences of x*(p)") {
@@ -181,15 +176,10 @@ TEST_CASE("Gauss-Newton product: the state sensitivity -H^-1 E_xp v matches cent
     tightEquilibrium(m);
     return restrict(m.getDoFs());
   };
-  std::vector<double> hs = {4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5};
-  std::vector<double> err;
-  for (double h : hs) err.push_back(((xAt(h) - xAt(-h)) / (2 * h) - dxPos).norm() / dxPos.norm());
-  std::ostringstream errs;
-  for (double e : err) errs << e << " ";
-  INFO("relative errors: " << errs.str());
-  const double best = *std::min_element(err.begin(), err.end());
-  CHECK(best <= 1e-6);
-  CHECK(err[1] < 0.35 * err[0]);
+  const weft::test::FdResult fd = weft::test::fdCheck(xAt, dxPos, 4e-3, 8);
+  INFO(fd.describe());
+  CHECK(fd.bestError <= 1e-6);
+  CHECK(fd.secondOrder);
 }
 
 TEST_CASE("Gauss-Newton product: the target term's Hessian in x matches central differences of its gradient") {
