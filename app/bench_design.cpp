@@ -18,17 +18,11 @@
 #include "weft/design_pipeline.hpp"
 #include "weft/errors.hpp"
 #include "weft/file_util.hpp"
+#include "weft/timing.hpp"
 
 namespace weft::app {
 namespace {
 using nlohmann::json;
-
-// CPU seconds of this process (user + system): on a shared machine the fairer time measure.
-double cpuSeconds() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return ru.ru_utime.tv_sec + ru.ru_stime.tv_sec + 1e-6 * (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
-}
 
 double loadAverage() {
   double l[1] = {0};
@@ -104,10 +98,10 @@ DesignOptions optionsFor(const json& m, const std::string& data, const DesignBen
 
 json runOne(const json& m, const std::string& data, const DesignBenchArgs& a) {
   DesignOptions o = optionsFor(m, data, a);
-  const double cpu0 = cpuSeconds();
+  const double cpu0 = processCpuSeconds();
   DesignRun run = runDesign(o, nullptr);
   json r = designReportJson(run);
-  r["cpu_seconds"] = cpuSeconds() - cpu0;
+  r["cpu_seconds"] = processCpuSeconds() - cpu0;
   r["load_average"] = loadAverage();
   r["name"] = m.at("name");
   r["paper_seconds"] = m.at("paper_seconds");
@@ -121,7 +115,8 @@ json runOne(const json& m, const std::string& data, const DesignBenchArgs& a) {
 std::string stageCell(const json& s) {
   if (!s.value("ran", false)) return "-";
   char buf[64];
-  std::snprintf(buf, sizeof buf, "%.1f%s", s.value("seconds", 0.0), s.value("converged", false) ? "" : "*");
+  std::snprintf(buf, sizeof buf, "%.1f/%.1f%s", s.value("seconds", 0.0), s.value("cpu_seconds", 0.0),
+                s.value("converged", false) ? "" : "*");
   return buf;
 }
 
@@ -134,7 +129,8 @@ int runDesignBench(const DesignBenchArgs& a) {
   out["machine"] = {{"hardware_threads", std::thread::hardware_concurrency()}};
   out["resolution"] = a.resolution;
   out["models"] = json::array();
-  std::printf("%-26s %4s %8s %8s %8s %8s %8s %9s %9s %9s %9s %5s\n", "model", "res", "stage1 s", "stage2 s", "stage3 s",
+  std::printf("(stage cells: wall s / CPU s)\n");
+  std::printf("%-26s %4s %13s %13s %13s %8s %8s %9s %9s %9s %9s %5s\n", "model", "res", "stage1 s", "stage2 s", "stage3 s",
               "total s", "cpu s", "paper s", "sim_fit", "paper fit", "rss MB", "sep");
   for (const auto& m : models.at("models")) {
     std::string name = m.at("name");
@@ -142,7 +138,7 @@ int runDesignBench(const DesignBenchArgs& a) {
     json r = runOne(m, a.data, a);
     out["models"].push_back(r);
     double paperTotal = m["paper_seconds"].value("total", 0.0);
-    std::printf("%-26s %4d %8s %8s %8s %8.1f %8.1f %9.0f %9.4f %9.4f %9.0f %5d\n", name.c_str(), r.value("resolution", 0),
+    std::printf("%-26s %4d %13s %13s %13s %8.1f %8.1f %9.0f %9.4f %9.4f %9.0f %5d\n", name.c_str(), r.value("resolution", 0),
                 stageCell(r["stage1"]).c_str(), stageCell(r["stage2"]).c_str(), stageCell(r["stage3"]).c_str(),
                 r.value("total_seconds", 0.0), r.value("cpu_seconds", 0.0), paperTotal, r.value("sim_fit", 0.0),
                 m.value("paper_sim_fit", 0.0), r.value("peak_rss_mb", 0.0),
@@ -190,10 +186,10 @@ int runTradeoffBench(const DesignBenchArgs& a) {
   for (double acc : {4 * kDefaultAccuracy, kDefaultAccuracy}) {
     DesignOptions o = optionsFor(*m, a.data, a);
     o.accuracy = acc;
-    const double cpu0 = cpuSeconds();
+    const double cpu0 = processCpuSeconds();
     DesignRun run = runDesign(o, nullptr);
     json r = designReportJson(run);
-    const double cpu = cpuSeconds() - cpu0;
+    const double cpu = processCpuSeconds() - cpu0;
     const double fitRatio = r.value("sim_fit", 0.0) / std::max(1e-300, fine.value("sim_fit", 0.0));
     // CPU time ratio: wall time on a shared machine varies with the load
     const double timeRatio = cpu / std::max(1e-300, fine.value("cpu_seconds", 0.0));

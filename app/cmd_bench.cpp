@@ -23,6 +23,7 @@
 #include "commands.hpp"
 #include "weft/errors.hpp"
 #include "weft/file_util.hpp"
+#include "weft/timing.hpp"
 #include "weft/mesh_io.hpp"
 #include "weft/ribbon_network.hpp"
 #include "weft/sim/equilibrium.hpp"
@@ -61,12 +62,6 @@ DesignBenchArgs designArgs(const BenchOptions& o) {
   a.solver = o.solver;
   a.optimizer = o.optimizer;
   return a;
-}
-
-double cpuSeconds() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return ru.ru_utime.tv_sec + 1e-6 * ru.ru_utime.tv_usec + ru.ru_stime.tv_sec + 1e-6 * ru.ru_stime.tv_usec;
 }
 
 double peakRssMb() {
@@ -181,9 +176,9 @@ int runEquilibrium(const BenchOptions& o) {
         if (net.crossings()[c].valence < 4)
           for (int d = 0; d < 3; ++d) eo.fixedVariables.push_back(model.crossingDofOffset(c) + d);
     const double setup = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double cpu0 = cpuSeconds();
+    const double cpu0 = processCpuSeconds();
     const sim::EquilibriumResult r = sim::solveEquilibrium(model, eo);
-    const double cpu = cpuSeconds() - cpu0;
+    const double cpu = processCpuSeconds() - cpu0;
     nlohmann::json row;
     row["name"] = name;
     row["sim_dofs"] = model.numSimDofs();

@@ -69,8 +69,7 @@ int runDesignCommand(DesignCli& c) {
   if (w.given) (w.physical ? c.opts.widthMm : c.opts.width) = w.value;
   if (t.given) (t.physical ? c.opts.thicknessMm : c.opts.thickness) = t.value;
   if (s.given) c.opts.sizeMm = s.value;
-  if (t.physical && !w.physical && !s.given && !w.given)
-    ;  // scale from the default: thickness mm is converted with the size-derived scale
+  // thickness in mm without a width or size in mm: converted with the default size-derived scale
   c.opts.stages = parseStages(c.stages);
   c.opts.stage3BeforeFlip = !c.flipFirst;
   if (!c.resolutionGiven && c.opts.accuracy == 0) c.opts.accuracy = kDefaultAccuracy;

@@ -17,6 +17,7 @@
 #include "weft/sim/equilibrium.hpp"
 #include "weft/sim/weave_model.hpp"
 #include "weft/surface_query.hpp"
+#include "weft/timing.hpp"
 #include "weft/topology_design.hpp"
 
 namespace weft {
@@ -29,7 +30,7 @@ double now() {
 }
 
 nlohmann::json stageJson(const StageReport& s) {
-  return {{"ran", s.ran},           {"seconds", s.seconds},     {"iterations", s.iterations},
+  return {{"ran", s.ran},           {"seconds", s.seconds},     {"cpu_seconds", s.cpuSeconds}, {"iterations", s.iterations},
           {"objective", s.objective}, {"sim_fit", s.simFit}, {"converged", s.converged},
           {"status", s.status}};
 }
@@ -58,11 +59,11 @@ void captureModel(DesignRun& run, const sim::WeaveModel& model, const std::strin
   d.stage = stage;
 }
 
-nlohmann::json stageToJson(const StageReport& s) { return stageJson(s); }
 StageReport stageFromJson(const nlohmann::json& j) {
   StageReport s;
   s.ran = j.value("ran", false);
   s.seconds = j.value("seconds", 0.0);
+  s.cpuSeconds = j.value("cpu_seconds", 0.0);
   s.iterations = j.value("iterations", 0);
   s.objective = j.value("objective", 0.0);
   s.simFit = j.value("sim_fit", 0.0);
@@ -233,6 +234,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
   const bool skip1 = done("stage1");
   const bool skip2 = done("stage2");
   if (o.stages.count("1") && !skip1) {
+    const double cpu0 = processCpuSeconds();
     inverse::Stage1Options s1;
     s1.restLengthWeight = o.stage1RestLengthWeight;
     s1.smoothingWeight = o.stage1SmoothingWeight;
@@ -246,6 +248,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     if (!er.converged && er.gradientNorm < 1e-7) er.converged = true;  // stalled at the energy's precision
     run.stage1.ran = true;
     run.stage1.seconds = r.seconds + er.seconds;
+    run.stage1.cpuSeconds = processCpuSeconds() - cpu0;
     run.stage1.iterations = r.iterations;
     run.stage1.objective = r.objective;
     run.stage1.converged = r.converged && er.converged;
@@ -268,10 +271,12 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     return s2;
   };
   if (o.stages.count("2") && !skip2) {
+    const double cpu0 = processCpuSeconds();
     inverse::Stage2Options s2 = stage2Options();
     inverse::StageResult r = inverse::runStage2(model, surface, targets, s2, record, progress);
     run.stage2.ran = true;
     run.stage2.seconds = r.seconds;
+    run.stage2.cpuSeconds = processCpuSeconds() - cpu0;
     run.stage2.iterations = r.iterations;
     run.stage2.objective = r.objective;
     run.stage2.converged = r.converged;
@@ -284,6 +289,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
   if (run.stage2.ran && !done("stage2")) lastStage = "stage2";
   else if (run.stage1.ran && lastStage.empty()) lastStage = "stage1";
   auto runFlip = [&]() {
+    const double cpu0 = processCpuSeconds();
     inverse::FlipOptions fo;
     fo.fixedDofs = fixedDofs;
     inverse::FlipResult fr = inverse::runFlipping(model, fo, progress);
@@ -302,6 +308,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     }
     run.flip.ran = true;
     run.flip.seconds = fr.stage.seconds;
+    run.flip.cpuSeconds = processCpuSeconds() - cpu0;
     run.flip.iterations = fr.stage.iterations;
     run.flip.objective = fr.stage.objective;
     run.flip.converged = fr.stage.converged;
@@ -315,6 +322,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     checkpoint("flip");
   };
   auto runContact = [&]() {
+    const double cpu0 = processCpuSeconds();
     inverse::Stage3Options s3;
     s3.design = stage2Options();
     s3.maxIterations = o.stage3MaxIterations;
@@ -322,6 +330,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     inverse::Stage3Result r = inverse::runStage3(model, surface, targets, s3, record, progress);
     run.stage3.ran = true;
     run.stage3.seconds = r.stage.seconds;
+    run.stage3.cpuSeconds = processCpuSeconds() - cpu0;
     run.stage3.iterations = r.stage.iterations;
     run.stage3.objective = r.stage.objective;
     run.stage3.converged = r.stage.converged;
@@ -393,6 +402,7 @@ std::vector<Eigen::Vector3d> ribbonSurfaceCorners(const Design& d) {
 
 DesignRun runDesign(const DesignOptions& options, Progress* progress) {
   const double t0 = now();
+  const double cpuStart = processCpuSeconds();
   DesignOptions o = options;  // the resolution may be chosen from the accuracy below
   if (o.accuracy < 0 || !std::isfinite(o.accuracy)) throw InputError("--accuracy: must be a positive number");
   if (o.resolution < 5) throw InputError("--resolution: must be at least 5 edges per segment");
@@ -454,6 +464,7 @@ DesignRun runDesign(const DesignOptions& options, Progress* progress) {
   run.discretisationError = designDiscretisationError(run.design);
   run.design.metrics["discretisation_error"] = run.discretisationError;
   run.totalSeconds = now() - t0;
+  run.totalCpuSeconds = processCpuSeconds() - cpuStart;
   return run;
 }
 
@@ -492,6 +503,7 @@ nlohmann::json designReportJson(const DesignRun& run) {
   j["stage3"] = stage3Json(run);
   j["flip"] = stageJson(run.flip);
   j["total_seconds"] = run.totalSeconds;
+  j["cpu_seconds"] = run.totalCpuSeconds;
   j["last_stage"] = run.design.stage;
   j["width"] = run.design.parameters.value("width", 0.0);
   j["thickness"] = run.design.thickness;

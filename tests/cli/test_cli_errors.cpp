@@ -117,8 +117,9 @@ TEST_CASE("weft inspect and design --stages none on a generated grid") {
   auto rep = nlohmann::json::parse(slurp(dir / "d" / "report.json"));
   for (const char* k : {"schema", "crossings", "ribbons", "segments", "sim_dofs", "design_dofs", "resolution", "threads",
                         "sim_fit", "mean_fit", "max_separation_force", "separating_crossings", "stage1", "stage2",
-                        "stage3", "flip", "total_seconds"})
+                        "stage3", "flip", "total_seconds", "cpu_seconds"})
     CHECK(rep.contains(k));
   for (const char* s : {"stage1", "stage2", "stage3", "flip"})
-    for (const char* k : {"ran", "seconds", "iterations", "objective", "sim_fit", "converged"}) CHECK(rep[s].contains(k));
+    for (const char* k : {"ran", "seconds", "cpu_seconds", "iterations", "objective", "sim_fit", "converged"})
+      CHECK(rep[s].contains(k));
 }

@@ -41,6 +41,14 @@ TEST_CASE("design: stages I and II on a small cap, reload reproduces the equilib
   CHECK(run.design.metrics["sim_fit"] > 0);
   CHECK(!run.convergence.empty());
   for (auto& r : run.convergence) CHECK(std::isfinite(r.objective));
+  // CPU seconds per stage: measured (the stages do work), within the run's total
+  CHECK(run.stage1.cpuSeconds > 0);
+  CHECK(run.stage2.cpuSeconds > 0);
+  CHECK(run.stage3.cpuSeconds == 0);  // did not run
+  CHECK(run.stage1.cpuSeconds + run.stage2.cpuSeconds <= run.totalCpuSeconds + 1e-6);
+  auto rep = designReportJson(run);
+  CHECK(rep["stage2"]["cpu_seconds"].get<double>() == run.stage2.cpuSeconds);
+  CHECK(rep["cpu_seconds"].get<double>() == run.totalCpuSeconds);
   writeDesignOutputs(run, (dir / "out").string());
   Design d = loadDesign((dir / "out" / "design.json").string());
   ReloadCheck rc = checkDesignReload(d);

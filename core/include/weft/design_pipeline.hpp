@@ -84,6 +84,7 @@ ReloadCheck checkDesignReload(const Design& design);
 struct StageReport {
   bool ran = false;
   double seconds = 0;
+  double cpuSeconds = 0;  // this process's CPU seconds in the stage (all threads; see weft/timing.hpp)
   int iterations = 0;
   double objective = 0;
   double simFit = 0;
@@ -117,6 +118,7 @@ struct DesignRun {
   double discretisationError = 0;     // measured sag of the final centrelines / bbox diagonal
   std::vector<ConvergenceRow> convergence;
   double totalSeconds = 0;
+  double totalCpuSeconds = 0;  // CPU seconds of this process during runDesign (all threads)
   int threads = 1;
   bool forcesComputed = false;        // crossing separation forces evaluated (optimised designs)
   std::vector<int> flippedCrossings;  // over/under flips kept by the flip stage
