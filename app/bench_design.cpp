@@ -183,7 +183,7 @@ int runTradeoffBench(const DesignBenchArgs& a) {
   const json& fine = out["runs"].back();
   out["accuracy_runs"] = json::array();
   std::printf("%-10s %10s %10s %10s %10s %10s\n", "accuracy", "resolution", "seconds", "sim_fit", "fit/fit20", "cpu/cpu20");
-  for (double acc : {4 * kDefaultAccuracy, kDefaultAccuracy}) {
+  for (double acc : {2 * kDefaultAccuracy, kDefaultAccuracy}) {
     DesignOptions o = optionsFor(*m, a.data, a);
     o.accuracy = acc;
     const double cpu0 = processCpuSeconds();

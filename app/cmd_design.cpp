@@ -111,8 +111,8 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--out", c->out, "Output folder (design.json, report.json, convergence.csv, weave.obj)")->required();
   auto* resOpt = sub->add_option("--resolution", c->opts.resolution, "Rod edges per segment (>= 5); default: chosen by --accuracy");
   sub->add_option("--accuracy", c->opts.accuracy,
-                  "Choose the resolution instead: the lowest (5..40) whose rod discretisation sag is at most "
-                  "this fraction of the bounding-box diagonal (the unit of sim_fit); default 2.5e-4")
+                  "Choose the resolution instead: the lowest (5..40) whose predicted discretisation error (chord sag + width corners vs geodesic torsion) is at most "
+                  "this fraction of the bounding-box diagonal (the unit of sim_fit); default 5e-4")
       ->excludes(resOpt);
   sub->add_option("--width", c->width, "Ribbon width: model units (0.118) or physical (12mm); default a third of the median graph edge");
   sub->add_option("--thickness", c->thickness, "Ribbon thickness: model units or physical (0.8mm); default 0.07 x width");

@@ -49,8 +49,12 @@ int runInspect(const InspectOptions& o) {
   for (auto& c : net.conflicts())
     conflicts.push_back({{"crossing0", c.crossing0}, {"crossing1", c.crossing1}, {"segment", c.segment}});
   j["over_under_conflicts"] = conflicts;
-  const double sag = predictedDiscretisationError(net, o.resolution);
-  j["discretisation_error"] = sag;
+  // the error model of weft/resolution.hpp at weft design's default width (a third of the median
+  // graph edge)
+  const PredictedError pe = predictDiscretisationError(net, o.resolution, net.medianEdgeLength() / 3.0);
+  j["discretisation_error"] = pe.total();
+  j["discretisation_sag"] = pe.sag;
+  j["discretisation_twist"] = pe.twist;
 
   std::printf("target    %s: %lld vertices, %lld triangles, bbox diagonal %.6g\n", o.target.c_str(),
               (long long)surface.V.rows(), (long long)surface.F.rows(), diag);
@@ -60,8 +64,9 @@ int runInspect(const InspectOptions& o) {
   std::printf("crossings %d\nribbons   %d (%d closed, %d open)\nsegments  %d\n", st.crossings, st.ribbons,
               st.closedRibbons, st.openRibbons, st.segments);
   std::printf("dofs      sim %lld, design %lld at resolution %d\n", st.simDofs, st.designDofs, o.resolution);
-  std::printf("sag       %.2e of the diagonal at resolution %d (rod chords vs the ribbons' curvature; "
-              "weft design --accuracy picks the resolution from it)\n", sag, o.resolution);
+  std::printf("error     %.2e of the diagonal at resolution %d: sag %.2e (rod chords vs the ribbons' curvature) + "
+              "twist %.2e (the default width's corners vs the surface's geodesic torsion); weft design "
+              "--accuracy picks the resolution from it\n", pe.total(), o.resolution, pe.sag, pe.twist);
   if (net.conflicts().empty()) {
     std::printf("over/under alternates at every crossing\n");
   } else {

@@ -773,7 +773,7 @@ void GuiApp::drawParametersPanel() {
   sectionLabel("Optimisation");
   // editing the accuracy turns the automatic choice on, editing the resolution turns it off
   m_widgets.checkbox("Resolution from accuracy", &m_autoResolution, idle);
-  helpMarker("Choose the lowest resolution whose predicted rod discretisation sag is at most the "
+  helpMarker("Choose the lowest resolution whose predicted discretisation error (chord sag + twist) is at most the "
              "accuracy (a fraction of the bounding-box diagonal, the unit of sim_fit).");
   if (m_widgets.inputDouble("Accuracy", &m_accuracy, 5e-5, "%.1e", idle)) m_autoResolution = true;
   m_accuracy = std::clamp(m_accuracy, 1e-6, 0.1);

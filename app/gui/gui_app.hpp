@@ -119,7 +119,7 @@ class GuiApp {
   DesignOptions m_options;
   std::string m_stagesText = "1,2";
   bool m_autoResolution = true;   // resolution chosen from m_options.accuracy (weft design's default)
-  double m_accuracy = 2.5e-4;     // weft::kDefaultAccuracy
+  double m_accuracy = 5e-4;       // weft::kDefaultAccuracy
   int m_optimizerIndex = 1;       // 0 lbfgs, 1 gauss-newton (the default)
   fab::FabOptions m_fabOptions;
   int m_paper = 0, m_marks = 0;

@@ -421,13 +421,7 @@ DesignRun runDesign(const DesignOptions& options, Progress* progress) {
   run.target = std::make_shared<TriangleMesh>(readSurfaceObj(o.targetPath));
   WeaveGraph graph = readGraphObj(o.graphPath);
   run.network = std::make_shared<RibbonNetwork>(RibbonNetwork::build(graph, o.graphPath));
-  if (o.accuracy > 0) {
-    run.resolutionChoice = chooseResolution(*run.network, o.accuracy, 5, 40);
-    o.resolution = run.resolutionChoice.resolution;
-  }
-
   TopologyDesignOptions to;
-  to.resolution = o.resolution;
   Eigen::Vector3d extent = (run.target->V.colwise().maxCoeff() - run.target->V.colwise().minCoeff()).transpose();
   to.extent = extent;
   to.bboxDiagonal = extent.norm();
@@ -437,6 +431,12 @@ DesignRun runDesign(const DesignOptions& options, Progress* progress) {
   else if (o.widthMm > 0) mmPerUnit = o.widthMm / width;
   else mmPerUnit = 250.0 / extent.maxCoeff();
   if (o.widthMm > 0 && o.width <= 0) width = o.widthMm / mmPerUnit;
+  if (o.accuracy > 0) {
+    const double widest = width * (o.variableWidth ? std::max({1.0, o.widthScale[0], o.widthScale[1]}) : 1.0);
+    run.resolutionChoice = chooseResolution(*run.network, o.accuracy, 5, 40, widest);
+    o.resolution = run.resolutionChoice.resolution;
+  }
+  to.resolution = o.resolution;
   double thickness = o.thickness > 0 ? o.thickness : (o.thicknessMm > 0 ? o.thicknessMm / mmPerUnit : 0.07 * width);
   to.width = width;
   to.thickness = thickness;
@@ -492,6 +492,8 @@ nlohmann::json designReportJson(const DesignRun& run) {
   if (run.resolutionChoice.accuracy > 0)
     j["resolution_choice"] = {{"accuracy", run.resolutionChoice.accuracy},
                               {"predicted_error", run.resolutionChoice.predictedError},
+                              {"predicted_sag", run.resolutionChoice.predictedSag},
+                              {"predicted_twist", run.resolutionChoice.predictedTwist},
                               {"met", run.resolutionChoice.met}};
   j["threads"] = run.threads;
   j["sim_fit"] = metric("sim_fit");
