@@ -1,6 +1,8 @@
 // Newton equilibrium solver; see equilibrium.hpp for the method and reference-notes §5.
 #include "weft/sim/equilibrium.hpp"
 
+#include "sparse_ldlt.hpp"
+
 #include <cholmod.h>
 #include <dlfcn.h>
 
@@ -10,6 +12,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <thread>
 
 namespace weft::sim {
 
@@ -34,121 +37,6 @@ int cholmodOrdering(SparseOrdering o) {
   }
 }
 
-// Up-looking sparse LDL^T (the algorithm of Eigen's SimplicialLDLT / Davis' LDL, same operation
-// order, so the same factor to the last bit) with the row patterns of L computed once per sparsity
-// pattern instead of by an elimination-tree walk in every factorisation, and an early stop at the
-// first pivot that is not positive (the Newton solver only needs to know that H is not positive
-// definite; about a third of its factorisations fail).
-class UpLookingLdlt {
- public:
-  // A: the permuted upper triangle (column k holds rows i <= k), sorted, compressed.
-  void analyze(const Eigen::SparseMatrix<double>& A) {
-    const int n = int(A.rows());
-    m_n = n;
-    std::vector<int> parent(n, -1), tags(n, -1), cnt(n, 0);
-    const int* Ap = A.outerIndexPtr();
-    const int* Ai = A.innerIndexPtr();
-    for (int k = 0; k < n; ++k) {
-      tags[k] = k;
-      for (int p = Ap[k]; p < Ap[k + 1]; ++p)
-        for (int i = Ai[p]; i < k && tags[i] != k; i = parent[i]) {
-          if (parent[i] == -1) parent[i] = k;
-          ++cnt[i];
-          tags[i] = k;
-        }
-    }
-    m_Lp.assign(n + 1, 0);
-    for (int k = 0; k < n; ++k) m_Lp[k + 1] = m_Lp[k] + cnt[k];
-    m_Li.assign(m_Lp[n], 0);
-    m_Lx.assign(m_Lp[n], 0.0);
-    // row patterns in the topological order of the numeric sweep, and where each entry goes
-    m_rowPtr.assign(n + 1, 0);
-    m_rowCol.clear();
-    m_rowDest.clear();
-    m_rowCol.reserve(m_Lp[n]);
-    m_rowDest.reserve(m_Lp[n]);
-    std::vector<int> pattern(n), fill(n, 0);
-    std::fill(tags.begin(), tags.end(), -1);
-    for (int k = 0; k < n; ++k) {
-      int top = n;
-      tags[k] = k;
-      for (int p = Ap[k]; p < Ap[k + 1]; ++p) {
-        int i = Ai[p];
-        if (i > k) continue;
-        int len = 0;
-        for (; tags[i] != k; i = parent[i]) {
-          pattern[len++] = i;
-          tags[i] = k;
-        }
-        while (len > 0) pattern[--top] = pattern[--len];
-      }
-      for (; top < n; ++top) {
-        const int i = pattern[top];
-        const int dest = m_Lp[i] + fill[i]++;
-        m_Li[dest] = k;
-        m_rowCol.push_back(i);
-        m_rowDest.push_back(dest);
-      }
-      m_rowPtr[k + 1] = int(m_rowCol.size());
-    }
-    m_y.assign(n, 0.0);
-    m_D.assign(n, 0.0);
-  }
-  // Numeric factorisation; false (and an unusable factor) at the first pivot that is not > 0.
-  bool factorize(const Eigen::SparseMatrix<double>& A) {
-    const int n = m_n;
-    const int* Ap = A.outerIndexPtr();
-    const int* Ai = A.innerIndexPtr();
-    const double* Ax = A.valuePtr();
-    double* y = m_y.data();
-    double* Lx = m_Lx.data();
-    const int* Li = m_Li.data();
-    const int* Lp = m_Lp.data();
-    for (int k = 0; k < n; ++k) {
-      for (int p = Ap[k]; p < Ap[k + 1]; ++p)
-        if (Ai[p] <= k) y[Ai[p]] += Ax[p];
-      double d = y[k];
-      y[k] = 0;
-      for (int q = m_rowPtr[k]; q < m_rowPtr[k + 1]; ++q) {
-        const int i = m_rowCol[q];
-        const double yi = y[i];
-        y[i] = 0;
-        const double l = yi / m_D[i];
-        const int p2 = m_rowDest[q];
-        for (int p = Lp[i]; p < p2; ++p) y[Li[p]] -= Lx[p] * yi;
-        d -= l * yi;
-        Lx[p2] = l;
-      }
-      m_D[k] = d;
-      if (!(d > 0)) {
-        std::fill(m_y.begin(), m_y.end(), 0.0);
-        return false;
-      }
-    }
-    return true;
-  }
-  // x <- (L D L^T)^-1 x
-  void solveInPlace(double* x) const {
-    const int n = m_n;
-    for (int j = 0; j < n; ++j) {
-      const double xj = x[j];
-      for (int p = m_Lp[j]; p < m_Lp[j + 1]; ++p) x[m_Li[p]] -= m_Lx[p] * xj;
-    }
-    for (int j = 0; j < n; ++j) x[j] /= m_D[j];
-    for (int j = n - 1; j >= 0; --j) {
-      double s = x[j];
-      for (int p = m_Lp[j]; p < m_Lp[j + 1]; ++p) s -= m_Lx[p] * x[m_Li[p]];
-      x[j] = s;
-    }
-  }
-  size_t nonZeros() const { return m_Lx.size(); }
-
- private:
-  int m_n = 0;
-  std::vector<int> m_Lp, m_Li, m_rowPtr, m_rowCol, m_rowDest;
-  std::vector<double> m_Lx, m_D;
-  mutable std::vector<double> m_y;
-};
 }  // namespace
 
 struct SymmetricSolver::Impl {
@@ -161,10 +49,12 @@ struct SymmetricSolver::Impl {
   cholmod_dense* X = nullptr;  // solve workspace (cholmod_solve2)
   cholmod_dense* Y = nullptr;
   cholmod_dense* E = nullptr;
-  // Up-looking LDL^T (UpLookingLdlt) on the permuted matrix, permuted once per pattern. Pinv/P and
-  // the permuted upper triangle are formed exactly as Eigen's SimplicialCholeskyBase does, then
-  // refilled by a value gather on every factorisation.
-  UpLookingLdlt ldlt;
+  // Sparse LDL^T (SparseLdlt) on the permuted matrix, permuted once per pattern: the fill-reducing
+  // ordering followed by a postorder of its elimination tree (same fill and work), the permuted
+  // upper triangle formed as Eigen's SimplicialCholeskyBase does, then refilled by a value gather
+  // on every factorisation.
+  SparseLdlt ldlt;
+  int threads = 1;
   Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> P, Pinv;
   SpMat Hp;
   std::vector<int> gather;  // Hp value k = H value gather[k]
@@ -249,12 +139,24 @@ bool SymmetricSolver::factorize(const Eigen::SparseMatrix<double>& H) {
     I.P = I.Pinv.inverse();
     Impl::SpMat idx = H;
     for (Eigen::Index k = 0; k < idx.nonZeros(); ++k) idx.valuePtr()[k] = double(k);
-    I.Hp.resize(H.rows(), H.cols());
-    I.Hp.selfadjointView<Eigen::Upper>() = idx.selfadjointView<Eigen::Upper>().twistedBy(I.P);
-    I.Hp.makeCompressed();
+    auto permuted = [&] {
+      I.Hp.resize(H.rows(), H.cols());
+      I.Hp.selfadjointView<Eigen::Upper>() = idx.selfadjointView<Eigen::Upper>().twistedBy(I.P);
+      I.Hp.makeCompressed();
+    };
+    permuted();
+    {
+      // postorder the elimination tree: old permuted index post[j] becomes j
+      const std::vector<int> post = SparseLdlt::postorder(I.Hp);
+      std::vector<int> q(post.size());
+      for (size_t j = 0; j < post.size(); ++j) q[post[j]] = int(j);
+      for (Eigen::Index k = 0; k < H.rows(); ++k) I.P.indices()[k] = q[I.P.indices()[k]];
+      I.Pinv = I.P.inverse();
+      permuted();
+    }
     I.gather.resize(I.Hp.nonZeros());
     for (Eigen::Index k = 0; k < I.Hp.nonZeros(); ++k) I.gather[k] = int(I.Hp.valuePtr()[k]);
-    I.ldlt.analyze(I.Hp);
+    I.ldlt.analyze(I.Hp, I.threads);
     I.analysed = true;
   }
   for (size_t k = 0; k < I.gather.size(); ++k) I.Hp.valuePtr()[k] = H.valuePtr()[I.gather[k]];
@@ -281,6 +183,12 @@ Eigen::VectorXd SymmetricSolver::solve(const Eigen::VectorXd& b) const {
   Eigen::VectorXd pb = I.P * b;
   I.ldlt.solveInPlace(pb.data());
   return I.Pinv * pb;
+}
+
+void SymmetricSolver::setThreads(int threads) { m_impl->threads = std::max(1, threads); }
+
+int SymmetricSolver::denseTailSize() const {
+  return m_kind == LinearSolverKind::SimplicialLDLT && m_impl->analysed ? m_impl->ldlt.denseTailSize() : 0;
 }
 
 size_t SymmetricSolver::factorNonZeros() const {
@@ -341,6 +249,7 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
                : kind == LinearSolverKind::CholmodSimplicial ? "cholmod_simplicial"
                                                              : "simplicial_ldlt";
   SymmetricSolver solver(kind, opt.ordering);
+  solver.setThreads(model.threads() > 0 ? model.threads() : int(std::max(1u, std::thread::hardware_concurrency())));
 
   // bounds and fixed variables
   Eigen::VectorXd lower = Eigen::VectorXd::Constant(N, -std::numeric_limits<double>::infinity());

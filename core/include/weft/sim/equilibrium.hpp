@@ -3,7 +3,7 @@
 // "Cholesky with added multiple", scaled by ||H||/||M||), a backtracking Armijo line search with
 // projection onto bound constraints (terminal-edge lengths >= factor x initial minimum edge rest
 // length), fixed variables, and a per-iteration convergence report. The sparse factorisation is
-// CHOLMOD (supernodal) or Eigen's SimplicialLDLT behind one small class; the symbolic analysis
+// CHOLMOD (supernodal) or an up-looking LDL^T (core/src/sim/sparse_ldlt.hpp) behind one small class; the symbolic analysis
 // runs once per solve (the Hessian pattern is fixed per topology; fixed/active variables keep the
 // pattern by becoming identity rows). A solve that does not converge says so; x is never NaN.
 #pragma once
@@ -19,7 +19,8 @@
 namespace weft::sim {
 
 // Cholmod: CHOLMOD supernodal LL^T; CholmodSimplicial: CHOLMOD simplicial LDL^T; SimplicialLDLT:
-// Eigen's. Auto picks by size (EquilibriumOptions::autoCholmodMinSize).
+// our up-looking LDL^T (Eigen's algorithm, with a dense trailing block and subtree parallelism;
+// core/src/sim/sparse_ldlt.hpp). Auto picks by size (EquilibriumOptions::autoCholmodMinSize).
 enum class LinearSolverKind { Auto, Cholmod, SimplicialLDLT, CholmodSimplicial };
 // Fill-reducing ordering, computed once per pattern. Default: METIS for CHOLMOD, Eigen's AMD for
 // SimplicialLDLT (METIS/NESDIS orderings for it come from CHOLMOD's analysis).
@@ -95,6 +96,11 @@ class SymmetricSolver {
   bool factorize(const Eigen::SparseMatrix<double>& H);
   Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
   LinearSolverKind kind() const { return m_kind; }
+  // Threads of the SimplicialLDLT factorisation (1 = serial, the default); set before the first
+  // factorize. The factor does not depend on it.
+  void setThreads(int threads);
+  // SimplicialLDLT: rows of the trailing block factored densely (0 before the analysis).
+  int denseTailSize() const;
   // Entries of the factor L after the analysis (0 before; supernodal: the stored trapezoids).
   size_t factorNonZeros() const;
 
