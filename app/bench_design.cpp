@@ -93,6 +93,14 @@ DesignOptions optionsFor(const json& m, const std::string& data, const DesignBen
   }
   o.timeBudgetSeconds = a.timeBudget;
   o.optimizer = a.optimizer;
+  if (!a.stage3Optimizer.empty()) o.stage3Optimizer = a.stage3Optimizer;
+  if (!a.stage3Method.empty()) o.stage3Method = a.stage3Method;
+  if (!a.checkpointDir.empty()) {
+    const std::filesystem::path dir = std::filesystem::path(a.checkpointDir) / name;
+    std::filesystem::create_directories(dir);
+    o.checkpointPath = (dir / "checkpoint.json").string();
+    o.resume = true;
+  }
   return o;
 }
 
@@ -109,6 +117,8 @@ json runOne(const json& m, const std::string& data, const DesignBenchArgs& a) {
   r["peak_rss_mb"] = peakRssMb();
   r["stages_requested"] = a.stages;
   r["optimizer"] = a.optimizer;
+  r["stage3_method"] = o.stage3Method;
+  r["stage3_optimizer"] = o.stage3Optimizer;
   return r;
 }
 

@@ -16,6 +16,11 @@ struct DesignBenchArgs {
   double accuracy = 0;  // design: > 0 = resolution chosen per model (weft design --accuracy)
   std::string solver = "auto";  // design: stage-I factorisation (auto, cholmod, ldlt)
   std::string optimizer = "gauss-newton";  // stage-II optimiser (weft design --optimizer)
+  std::string stage3Method;     // empty = the pipeline's default (weft design --stage3-method)
+  std::string stage3Optimizer;  // empty = the pipeline's default (weft design --stage3-optimizer)
+  // design: when set, each model checkpoints to DIR/<model>/checkpoint.json and a run resumes from
+  // it (skipping the stages it finished), as weft design --resume does
+  std::string checkpointDir;
 };
 
 // Per model: report.json's fields beside the paper's figures (paper_seconds, paper_sim_fit).

@@ -52,6 +52,9 @@ struct BenchOptions {
   double timeBudget = 0;       // design, tradeoff: stage-II budget per model (0 = none)
   double accuracy = 0;         // design: > 0 = resolution chosen per model from this accuracy
   std::string optimizer = "gauss-newton";  // design, tradeoff: stage-II optimiser
+  std::string stage3Method;                // design: stage-III method (empty = default)
+  std::string stage3Optimizer;             // design: stage-III optimiser (empty = default)
+  std::string checkpointDir;               // design: per-model checkpoints and resume
 };
 
 DesignBenchArgs designArgs(const BenchOptions& o) {
@@ -61,6 +64,9 @@ DesignBenchArgs designArgs(const BenchOptions& o) {
   a.accuracy = o.accuracy;
   a.solver = o.solver;
   a.optimizer = o.optimizer;
+  a.stage3Optimizer = o.stage3Optimizer;
+  a.stage3Method = o.stage3Method;
+  a.checkpointDir = o.checkpointDir;
   return a;
 }
 
@@ -249,6 +255,10 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--optimizer", opts->optimizer, "design, tradeoff: stage-II optimiser, lbfgs or gauss-newton")
       ->capture_default_str();
   sub->add_option("--time-budget", opts->timeBudget, "design, tradeoff: stage-II time budget per model (s, 0 = none)");
+  sub->add_option("--stage3-method", opts->stage3Method, "design: stage-III method (as weft design --stage3-method)");
+  sub->add_option("--stage3-optimizer", opts->stage3Optimizer, "design: stage-III optimiser (as weft design --stage3-optimizer)");
+  sub->add_option("--checkpoint-dir", opts->checkpointDir,
+                  "design: checkpoint each model to DIR/<model>/checkpoint.json and resume from it when present");
   sub->callback([opts, &run] {
     run = [opts] {
       const auto it = kSuites.find(opts->suite);

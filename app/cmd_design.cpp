@@ -125,8 +125,13 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--optimizer", c->opts.optimizer,
                   "Stage-II optimiser: lbfgs or gauss-newton (trust-region Newton-CG on the Gauss-Newton Hessian)")
       ->capture_default_str();
+  sub->add_option("--stage3-method", c->opts.stage3Method,
+                  "Stage III: constrained (minimise the stage-II objective subject to no interior crossing "
+                  "separating; augmented Lagrangian, Gauss-Newton) or penalty (the authors' objective + contact term)")
+      ->capture_default_str();
   sub->add_option("--stage3-optimizer", c->opts.stage3Optimizer,
-                  "Stage-III optimiser: lbfgs or gauss-newton (its Hessian model omits the contact term)")
+                  "Stage-III penalty method's optimiser: lbfgs or gauss-newton (its Hessian model has the normal "
+                  "contact terms, not the tangential ones)")
       ->capture_default_str();
   sub->add_option("--initial-design", c->opts.initialDesign, "Stage-I start: surface (projected, geodesic curvature) or straight")->capture_default_str();
   sub->add_option("--time-budget", c->opts.timeBudgetSeconds, "Time budget in seconds of stage II and, separately, of stage III (0 = none)");

@@ -189,9 +189,13 @@ TEST_CASE("design: stage III after stage II reports separation, checkpoints, res
   int rows3 = 0;
   for (auto& r : run.convergence)
     if (r.stage == "3") {
+      // the first evaluation violates a constraint: its augmented-Lagrangian term is positive;
+      // later ones may be feasible with zero multipliers (term 0); the polish has no contact term
+      if (rows3 == 0) CHECK(r.contact > 0);
       ++rows3;
       CHECK(r.separating >= 0);
-      if (r.phase != "polish") CHECK(r.contact > 0);  // the polish minimises J without the contact term
+      if (r.phase == "polish") CHECK(r.contact == 0);
+      else CHECK(r.contact >= 0);
     }
   CHECK(rows3 >= 1);  // one row per successful evaluation (rejected ones have none)
   CHECK(rows3 <= s3["iterations"].get<int>());

@@ -4,6 +4,12 @@
 //    activation on at several crossings;
 //  * on a weave with separating crossings, runStage3 lowers the total separation force and keeps
 //    the centreline fit within a factor 1.5 of its start (+ 0.2% of the bounding-box diagonal);
+//  * the Gauss-Newton rows of the contact term, a_k = df_n,k/dp at equilibrium (adjoint state
+//    sensitivity), match central differences of f_n,k(x*(p)) (O(h^2)); the Gauss-Newton product
+//    adds exactly sum_k w_c w_n a_k a_k^T v over the active crossings (per-crossing thresholds);
+//    with the residuals (f_n - eps)_+ tiny it equals the Hessian of J = w_c C at equilibrium
+//    (central differences of the adjoint gradient);
+//  * the constrained method (augmented Lagrangian) ends with no separating interior crossing;
 //  * without separating crossings it is skipped and leaves the design alone.
 #include <catch2/catch.hpp>
 
@@ -12,6 +18,7 @@
 #include <sstream>
 
 #include "cap_scene.hpp"
+#include "test_sim_fd.hpp"
 #include "fixtures.hpp"
 #include "weft/builtin_targets.hpp"
 #include "weft/inverse/contact.hpp"
@@ -122,6 +129,138 @@ TEST_CASE("stage III adjoint gradient of J + w_c C matches central differences, 
   CHECK(secondOrder);
 }
 
+TEST_CASE("contact Gauss-Newton rows a_k = df_n/dp at equilibrium match central differences", "[stage3]") {
+  CapScene sc(6);
+  sim::WeaveModel& m = *sc.model;
+  const Eigen::VectorXd p = weft::test::perturbedCapDesign(sc, 23, 0.05);
+  m.updateSourceFrames();
+  const std::vector<double> fn = normalForces(m);
+  // per-crossing thresholds: every other interior crossing active (eps = f_n - 1e-3), the rest not
+  inverse::ContactWeights cw;
+  cw.tangential = 0;
+  cw.thresholds.resize(fn.size());
+  std::vector<int> expectActive;
+  for (size_t c = 0; c < fn.size(); ++c) {
+    const bool interior = m.network().crossings()[c].valence == 4;
+    const bool on = interior && c % 2 == 0;
+    cw.thresholds[c] = on ? fn[c] - 1e-3 : fn[c] + 1e-3;
+    if (on) expectActive.push_back((int)c);
+  }
+  REQUIRE(expectActive.size() >= 2);
+  inverse::Stage2Options o;
+  inverse::DesignObjective J(m, sc.surface, sc.targets, o);
+  J.setContact(std::make_shared<inverse::ContactObjective>(m, cw), 3.0);
+  J.adjointGradient(m, nullptr, {});
+  REQUIRE(J.contactJacobianCrossings() == expectActive);
+  const Eigen::VectorXd d = weft::test::randomUnitDirection((int)p.size(), 24);
+  const Eigen::VectorXd x0 = m.getDoFs();
+  const std::vector<double> f0 = m.sourceFrames();
+  Eigen::VectorXd analytic(expectActive.size());
+  for (size_t k = 0; k < expectActive.size(); ++k) analytic[k] = J.contactJacobianRows()[k].dot(d);
+  auto fnAt = [&](double h) {
+    m.setSourceFrames(f0);
+    m.setDoFs(x0);
+    m.setDesign(p + h * d);
+    tightEquilibrium(m);
+    m.updateSourceFrames();
+    const std::vector<double> f = normalForces(m);
+    Eigen::VectorXd out(expectActive.size());
+    for (size_t k = 0; k < expectActive.size(); ++k) out[k] = f[expectActive[k]];
+    return out;
+  };
+  const weft::test::FdResult r = weft::test::fdCheck(fnAt, analytic, 4e-3, 8);
+  INFO(r.describe());
+  CHECK(r.analytic > 0);
+  CHECK(r.bestError <= 1e-5);
+  CHECK(r.secondOrder);
+  m.setSourceFrames(f0);
+  m.setDoFs(x0);
+  m.setDesign(p);
+  tightEquilibrium(m);
+}
+
+TEST_CASE("contact Gauss-Newton product: sum w a a^T v over active crossings; the Hessian when residuals vanish",
+          "[stage3]") {
+  CapScene sc(6);
+  sim::WeaveModel& m = *sc.model;
+  const Eigen::VectorXd p = weft::test::perturbedCapDesign(sc, 29, 0.05);
+  m.updateSourceFrames();
+  const std::vector<double> fn = normalForces(m);
+  const Eigen::VectorXd v = weft::test::randomUnitDirection((int)p.size(), 30);
+  // J = w_c C only (every other term weighted 0), normal terms only
+  inverse::Stage2Options o;
+  o.restLengthWeight = 0;
+  o.smoothingWeight = 0;
+  inverse::DesignObjective J(m, sc.surface, sc.targets, o);
+  J.elasticWeight() = 0;
+  J.targetWeight() = 0;
+  inverse::ContactWeights cw;
+  cw.normal = 2;
+  cw.tangential = 0;
+  cw.thresholds.resize(fn.size());
+  // first pass: rows of every interior crossing, to choose the residuals below
+  for (size_t c = 0; c < fn.size(); ++c) cw.thresholds[c] = fn[c] - 1.0;
+  const double wc = 5.0;
+  J.setContact(std::make_shared<inverse::ContactObjective>(m, cw), wc);
+  J.adjointGradient(m, nullptr, {});
+  const std::vector<int> all = J.contactJacobianCrossings();
+  const std::vector<Eigen::VectorXd> rowsAll = J.contactJacobianRows();
+  REQUIRE(all.size() >= 3);
+  // the residual r_k = f_n - eps: 1e-3 of the change of f_n over the largest step (h 2.5e-4) for the
+  // active ones, so every term stays active over the finite differences and the dropped curvature
+  // r_k d2f_n is negligible; the inactive ones stay inactive
+  const double hMax = 2.5e-4;
+  std::vector<int> active;
+  for (size_t k = 0; k < all.size(); ++k) {
+    const int c = all[k];
+    const double change = std::abs(rowsAll[k].dot(v)) * hMax;
+    if (k % 2 == 0 && change > 0) {
+      cw.thresholds[c] = fn[c] - 2.0 * change;
+      active.push_back(c);
+    } else {
+      cw.thresholds[c] = fn[c] + 1.0;
+    }
+  }
+  for (size_t c = 0; c < fn.size(); ++c)
+    if (m.network().crossings()[c].valence < 4) cw.thresholds[c] = fn[c] + 1.0;
+  REQUIRE(active.size() >= 2);
+  J.setContact(std::make_shared<inverse::ContactObjective>(m, cw), wc);
+  const Eigen::VectorXd g0 = J.adjointGradient(m, nullptr, {});
+  REQUIRE(J.contactJacobianCrossings() == active);
+  const Eigen::VectorXd Hv = J.gaussNewtonProduct(v);
+  REQUIRE(Hv.size() == p.size());
+  Eigen::VectorXd expect = Eigen::VectorXd::Zero(p.size());
+  for (size_t k = 0; k < active.size(); ++k) {
+    const Eigen::VectorXd& a = J.contactJacobianRows()[k];
+    expect += wc * cw.normal * a.dot(v) * a;
+  }
+  REQUIRE(Hv.norm() > 0);
+  CHECK((Hv - expect).norm() <= 1e-12 * expect.norm());
+  // without the contact rows the (zero-weighted) rest of the product vanishes
+  J.contactGaussNewton() = false;
+  J.adjointGradient(m, nullptr, {});
+  CHECK(J.contactJacobianRows().empty());
+  CHECK(J.gaussNewtonProduct(v).norm() <= 1e-12 * expect.norm());
+  J.contactGaussNewton() = true;
+  // against central differences of the exact adjoint gradient of J = w_c C
+  const Eigen::VectorXd x0 = m.getDoFs();
+  const std::vector<double> f0 = m.sourceFrames();
+  auto gradAt = [&](double h) {
+    m.setSourceFrames(f0);
+    m.setDoFs(x0);
+    m.setDesign(p + h * v);
+    tightEquilibrium(m);
+    return Eigen::VectorXd(J.adjointGradient(m, nullptr, {}));
+  };
+  const weft::test::FdResult r = weft::test::fdCheck(gradAt, Hv, hMax, 7);
+  INFO(r.describe() << "; |g| " << g0.norm());
+  CHECK(r.bestError <= 1e-2);  // measured 4.5e-3 (3.5e-2 with 8x the residual: the error is the dropped r d2f_n)
+  m.setSourceFrames(f0);
+  m.setDoFs(x0);
+  m.setDesign(p);
+  tightEquilibrium(m);
+}
+
 TEST_CASE("stage III lowers the total separation force and keeps the fit", "[stage3]") {
   CapScene sc(6);
   sim::WeaveModel& m = *sc.model;
@@ -151,8 +290,10 @@ TEST_CASE("stage III lowers the total separation force and keeps the fit", "[sta
   const double diag = 2.0 * std::sqrt(3.0) * 0.35;  // a length scale of the cap
   inverse::Stage3Options s3;
   s3.maxIterations = 40;
-  s3.optimizer = GENERATE(inverse::DesignOptimizer::Lbfgs, inverse::DesignOptimizer::GaussNewton);
-  INFO("optimizer " << (s3.optimizer == inverse::DesignOptimizer::Lbfgs ? "lbfgs" : "gauss-newton"));
+  const int variant = GENERATE(0, 1, 2);
+  s3.method = variant == 0 ? inverse::Stage3Method::Constrained : inverse::Stage3Method::Penalty;
+  s3.optimizer = variant == 1 ? inverse::DesignOptimizer::Lbfgs : inverse::DesignOptimizer::GaussNewton;
+  INFO((variant == 0 ? "constrained" : variant == 1 ? "penalty, lbfgs" : "penalty, gauss-newton"));
   std::vector<double> J, Cv;
   auto r = inverse::runStage3(m, sc.surface, sc.targets, s3,
                               [&](const inverse::IterationRecord& it) {
@@ -166,7 +307,15 @@ TEST_CASE("stage III lowers the total separation force and keeps the fit", "[sta
   CHECK(!r.skipped);
   REQUIRE(J.size() >= 2);
   CHECK(*std::min_element(J.begin(), J.end()) < J.front());
-  CHECK(Cv.front() > 0);
+  if (variant == 0) {
+    // the constrained method's subproblems: the stage-II objective plus the augmented Lagrangian
+    // term, which is positive at the start (a crossing violates its constraint)
+    CHECK(Cv.front() > 0);
+    CHECK(r.after.separating == 0);
+    CHECK(r.fitObjectiveAfter <= 1.5 * r.fitObjectiveBefore);
+  } else {
+    CHECK(Cv.front() > 0);
+  }
   CHECK(r.before.total == Approx(sep.total).epsilon(1e-6));
   CHECK(r.after.total < r.before.total);
   CHECK(r.after.max <= r.before.max);

@@ -49,7 +49,10 @@ struct DesignOptions {
   // Stage-II optimiser: "lbfgs" (NLopt L-BFGS with bounds) or "gauss-newton" (trust-region
   // Newton-CG on the Gauss-Newton Hessian of J). Stage III always uses L-BFGS.
   std::string optimizer = "gauss-newton";
-  std::string stage3Optimizer = "lbfgs";  // stage III: "lbfgs" or "gauss-newton" (Hessian without the contact term)
+  // stage III: "constrained" (min J s.t. no interior crossing separates; augmented Lagrangian on
+  // the Gauss-Newton trust region) or "penalty" (the authors' J + w_c C)
+  std::string stage3Method = "constrained";
+  std::string stage3Optimizer = "lbfgs";  // stage III penalty method: "lbfgs" or "gauss-newton"
   int stage3MaxIterations = 200;
   // Order of the last two stages: true = 1, 2, 3, flip (default; flipping then only acts where
   // stage III left separation), false = 1, 2, flip, 3. Measured on simple_hemoglobin_5_1 at

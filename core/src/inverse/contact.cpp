@@ -3,11 +3,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace weft::inverse {
 
 ContactObjective::ContactObjective(const sim::WeaveModel& model, const ContactWeights& w) : m_w(w) {
   const auto& crs = model.network().crossings();
+  if (!m_w.thresholds.empty() && m_w.thresholds.size() != crs.size())
+    throw std::invalid_argument("ContactObjective: one threshold per crossing");
   m_boundary.resize(crs.size());
   for (size_t c = 0; c < crs.size(); ++c) m_boundary[c] = crs[c].valence < 4;
 }
@@ -30,7 +33,7 @@ double ContactObjective::evaluate(const sim::WeaveModel& model, Eigen::VectorXd*
     const Eigen::Vector3d n = model.crossingNormal(c);
     const double s = crs[c].type == CrossingType::AOverB ? 1.0 : -1.0;
     const double fn = s * n.dot(f);
-    const double act = std::max(fn - m_w.threshold, 0.0);
+    const double act = std::max(fn - m_w.thresholdAt(c), 0.0);
     C += 0.5 * (wn * act * act + wt * (f.squaredNorm() - fn * fn) + wr * tau.squaredNorm());
     g[c].head<3>() = wn * act * s * n + wt * (f - fn * s * n);
     g[c].segment<3>(3) = wr * tau;
@@ -50,6 +53,39 @@ double ContactObjective::evaluate(const sim::WeaveModel& model, Eigen::VectorXd*
     if (gp) *gp = d.tail(np);
   }
   return C;
+}
+
+std::vector<ActiveNormalTerm> ContactObjective::activeNormalTerms(const sim::WeaveModel& model) const {
+  std::vector<ActiveNormalTerm> out;
+  const auto G = model.crossingGradients(kLabelA);
+  const auto& crs = model.network().crossings();
+  for (int c = 0; c < model.numCrossings(); ++c) {
+    const double wn = m_boundary[c] ? m_w.boundaryNormal : m_w.normal;
+    if (wn == 0) continue;
+    const double s = crs[c].type == CrossingType::AOverB ? 1.0 : -1.0;
+    const double fn = -s * model.crossingNormal(c).dot(G[c].head<3>());
+    if (fn > m_w.thresholdAt(c)) out.push_back({c, wn});
+  }
+  return out;
+}
+
+std::vector<Eigen::VectorXd> normalForcePartials(const sim::WeaveModel& model, const std::vector<int>& crossings) {
+  const int J = model.numCrossings();
+  const auto& crs = model.network().crossings();
+  const auto G = model.crossingGradients(kLabelA);
+  std::vector<Eigen::VectorXd> out;
+  out.reserve(crossings.size());
+  std::vector<Eigen::Matrix<double, 9, 1>> g(J, Eigen::Matrix<double, 9, 1>::Zero());
+  for (int c : crossings) {
+    const double s = crs[c].type == CrossingType::AOverB ? 1.0 : -1.0;
+    g[c].head<3>() = s * model.crossingNormal(c);
+    Eigen::VectorXd d = -model.crossingGradientsDerivative(kLabelA, g);
+    g[c].setZero();
+    const Eigen::Vector3d f = -G[c].head<3>();
+    d.segment<3>(model.crossingDofOffset(c) + 3) += s * model.crossingNormalDerivative(c).transpose() * f;
+    out.push_back(std::move(d));
+  }
+  return out;
 }
 
 double contactThreshold(const std::vector<double>& fn) {

@@ -177,10 +177,32 @@ Eigen::VectorXd DesignObjective::adjointGradient(sim::WeaveModel& model, DesignO
       ok = solver.factorize(H);
     }
   }
+  m_contactRows.clear();
+  m_contactRowWeight.clear();
+  m_contactRowCrossing.clear();
   if (!ok) return gp;  // no adjoint correction possible; the partial derivative is returned
   m_factorised = true;
   Eigen::VectorXd w = solver.solve(gx);
   for (int i : fixedDofs) w[i] = 0;
+  if (m_contact && m_contactWeight != 0 && m_contactGaussNewton) {
+    // Gauss-Newton rows of the active normal contact terms: a_k = d_p f_n - E_px H^-1 d_x f_n
+    const std::vector<ActiveNormalTerm> act = m_contact->activeNormalTerms(model);
+    std::vector<int> cs;
+    for (const auto& t : act) cs.push_back(t.crossing);
+    const std::vector<Eigen::VectorXd> q = normalForcePartials(model, cs);
+    const int nx = model.numSimDofs();
+    for (size_t k = 0; k < act.size(); ++k) {
+      Eigen::VectorXd qx = q[k].head(nx);
+      for (int i : fixedDofs) qx[i] = 0;
+      Eigen::VectorXd y = solver.solve(qx);
+      for (int i : fixedDofs) y[i] = 0;
+      Eigen::VectorXd a = q[k].tail(model.numDesignDofs()) - blocks.xp.transpose() * y;
+      if (!a.allFinite()) continue;
+      m_contactRows.push_back(std::move(a));
+      m_contactRowWeight.push_back(m_contactWeight * act[k].weight);
+      m_contactRowCrossing.push_back(act[k].crossing);
+    }
+  }
   return gp - blocks.xp.transpose() * w;
 }
 
@@ -224,6 +246,7 @@ Eigen::VectorXd DesignObjective::gaussNewtonProduct(const Eigen::VectorXd& v) co
   out += m_blocks.xp.transpose() * ax;
   Eigen::VectorXd sv = m_smoothHess.selfadjointView<Eigen::Upper>() * v;
   out += m_smoothingWeight * sv;
+  for (size_t k = 0; k < m_contactRows.size(); ++k) out += (m_contactRowWeight[k] * m_contactRows[k].dot(v)) * m_contactRows[k];
   if (!out.allFinite()) return {};
   return out;
 }
@@ -478,7 +501,7 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
   double J = stage2Objective((unsigned)np, p.data(), g.data(), &c);
   bool haveState = c.failures == 0 && std::isfinite(J);
   bool stable = !objective.lastHessianIndefinite();
-  double radius = 0.1 * std::sqrt((double)np), g0 = -1;
+  double radius = o.initialRadius > 0 ? o.initialRadius : 0.1 * std::sqrt((double)np), g0 = -1;
   int stalls = 0;
   auto hessU = [&](const Eigen::VectorXd& v, const std::vector<char>& freeVar) {
     Eigen::VectorXd pv = d.cwiseProduct(v);
@@ -599,6 +622,7 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
     model.setSourceFrames(c.fGood);
     model.setDoFs(c.xGood);
   }
+  pr.finalRadius = radius;
   pr.evaluations = c.evaluations;
   pr.failures = c.failures;
   pr.cancelled = c.cancelled;

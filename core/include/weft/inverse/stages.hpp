@@ -8,10 +8,12 @@
 //           at equilibrium x*(p); exact adjoint gradient; NLopt L-BFGS with bounds; equilibria
 //           warm-started by the first-order prediction from the stored factorisation; the
 //           equilibrium attraction weight scheduled [100, 10^-1.5, 1e-5] with weight levelling.
-// Stage III minimises J(p) + w_c C(x*(p), p) (C the contact objective of weft/inverse/contact.hpp)
-//           with a fresh objective (new E0, l0, rl0), the same adjoint and L-BFGS setup, the
-//           attraction weight 1e-5 and the contact-weight levelling of reference-notes §8.3; it
-//           runs only if an interior crossing separates after stage II.
+// Stage III runs only if an interior crossing separates after stage II, at attraction 1e-5, and
+//           by default minimises a fresh J(p) subject to no interior crossing separating
+//           (augmented Lagrangian on the Gauss-Newton trust region, Stage3Method::Constrained);
+//           the authors' J(p) + w_c C(x*(p), p) (C the contact objective of
+//           weft/inverse/contact.hpp, contact-weight levelling of reference-notes §8.3) is
+//           Stage3Method::Penalty.
 // Units: model units; objectives are dimensionless after the normalisations.
 #pragma once
 #include <Eigen/Core>
@@ -89,6 +91,7 @@ struct Stage2Options {
   std::vector<int> featureCrossings;
   double featureMultiplier = 1;
   double timeBudgetSeconds = 0;     // 0 = none
+  double initialRadius = 0;         // Gauss-Newton trust radius at the start (scaled; 0 = 0.1 sqrt(n))
 };
 
 StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
@@ -121,9 +124,18 @@ class DesignObjective {
   //   along the normal of the closest face: W = w (I - dP/dx)); the Gauss-Newton part is that
   //   T_x . d2x*/dp2 is dropped
   // + sw d2S/dp2 v (exact; the rest-length term is linear).
-  // Two solves with the stored factorisation per product. The contact term of stage III is not
-  // included.
+  // + w_c sum_k w_n,k a_k a_k^T v for stage III's active normal contact terms (f_n,k > eps_k),
+  //   a_k = df_n,k/dp = d_p f_n,k - E_px H^-1 d_x f_n,k the total derivative at equilibrium
+  //   (Gauss-Newton: the f_n second derivatives are dropped; the tangential and torque terms are
+  //   not modelled).
+  // Two solves with the stored factorisation per product (the a_k are formed once per
+  // adjointGradient() call, one solve each).
   Eigen::VectorXd gaussNewtonProduct(const Eigen::VectorXd& v) const;
+  // The a_k of the last adjointGradient() call and their crossings (empty without a contact term
+  // or with contactGaussNewton() false).
+  const std::vector<Eigen::VectorXd>& contactJacobianRows() const { return m_contactRows; }
+  const std::vector<int>& contactJacobianCrossings() const { return m_contactRowCrossing; }
+  bool& contactGaussNewton() { return m_contactGaussNewton; }
   // The target term's Hessian in x applied to dx (beta/l0^2 W dx, W as above), at the state of the
   // last adjointGradient() call.
   Eigen::VectorXd targetHessianProduct(const Eigen::VectorXd& dx) const;
@@ -152,6 +164,10 @@ class DesignObjective {
   double m_elasticWeight = 1;
   std::shared_ptr<const ContactObjective> m_contact;
   double m_contactWeight = 0;
+  bool m_contactGaussNewton = true;
+  mutable std::vector<Eigen::VectorXd> m_contactRows;  // a_k (design space)
+  mutable std::vector<double> m_contactRowWeight;      // w_c w_n,k
+  mutable std::vector<int> m_contactRowCrossing;
   std::shared_ptr<DesignRegularization> m_reg;
   // kept between calls: the symbolic analysis is reused, and the last factorisation serves the
   // warm-start prediction of the next equilibrium
@@ -176,6 +192,18 @@ struct SeparationSummary {
 };
 SeparationSummary separationForces(const sim::WeaveModel& model);
 
+// Stage III's formulation:
+//  Constrained (default): minimise the stage-II objective J(p) (fresh, levelled as in stage II)
+//    subject to f_n,k(x*(p), p) <= -margin at every interior crossing, by an augmented Lagrangian
+//    J + 1/(2 mu) sum_k ((lambda_k + mu c_k)_+^2 - lambda_k^2), c_k = f_n,k + margin, each
+//    subproblem on the Gauss-Newton trust region with the Gauss-Newton model of the active
+//    constraint terms (DesignObjective::gaussNewtonProduct); lambda_k <- (lambda_k + mu c_k)_+
+//    after each, mu x10 when the largest violation fell less than 4x. Keeps the feasible design
+//    (no interior crossing separating) with the lowest J.
+//  Penalty: the authors' formulation (reference-notes §8.3): J + w_c C with C the contact objective
+//    (normal activation above eps, tangential force), levelled, on `optimizer`.
+enum class Stage3Method { Constrained, Penalty };
+
 struct Stage3Options {
   // weights of J, equilibrium settings, fixed DoFs, features, time budget (attractionSchedule and
   // maxIterationsPerPhase are not used)
@@ -189,9 +217,18 @@ struct Stage3Options {
   // Stop as soon as an evaluated design has no separating interior crossing (the paper's goal for
   // this stage) and keep it, instead of trading more fit for lower contact forces.
   bool stopWhenSeparated = true;
-  // L-BFGS, or the Gauss-Newton trust region with the contact term in J and its gradient but not
-  // in the Hessian model (the trust region absorbs the missing curvature)
+  Stage3Method method = Stage3Method::Constrained;
+  // Penalty method: L-BFGS, or the Gauss-Newton trust region (the Hessian model has the active
+  // normal contact terms, not the tangential ones). The constrained method always uses the trust
+  // region.
   DesignOptimizer optimizer = DesignOptimizer::Lbfgs;
+  // Constrained method: margin = marginFraction x |eps| (eps the authors' threshold above, or the
+  // median |f_n| of the interior crossings if eps = 0); evaluations per subproblem; subproblem
+  // relative tolerance; at most this many multiplier updates (maxIterations bounds the total).
+  double marginFraction = 0.01;
+  int innerEvaluations = 25;
+  double innerTolerance = 1e-5;
+  int outerIterations = 12;
   // After the goal is reached: up to this many evaluations of the stage-II objective (no contact
   // term) on the Gauss-Newton trust region, rejecting every step after which a crossing separates,
   // to win back the fit the contact term cost (0 = off).
@@ -202,7 +239,9 @@ struct Stage3Result {
   StageResult stage;  // status "skipped: no separating crossings" when it did not run
   bool skipped = false;
   SeparationSummary before, after;
-  double threshold = 0, contactWeight = 0;
+  double threshold = 0, contactWeight = 0;  // eps; w_c after levelling (constrained: the last mu)
+  double margin = 0;                         // constrained: the constraint margin
+  double fitObjectiveBefore = 0, fitObjectiveAfter = 0;  // stage-II J (fresh, levelled) at start and end
 };
 
 Stage3Result runStage3(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
