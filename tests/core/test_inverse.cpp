@@ -250,3 +250,35 @@ TEST_CASE("stage II Gauss-Newton trust region: converges, reaches L-BFGS's objec
   // with the same number of equilibrium solves L-BFGS is not better (measured: it is worse)
   CHECK(finalG <= rl.objective * (1 + 1e-6));
 }
+
+TEST_CASE("stage II Gauss-Newton: intermediate phases stop at the gradient reduction, the last runs to convergence") {
+  CapScene sc(6);
+  sim::WeaveModel& m = *sc.model;
+  REQUIRE(weft::test::runCapStage1(sc).converged);
+  const sim::WeaveModel start = m;
+  struct Outcome {
+    inverse::StageResult result;
+    int phase1 = 0, phase2 = 0;
+  };
+  auto run = [&](double reduction) {
+    m = start;
+    inverse::Stage2Options s2;
+    s2.attractionSchedule = {0.0316, 1e-5};
+    s2.maxIterationsPerPhase = 100;
+    s2.intermediatePhaseGradientReduction = reduction;
+    Outcome out;
+    out.result = inverse::runStage2(m, sc.surface, sc.targets, s2,
+                                    [&](const inverse::IterationRecord& r) { ++(r.phase == "1" ? out.phase1 : out.phase2); },
+                                    nullptr);
+    return out;
+  };
+  const Outcome tight = run(1e-12), loose = run(1e-2);
+  INFO("phase-1 evaluations: tight " << tight.phase1 << ", loose " << loose.phase1 << "; J " << tight.result.objective
+                                     << " vs " << loose.result.objective);
+  CHECK(tight.result.converged);
+  CHECK(loose.result.converged);
+  CHECK(loose.phase1 < tight.phase1);
+  CHECK(loose.phase2 > 0);
+  // the last phase still converges: the final objective hardly depends on how far phase 1 went
+  CHECK(loose.result.objective == Approx(tight.result.objective).epsilon(1e-3));
+}

@@ -229,7 +229,6 @@ Eigen::VectorXd DesignObjective::targetHessianProduct(const Eigen::VectorXd& dx)
 Eigen::VectorXd DesignObjective::gaussNewtonProduct(const Eigen::VectorXd& v) const {
   if (!m_factorised || !m_solver) return {};
   const double a = m_elasticWeight / m_E0;
-  const double bt = m_targetWeight / (m_l0 * m_l0);
   // linearised state change dx = -H^-1 E_xp v (as the warm-start prediction)
   Eigen::VectorXd rhs = -(m_blocks.xp * v);
   for (int i : m_fixed) rhs[i] = 0;
@@ -522,7 +521,7 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
       if (!freeVar[i]) gu[i] = 0;
     const double gn = gu.norm();
     if (g0 < 0) g0 = gn;
-    if (!(gn > 1e-12 * std::max(g0, 1e-300))) { pr.success = true; break; }
+    if (!(gn > o.phaseGradientReduction * std::max(g0, 1e-300))) { pr.success = true; break; }
     // Steihaug CG on min g.s + 1/2 s.H.s, |s| <= radius, with Eisenstat-Walker forcing
     Eigen::VectorXd s = Eigen::VectorXd::Zero(np), r = -gu, dir = r;
     double rr = r.squaredNorm();
@@ -664,7 +663,9 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
     sim::EquilibriumResult er = sim::solveEquilibrium(model, eo);
     if (!er.converged) { res.status = "equilibrium failed at the start of phase " + phaseName; allConverged = false; }
     if (o.levelWeights) detail::levelTargetWeight(objective, model, *surface);
-    detail::PhaseResult pr = detail::optimiseDesignPhase(model, objective, o, o.maxIterationsPerPhase, "2", phaseName,
+    Stage2Options op = o;
+    if (phase + 1 < o.attractionSchedule.size()) op.phaseGradientReduction = o.intermediatePhaseGradientReduction;
+    detail::PhaseResult pr = detail::optimiseDesignPhase(model, objective, op, o.maxIterationsPerPhase, "2", phaseName,
                                                          t0, callback, progress);
     totalIterations += pr.evaluations;
     if (pr.cancelled) throw Cancelled();

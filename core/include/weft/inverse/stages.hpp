@@ -85,6 +85,12 @@ struct Stage2Options {
   bool levelWeights = true;
   int maxIterationsPerPhase = 200;
   double relativeTolerance = 1e-6;  // L-BFGS stops when J changes less than this (relative)
+  // Gauss-Newton: a phase that is not the schedule's last stops once its (scaled, free) gradient
+  // fell by this factor (the authors' Knitro optimality tolerance 1e-2): those phases only move the
+  // design towards the final attraction weight's problem; the last phase runs to convergence.
+  double intermediatePhaseGradientReduction = 1e-2;
+  // set by runStage2 per phase (1e-12 = to convergence); not a user option
+  double phaseGradientReduction = 1e-12;
   int equilibriumIterations = 50;  // per design evaluation (the authors: 25 with a 2nd-order prediction)
   double equilibriumTolerance = 1e-7;
   std::vector<int> fixedDofs;       // x indices pinned in every equilibrium
