@@ -258,7 +258,8 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--stage3-method", opts->stage3Method, "design: stage-III method (as weft design --stage3-method)");
   sub->add_option("--stage3-optimizer", opts->stage3Optimizer, "design: stage-III optimiser (as weft design --stage3-optimizer)");
   sub->add_option("--checkpoint-dir", opts->checkpointDir,
-                  "design: checkpoint each model to DIR/<model>/checkpoint.json and resume from it when present");
+                  "design: checkpoint each model to DIR/<model>/checkpoint.json and resume from it when present "
+                  "(total and CPU seconds then cover the resumed part; the stage cells keep the checkpointed ones)");
   sub->callback([opts, &run] {
     run = [opts] {
       const auto it = kSuites.find(opts->suite);
