@@ -148,6 +148,7 @@ void SparseLdlt::analyze(const Eigen::SparseMatrix<double>& A, int threads, int 
   }
   m_y.assign(n, 0.0);
   m_D.assign(n, 0.0);
+  m_Dinv.assign(n, 0.0);
   // work per row (multiply-adds of the up-looking sweep)
   std::vector<double> fl(n, 0.0);
   for (int k = 0; k < n; ++k)
@@ -256,7 +257,7 @@ bool SparseLdlt::factorRow(int k, const int* Ap, const int* Ai, const double* Ax
   const int* Li = m_Li.data();
   const int* Lp = m_Lp.data();
   double* Lx = m_Lx.data();
-  const double* D = m_D.data();
+  const double* Dinv = m_Dinv.data();
   for (int p = Ap[k]; p < Ap[k + 1]; ++p)
     if (Ai[p] <= k) y[Ai[p]] += Ax[p];
   double d = y[k];
@@ -265,13 +266,14 @@ bool SparseLdlt::factorRow(int k, const int* Ap, const int* Ai, const double* Ax
     const int i = m_rowCol[q];
     const double yi = y[i];
     y[i] = 0;
-    const double l = yi / D[i];
+    const double l = yi * Dinv[i];
     const int p2 = m_rowDest[q];
     for (int p = Lp[i]; p < p2; ++p) y[Li[p]] -= Lx[p] * yi;
     d -= l * yi;
     Lx[p2] = l;
   }
   m_D[k] = d;
+  m_Dinv[k] = 1.0 / d;
   return d > 0;
 }
 
@@ -282,7 +284,6 @@ void SparseLdlt::tailCouplings(int k, const int* Ap, const int* Ai, const double
   const int* Li = m_Li.data();
   const int* Lp = m_Lp.data();
   double* Lx = m_Lx.data();
-  const double* D = m_D.data();
   double* Srow = &m_S[size_t(k - n0) * T];
   std::fill(Srow, Srow + (k - n0 + 1), 0.0);
   for (int p = Ap[k]; p < Ap[k + 1]; ++p) {
@@ -298,7 +299,7 @@ void SparseLdlt::tailCouplings(int k, const int* Ap, const int* Ai, const double
     y[i] = 0;
     const int pc = m_cut[i];
     for (int p = Lp[i]; p < pc; ++p) y[Li[p]] -= Lx[p] * yi;
-    Lx[m_rowDest[q]] = yi / D[i];
+    Lx[m_rowDest[q]] = yi * m_Dinv[i];
     m_W[q - base] = yi;
   }
 }

@@ -53,7 +53,7 @@ class SparseLdlt {
   std::vector<int> m_parent, m_Lp, m_Li, m_rowPtr, m_rowCol, m_rowDest;
   std::vector<int> m_cut;        // per column: end of its entries in rows < n0
   std::vector<int> m_tailDest;   // per trailing-block entry of L (column >= n0): dense index
-  std::vector<double> m_Lx, m_D, m_y, m_S, m_W;
+  std::vector<double> m_Lx, m_D, m_Dinv, m_y, m_S, m_W;
   std::unique_ptr<Sched> m_sched;
 };
 

@@ -1134,6 +1134,9 @@ void WeaveModel::buildAssembly(bool withDesign) const {
           if (sl != -1) st.hPlan.emplace_back(a + st.nloc * b, sl);
         }
       }
+      // in memory order of the Hessian values (each slot appears once per stencil, so the sums
+      // do not change)
+      std::stable_sort(st.hPlan.begin(), st.hPlan.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
     }
   (withDesign ? m_asmFull.p : m_asmX.p) = as;
 }
