@@ -9,11 +9,13 @@
 //    adds exactly sum_k w_c w_n a_k a_k^T v over the active crossings (per-crossing thresholds);
 //    with the residuals (f_n - eps)_+ tiny it equals the Hessian of J = w_c C at equilibrium
 //    (central differences of the adjoint gradient);
-//  * the constrained method (augmented Lagrangian) ends with no separating interior crossing;
+//  * the constrained method (augmented Lagrangian) ends with no separating interior crossing, and
+//    with no evaluation budget it reports the failure (finite state, nothing thrown);
 //  * without separating crossings it is skipped and leaves the design alone.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 #include <sstream>
 
@@ -290,7 +292,23 @@ TEST_CASE("stage III lowers the total separation force and keeps the fit", "[sta
   const double diag = 2.0 * std::sqrt(3.0) * 0.35;  // a length scale of the cap
   inverse::Stage3Options s3;
   s3.maxIterations = 40;
-  const int variant = GENERATE(0, 1, 2);
+  const int variant = GENERATE(0, 1, 2, 3);
+  if (variant == 3) {
+    // the constrained method with one evaluation (the infeasible start): a reported failure, the
+    // design finite and the separation unchanged, nothing thrown
+    s3.maxIterations = 1;
+    s3.polishEvaluations = 0;
+    auto r = inverse::runStage3(m, sc.surface, sc.targets, s3, {}, nullptr);
+    INFO(r.stage.status);
+    CHECK(!r.skipped);
+    CHECK(!r.stage.converged);
+    CHECK(r.stage.status.find("no feasible design found") != std::string::npos);
+    CHECK(r.after.separating == r.before.separating);
+    CHECK(std::isfinite(r.stage.objective));
+    CHECK(m.getDoFs().allFinite());
+    CHECK(m.getDesign().allFinite());
+    return;
+  }
   s3.method = variant == 0 ? inverse::Stage3Method::Constrained : inverse::Stage3Method::Penalty;
   s3.optimizer = variant == 1 ? inverse::DesignOptimizer::Lbfgs : inverse::DesignOptimizer::GaussNewton;
   INFO((variant == 0 ? "constrained" : variant == 1 ? "penalty, lbfgs" : "penalty, gauss-newton"));
