@@ -86,7 +86,7 @@ int runDesignCommand(DesignCli& c) {
     run = runDesign(c.opts, &progress);
   } catch (const Cancelled&) {
     if (::access(c.opts.checkpointPath.c_str(), F_OK) == 0)
-      std::fprintf(stderr, "weft: interrupted; the last finished stage is saved in %s "
+      std::fprintf(stderr, "weft: interrupted; the last finished stage (or stage-II phase) is saved in %s "
                            "(continue with the same command and --resume)\n", c.opts.checkpointPath.c_str());
     else
       std::fprintf(stderr, "weft: interrupted before the first stage finished; no checkpoint in %s "
@@ -120,7 +120,7 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--stages", c->stages, "Stages to run: comma list of 1,2,3,flip, or all (= 1,2,3,flip, in that order), or none (topology design only)")->capture_default_str();
   sub->add_option("--threads", c->opts.threads, "Worker threads (0 = all cores)")->capture_default_str();
   sub->add_option("--init", c->opts.initDesign, "Warm-start from an earlier design.json on the same graph (e.g. a morph sequence)");
-  sub->add_flag("--resume", c->opts.resume, "Continue from OUT/checkpoint.json, skipping the stages it finished");
+  sub->add_flag("--resume", c->opts.resume, "Continue from OUT/checkpoint.json, skipping the stages (and stage-II phases) it finished");
   sub->add_flag("--fix-boundary", c->opts.fixBoundary, "Pin the positions of boundary crossings (valence < 4)");
   sub->add_option("--optimizer", c->opts.optimizer,
                   "Stage-II optimiser: lbfgs or gauss-newton (trust-region Newton-CG on the Gauss-Newton Hessian)")

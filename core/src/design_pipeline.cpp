@@ -163,10 +163,12 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     }
     restoreState(model, d);
   };
+  nlohmann::json resumed = nlohmann::json::object();  // the checkpoint's parameters, when resuming
   if (o.resume && !o.checkpointPath.empty() && std::filesystem::exists(o.checkpointPath)) {
     Design cp = loadDesign(o.checkpointPath);
     adopt(cp, o.checkpointPath);  // with the checkpointed over/under (flips before it)
     doneStage = cp.stage;
+    if (cp.parameters.is_object()) resumed = cp.parameters;
     auto reports = cp.parameters.value("stage_reports", nlohmann::json::object());
     if (reports.contains("stage1")) run.stage1 = stageFromJson(reports["stage1"]);
     if (reports.contains("stage2")) run.stage2 = stageFromJson(reports["stage2"]);
@@ -180,7 +182,23 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
   } else if (!o.initDesign.empty()) {
     adopt(loadDesign(o.initDesign), o.initDesign);
   }
-  auto checkpoint = [&](const std::string& stage) {
+  // stage II interrupted after a phase: where to continue (the checkpoint's stage is the one before)
+  inverse::Stage2Progress stage2Resume;
+  if (resumed.contains("stage2_progress")) {
+    const nlohmann::json& g = resumed["stage2_progress"];
+    stage2Resume.phasesDone = g.value("phases_done", 0);
+    stage2Resume.e0 = g.value("e0", 1.0);
+    stage2Resume.l0 = g.value("l0", 1.0);
+    stage2Resume.rl0 = g.value("rl0", 1.0);
+    stage2Resume.targetWeight = g.value("target_weight", 0.0);
+    stage2Resume.evaluations = g.value("evaluations", 0);
+    stage2Resume.seconds = g.value("seconds", 0.0);
+    stage2Resume.converged = g.value("converged", true);
+    if (stage2Resume.phasesDone < 0 || !(stage2Resume.targetWeight > 0) || !(stage2Resume.e0 > 0) ||
+        !(stage2Resume.l0 > 0) || !(stage2Resume.rl0 > 0))
+      throw InputError(o.checkpointPath, 0, "stage2_progress: bad values");
+  }
+  auto checkpoint = [&](const std::string& stage, const nlohmann::json& extra = nlohmann::json::object()) {
     if (o.checkpointPath.empty()) return;
     captureModel(run, model, stage);
     Design d = run.design;
@@ -188,6 +206,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     d.parameters["stage_reports"] = stageReportsJson(run);
     d.parameters["flipped_crossings"] = run.flippedCrossings;
     d.parameters["separating_before_flip"] = run.separatingBefore;
+    for (auto it = extra.begin(); it != extra.end(); ++it) d.parameters[it.key()] = it.value();
     saveDesign(d, o.checkpointPath);
   };
 
@@ -256,9 +275,9 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     captureModel(run, model, "stage1");
     recordFit(run, *surface, run.stage1);
     checkpoint("stage1");
-  } else {
+  } else if (stage2Resume.phasesDone == 0) {
     sim::solveEquilibrium(model, eo);
-  }
+  }  // else: the checkpoint holds a stage-II phase's equilibrium, from which the next phase starts
   auto stage2Options = [&]() {
     inverse::Stage2Options s2;
     s2.fixedDofs = fixedDofs;
@@ -273,6 +292,15 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
   if (o.stages.count("2") && !skip2) {
     const double cpu0 = processCpuSeconds();
     inverse::Stage2Options s2 = stage2Options();
+    s2.resume = stage2Resume;
+    const std::string before = run.stage1.ran ? "stage1" : (doneStage.empty() ? "equilibrium" : doneStage);
+    s2.onPhaseEnd = [&](const inverse::Stage2Progress& pg) {
+      // a checkpoint inside stage II: the stage before it is the last finished one
+      checkpoint(before, {{"stage2_progress",
+                           {{"phases_done", pg.phasesDone}, {"e0", pg.e0}, {"l0", pg.l0}, {"rl0", pg.rl0},
+                            {"target_weight", pg.targetWeight}, {"evaluations", pg.evaluations},
+                            {"seconds", pg.seconds}, {"converged", pg.converged}}}});
+    };
     inverse::StageResult r = inverse::runStage2(model, surface, targets, s2, record, progress);
     run.stage2.ran = true;
     run.stage2.seconds = r.seconds;

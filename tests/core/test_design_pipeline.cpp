@@ -217,3 +217,51 @@ TEST_CASE("design: stage III after stage II reports separation, checkpoints, res
   CHECK_THROWS_AS(runDesign(o, &cancelInStage3), Cancelled);
   CHECK(loadDesign(o.checkpointPath).stage == "stage2");
 }
+
+namespace {
+// Cancels at the first stage-II progress report of the given phase ("phase 2 evaluation ...").
+struct CancelInPhase : Progress {
+  std::string prefix;
+  explicit CancelInPhase(int phase) : prefix("phase " + std::to_string(phase) + " ") {}
+  void report(const std::string& ph, double, const std::string& message) override {
+    if (ph == "stage 2" && message.rfind(prefix, 0) == 0) cancel();
+  }
+};
+}  // namespace
+
+TEST_CASE("design: a checkpoint inside stage II after each phase; resume continues with the next phase") {
+  auto dir = weft::test::tempDir("stage2_phases");
+  DesignOptions o = capOptions(dir);
+  o.stages = {"1", "2"};
+  o.checkpointPath = (dir / "whole.json").string();
+  const DesignRun whole = runDesign(o, nullptr);
+  REQUIRE(whole.stage2.ran);
+  {
+    const Design done = loadDesign(o.checkpointPath);
+    CHECK(done.stage == "stage2");
+    CHECK_FALSE(done.parameters.contains("stage2_progress"));  // a finished stage II leaves none
+  }
+  // interrupted in phase 2: the checkpoint holds phase 1's result, labelled with stage I
+  o.checkpointPath = (dir / "cut.json").string();
+  CancelInPhase cancelInPhase2(2);
+  CHECK_THROWS_AS(runDesign(o, &cancelInPhase2), Cancelled);
+  const Design cut = loadDesign(o.checkpointPath);
+  CHECK(cut.stage == "stage1");
+  REQUIRE(cut.parameters.contains("stage2_progress"));
+  CHECK(cut.parameters["stage2_progress"]["phases_done"] == 1);
+  CHECK(cut.parameters["stage2_progress"]["target_weight"].get<double>() > 0);
+  // resume: stage I is not re-run, stage II continues at phase 2 from the same state with the same
+  // normalisations and levelled weight, so it takes the whole run's iterates
+  o.resume = true;
+  const DesignRun resumed = runDesign(o, nullptr);
+  CHECK(resumed.stage2.ran);
+  CHECK(resumed.stage1.ran);  // its report comes from the checkpoint
+  CHECK(resumed.stage1.iterations == whole.stage1.iterations);
+  int phase1Rows = 0;
+  for (auto& r : resumed.convergence) phase1Rows += r.stage == "1" || (r.stage == "2" && r.phase == "1");
+  CHECK(phase1Rows == 0);
+  CHECK(resumed.stage2.iterations == whole.stage2.iterations);
+  CHECK(resumed.stage2.objective == Approx(whole.stage2.objective).epsilon(1e-10));
+  CHECK(resumed.design.metrics.at("sim_fit") == Approx(whole.design.metrics.at("sim_fit")).epsilon(1e-9));
+  CHECK(loadDesign(o.checkpointPath).stage == "stage2");
+}

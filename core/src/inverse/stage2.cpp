@@ -657,7 +657,17 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
   eo.fixedVariables = o.fixedDofs;
   bool allConverged = true;
   int totalIterations = 0;
-  for (size_t phase = 0; phase < o.attractionSchedule.size(); ++phase) {
+  double earlierSeconds = 0;
+  if (o.resume.phasesDone > 0) {
+    if (o.resume.phasesDone >= (int)o.attractionSchedule.size())
+      throw std::invalid_argument("stage II resume: more phases done than scheduled");
+    objective.restoreNormalisation(o.resume.e0, o.resume.l0, o.resume.rl0);
+    objective.targetWeight() = o.resume.targetWeight;
+    totalIterations = o.resume.evaluations;
+    earlierSeconds = o.resume.seconds;
+    allConverged = o.resume.converged;
+  }
+  for (size_t phase = (size_t)std::max(0, o.resume.phasesDone); phase < o.attractionSchedule.size(); ++phase) {
     const std::string phaseName = std::to_string(phase + 1);
     model.setAttractionWeight(o.attractionSchedule[phase]);
     sim::EquilibriumResult er = sim::solveEquilibrium(model, eo);
@@ -672,6 +682,18 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
     if (pr.outOfTime) { res.status = "time budget reached in phase " + phaseName; allConverged = false; break; }
     if (!pr.success) allConverged = false;
     res.status = "phase " + phaseName + ": " + pr.describe();
+    if (o.onPhaseEnd && phase + 1 < o.attractionSchedule.size()) {
+      Stage2Progress pg;
+      pg.phasesDone = (int)phase + 1;
+      pg.e0 = objective.e0();
+      pg.l0 = objective.l0();
+      pg.rl0 = objective.rl0();
+      pg.targetWeight = objective.targetWeight();
+      pg.evaluations = totalIterations;
+      pg.seconds = earlierSeconds + since(t0);
+      pg.converged = allConverged;
+      o.onPhaseEnd(pg);
+    }
   }
   // final equilibrium at the last attraction weight, solved tightly so that the saved state is an
   // equilibrium to the precision a reload re-checks
@@ -682,7 +704,7 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
   res.converged = allConverged;
   res.iterations = totalIterations;
   res.objective = objective.evaluate(model, nullptr, nullptr).total();
-  res.seconds = since(t0);
+  res.seconds = earlierSeconds + since(t0);
   return res;
 }
 

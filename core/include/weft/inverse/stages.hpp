@@ -72,6 +72,18 @@ StageResult runStage1(sim::WeaveModel& model, const Stage1Options& options, cons
 // Optimiser of the stage-II phases: NLopt's L-BFGS with bounds, or a trust-region Newton-CG
 // (Steihaug) on the Gauss-Newton Hessian of J (DesignObjective::gaussNewtonProduct).
 enum class DesignOptimizer { Lbfgs, GaussNewton };
+
+// Where an interrupted stage II stands after a finished phase, so that a checkpoint can continue it
+// exactly: the phases done, the objective's normalisations (fixed when the stage started) and its
+// levelled target weight (levelling compounds across phases).
+struct Stage2Progress {
+  int phasesDone = 0;  // 0 = a fresh start
+  double e0 = 1, l0 = 1, rl0 = 1, targetWeight = 0;
+  int evaluations = 0;
+  double seconds = 0;
+  bool converged = true;  // every phase so far converged
+};
+
 struct Stage2Options {
   // Gauss-Newton by default: measured 2-5x less CPU than L-BFGS on sphere_1, simple_hemoglobin_5_1,
   // regular_torus_1 and small_pseudo_sphere_1 at equal or better sim_fit except the pseudosphere
@@ -97,6 +109,10 @@ struct Stage2Options {
   std::vector<int> featureCrossings;
   double featureMultiplier = 1;
   double timeBudgetSeconds = 0;     // 0 = none
+  Stage2Progress resume;            // continue after resume.phasesDone phases (a checkpoint)
+  // called after every phase but the last with the state to resume from (the model holds the
+  // phase's accepted design and equilibrium)
+  std::function<void(const Stage2Progress&)> onPhaseEnd;
   double initialRadius = 0;         // Gauss-Newton trust radius at the start (scaled; 0 = 0.1 sqrt(n))
 };
 
@@ -151,6 +167,14 @@ class DesignObjective {
   double& targetWeight() { return m_targetWeight; }
   double& elasticWeight() { return m_elasticWeight; }  // multiplies E / E0 (1 unless levelled)
   double e0() const { return m_E0; }
+  double l0() const { return m_l0; }
+  double rl0() const { return m_rl0; }
+  // the normalisations of a stage started earlier (Stage2Progress)
+  void restoreNormalisation(double e0, double l0, double rl0) {
+    m_E0 = e0;
+    m_l0 = l0;
+    m_rl0 = rl0;
+  }
   // Stage III: adds weight x C(x, p) to the objective (value, partial gradients and so the adjoint).
   void setContact(std::shared_ptr<const ContactObjective> contact, double weight) {
     m_contact = std::move(contact);
