@@ -99,7 +99,13 @@ void addFabCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--tab", c->tab, "Overlap tab length at splits and loop joins (mm; default max(20, 2 widths))");
   sub->add_option("--paper", c->paper, "Paper for the printable templates: a4 or letter")->capture_default_str();
   sub->add_option("--marks", c->marks, "Crossing marks: holes (cut pin holes) or dots (engraved)")->capture_default_str();
-  sub->add_option("--budget", c->opts.budgetSeconds, "Nesting time budget in seconds")->capture_default_str();
+  sub->add_option("--budget", c->opts.budgetSeconds,
+                  "Time budget in wall seconds (a safety stop: past it, the rest is shelf packed)")
+      ->capture_default_str();
+  sub->add_option("--work", c->opts.workSeconds,
+                  "Work budget of the layout search in CPU seconds (0 = half the --budget); the layout "
+                  "does not depend on the machine's load while this, not --budget, ends the search")
+      ->capture_default_str();
   sub->add_option("--rotations", c->opts.rotations, "Stepped rotations tried per piece (360/N degrees apart)")
       ->capture_default_str();
   sub->add_flag("--free-rotation", c->opts.freeRotation, "Also try orientations aligned with each piece's hull");

@@ -12,6 +12,21 @@
 namespace weft::fab {
 
 namespace {
+// At most this many pieces in the first piece-size variant that is nested (NFP work grows with
+// the square of the count; 100 pieces take 10-20 CPU s).
+constexpr size_t kFirstVariantPieces = 100;
+
+// Whether layout a beats b (same sheet count): a denser used area, and where a has more pieces
+// (more glue joints) its used boxes must also be smaller by at least 2 % of one sheet: splitting
+// further pays only where it saves material worth mentioning (not for a single small strip).
+bool denserEnough(const FabResult& a, const FabResult& b, double sheetArea) {
+  if (!(a.utilisationUsed > b.utilisationUsed + 1e-9)) return false;
+  if (a.pieces.size() <= b.pieces.size()) return true;
+  const double boxA = a.totalOutlineArea / std::max(1e-12, a.utilisationUsed);
+  const double boxB = b.totalOutlineArea / std::max(1e-12, b.utilisationUsed);
+  return boxB - boxA >= 0.02 * sheetArea;
+}
+
 double secondsSince(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
@@ -40,6 +55,7 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     throw InputError("--margin: must be >= 0 and leave room on the bed");
   if (!(o.spacing >= 0) || !std::isfinite(o.spacing)) throw InputError("--spacing: must be >= 0");
   if (!(o.budgetSeconds > 0)) throw InputError("--budget: must be positive");
+  if (!(o.workSeconds >= 0) || !std::isfinite(o.workSeconds)) throw InputError("--work: must be >= 0 CPU seconds");
   if (design.ribbons.empty()) throw InputError("design: no ribbons to fabricate");
 
   FabResult res;
@@ -122,21 +138,31 @@ FabResult runFab(const Design& design, const FabOptions& o) {
   double widest = 0;
   for (const auto& pl : plans) widest = std::max(widest, pl.width);
   const double narrowBand = std::max(8 * widest, shortSide / 20), wideBand = std::max(14 * widest, shortSide / 10);
+  // Nearly straight bands: 3 widths (a sagitta of one width), at least 1/30 of the short side.
+  const double straightBand = std::max(3 * widest, shortSide / 30);
   if (o.pieceAreaFraction > 0 || o.pieceBreadth > 0)
     fracs = {{o.pieceAreaFraction > 0 ? std::min(1.0, o.pieceAreaFraction) : 1.0, o.pieceBreadth}};
   else if (o.preferFewestPieces)
     fracs = {{1.0, 0}, {0.5, 0}, {0.25, 0}};
-  else  // shorter, straighter pieces nest denser: try those first
-    fracs = {{1.0, narrowBand}, {0.25, 0}, {1.0, wideBand}, {0.0625, 0}, {0.125, 0}, {1.0, 0}, {0.5, 0}};
+  else  // shorter, straighter pieces nest denser: try those first (push_back: GCC 12 warns
+    // falsely about assigning an 8-element initializer list)
+    for (Variant v : {Variant{1.0, straightBand}, Variant{1.0, narrowBand}, Variant{0.25, 0}, Variant{1.0, wideBand},
+                      Variant{0.0625, 0}, Variant{0.125, 0}, Variant{1.0, 0}, Variant{0.5, 0}})
+      fracs.push_back(v);
   const FabResult base = res;
   bool have = false;
-  double lastVariant = 0, lastNest = 0;
+  // The search is planned in work (CPU seconds of the process), the wall budget is a safety stop.
+  const double cpu0 = detail::processCpuSeconds();
+  auto workSince = [&](double c) { return detail::processCpuSeconds() - c; };
+  const double workBudget = o.workSeconds > 0 ? o.workSeconds : 0.5 * o.budgetSeconds;
+  double lastVariant = 0, lastVariantWork = 0, lastNest = 0, lastNfpWork = 0;
   size_t lastPieces = 0;
   std::string lastError;
   for (size_t v = 0; v < fracs.size(); ++v) {
-    const double used = secondsSince(start);
-    // Start another variant only if one more like the last still fits the budget.
-    if (have && used + 1.2 * lastVariant > o.budgetSeconds) break;
+    const double used = secondsSince(start), usedWork = workSince(cpu0);
+    // Start another variant only if one more like the last still fits the work and wall budgets.
+    if (have && (usedWork + 1.2 * lastVariantWork > workBudget || used + 1.2 * lastVariant > o.budgetSeconds))
+      break;
     FabOptions ov = o;
     ov.pieceAreaFraction = fracs[v].frac;
     ov.pieceBreadth = fracs[v].breadth;
@@ -148,6 +174,7 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     }
     FabResult r = base;
     const auto tv0 = std::chrono::steady_clock::now();
+    const double cv0 = detail::processCpuSeconds();
     int joinCounter = 0;
     std::vector<detail::JoinAtPiece> joins;
     try {
@@ -167,20 +194,34 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     }
     // Nesting time grows with the square of the piece count (pairs of no-fit polygons): skip a
     // variant that would not finish within the budget (it would end shelf packed).
+    // (the NFP work, 1.3x for the first trial's placements; wall time as the safety stop).
+    // The first variant to nest pays the full NFP work of its pieces: leave one with many pieces
+    // to later (fewer-piece) variants.
+    if (!have && r.pieces.size() > kFirstVariantPieces && v + 1 < fracs.size()) continue;
     if (have && lastPieces > 0) {
       const double ratio = double(r.pieces.size()) / lastPieces;
-      if (secondsSince(start) + lastNest * ratio * ratio > o.budgetSeconds) continue;
+      if (workSince(cpu0) + 1.3 * lastNfpWork * ratio * ratio > workBudget ||
+          secondsSince(start) + lastNest * ratio * ratio > o.budgetSeconds)
+        continue;
     }
     detail::addMarks(design, plans, ov, r, joins);
     r.secondsSplit = secondsSince(tv0);
     const auto tn = std::chrono::steady_clock::now();
-    // Optional nesting work (more layout trials, compaction) gets an even share of what is left.
-    const double share = (o.budgetSeconds - used) / double(fracs.size() - v);
-    detail::nestPieces(ov, r, tn, secondsSince(tv0) + share);
+    const double cn = detail::processCpuSeconds();
+    ov.budgetSeconds = o.budgetSeconds - secondsSince(start);  // wall, from the start of nesting
+    // Optional nesting work (more layout trials, compaction): the first nested variant (the
+    // straightest pieces, usually the densest) gets 3/4 of the work left, later ones an even
+    // share of what is left.
+    const double left = workBudget - workSince(cpu0);
+    const double share = have ? left / double(fracs.size() - v) : 0.75 * left;
+    detail::nestPieces(ov, r, tn, share);
     r.secondsNest = secondsSince(tn);
+    r.workNest = workSince(cn);
     if (r.status == "cancelled") return r;
     lastVariant = secondsSince(tv0);
+    lastVariantWork = workSince(cv0);
     lastNest = r.secondsNest;
+    lastNfpWork = r.workNfp;
     lastPieces = r.pieces.size();
     r.pieceAreaFraction = fracs[v].frac;
     r.pieceBreadth = fracs[v].breadth;
@@ -190,8 +231,9 @@ FabResult runFab(const Design& design, const FabOptions& o) {
       if (o.preferFewestPieces)
         better = r.pieces.size() < res.pieces.size() ||
                  (r.pieces.size() == res.pieces.size() && r.utilisationUsed > res.utilisationUsed);
-      else
-        better = r.utilisationUsed > res.utilisationUsed + 1e-9;
+      else  // more pieces (more glue joints) must pay: see denserEnough
+        better = denserEnough(r, res, o.bedWidth * o.bedHeight) ||
+                 (r.pieces.size() < res.pieces.size() && !denserEnough(res, r, o.bedWidth * o.bedHeight));
     }
     if (better) {
       int tried = r.variantsTried;
@@ -214,6 +256,7 @@ FabResult runFab(const Design& design, const FabOptions& o) {
                   std::to_string(res.nonSimpleFound) + " non-simple outlines";
   }
   res.secondsTotal = secondsSince(start);
+  res.workTotal = workSince(cpu0);
   if (o.progress) o.progress(1.0, "done");
   return res;
 }
@@ -293,8 +336,11 @@ std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions&
   j["prefer"] = o.preferFewestPieces ? "pieces" : "utilisation";
   j["nest"] = {{"trials", r.nestTrials}, {"kept_trial", r.nestTrial}, {"nfps", r.nfpsComputed},
                {"compaction_moves", r.compactionMoves}, {"threads", o.threads},
-               {"nfp_seconds", r.secondsNfp}};
+               {"nfp_seconds", r.secondsNfp}, {"nfp_cpu_seconds", r.workNfp}, {"jostled", r.nestJostled},
+               {"cpu_seconds", r.workNest}};
   j["seconds"] = {{"split", r.secondsSplit}, {"nest", r.secondsNest}, {"verify", r.secondsVerify}, {"total", r.secondsTotal}};
+  j["cpu_seconds"] = r.workTotal;
+  j["work_budget_cpu_s"] = o.workSeconds > 0 ? o.workSeconds : 0.5 * o.budgetSeconds;
   j["warnings"] = r.warnings;
   return j.dump(1);
 }

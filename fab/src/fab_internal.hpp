@@ -44,11 +44,15 @@ struct JoinAtPiece {
 void addMarks(const Design& d, const std::vector<RibbonPlan>& plans, const FabOptions& o, FabResult& result,
               const std::vector<JoinAtPiece>& joins);
 
+// CPU seconds used by this process so far (user + system, all threads).
+double processCpuSeconds();
+
 // Nests the pieces onto sheets; fills placements and sheet lists. The first layout trial runs
-// to the end (shelf packing past o.budgetSeconds, counted from `start`); further trials and the
-// compaction pass run only while the time since `start` stays below `optionalSeconds`.
+// to the end (shelf packing past o.budgetSeconds wall seconds, counted from `start`); further
+// trials and the compaction pass run while the work (CPU seconds) since the call stays below
+// `optionalWork` and the wall time below o.budgetSeconds (a safety stop).
 void nestPieces(const FabOptions& o, FabResult& result, std::chrono::steady_clock::time_point start,
-                double optionalSeconds);
+                double optionalWork);
 
 // Exact verification of a finished layout (fills the *Found counters).
 void verifyLayout(FabResult& result);

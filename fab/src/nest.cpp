@@ -35,6 +35,8 @@
 #include <cmath>
 #include <map>
 #include <tuple>
+#include <sys/resource.h>
+#include <random>
 
 #include "fab_internal.hpp"
 #include "weft/fab/exact.hpp"
@@ -50,7 +52,14 @@ struct Orient {
   Polygon outline;     // outline rotated
   Box shapeBox, outlineBox;
   Vec2 centroid;       // of the nesting shape
+  // Lower and upper envelope of the nesting shape, sampled every kProfileStep mm from
+  // shapeBox.xmin (piece frame): the skyline score's view of the piece.
+  std::vector<float> bottom, top;
 };
+
+constexpr double kProfileStep = 0.5;   // mm, envelope samples of a piece
+constexpr double kSkylineColumn = 2.0;  // mm, skyline columns of a sheet
+constexpr int kJostles = 6;             // jostle passes after the trial plan
 
 struct Placed {
   int piece, orient;
@@ -61,6 +70,9 @@ struct Placed {
 struct Sheet {
   std::vector<Placed> placed;
   double shapeArea = 0;
+  // Skyline (Score::Waste): top of the placed nesting shapes per kSkylineColumn column of the
+  // container, from its left side; empty until the first placement of such a trial.
+  std::vector<double> sky;
 };
 
 struct Placement {
@@ -75,6 +87,7 @@ struct Layout {
   bool budgetExceeded = false;
   int trial = -1;
   int moves = 0;  // by the compaction pass
+  int jostled = 0;  // jostle passes that led to it
   double usedBoxArea() const {
     double a = 0;
     for (const Sheet& s : sheets) {
@@ -86,7 +99,10 @@ struct Layout {
   }
 };
 
-enum class Score { UsedBox, Gravity };
+// Gravity: lowest centroid, then leftmost. UsedBox: smallest box around the sheet's parts.
+// Waste: least area left empty between the piece's lower side and the skyline of the parts
+// below it (a strip laid snugly along its twin wastes only the spacing), plus a little gravity.
+enum class Score { UsedBox, Gravity, Waste };
 
 enum class Order { Area, Breadth };  // decreasing nesting-shape area / bounding-box breadth
 
@@ -94,6 +110,8 @@ struct Trial {
   Score score;
   double widthFraction;  // container width as a fraction of the usable bed width
   Order order = Order::Area;
+  double lift = 0.05;    // Score::Waste: cost of raising the piece by 1 mm, in mm of gap under it
+  unsigned shuffle = 0;  // > 0: the order perturbed by swaps of near neighbours (this seed)
 };
 
 struct Candidate {
@@ -178,10 +196,39 @@ bool segIntersect(const Vec2& a, const Vec2& b, const Vec2& c, const Vec2& d, Ve
   return true;
 }
 
+// Lower and upper envelope of o.shape on vertical lines kProfileStep apart (every edge fills
+// the samples within its x range, so the cost is the shape's x extent / step per side).
+void envelopes(Orient& o) {
+  const Box& b = o.shapeBox;
+  const size_t n = (size_t)std::ceil(b.width() / kProfileStep) + 1;
+  o.bottom.assign(n, INFINITY);
+  o.top.assign(n, -INFINITY);
+  const Polygon& P = o.shape;
+  for (size_t i = 0, m = P.size(); i < m; ++i) {
+    const Vec2 &a = P[i], &c = P[(i + 1) % m];
+    const double x0 = std::min(a.x, c.x), x1 = std::max(a.x, c.x);
+    const long k0 = std::max(0L, (long)std::ceil((x0 - b.xmin) / kProfileStep));
+    const long k1 = std::min((long)n - 1, (long)std::floor((x1 - b.xmin) / kProfileStep));
+    for (long k = k0; k <= k1; ++k) {
+      const double x = b.xmin + k * kProfileStep;
+      const double y = x1 - x0 > 1e-12 ? a.y + (x - a.x) * (c.y - a.y) / (c.x - a.x) : std::min(a.y, c.y);
+      const double yhi = x1 - x0 > 1e-12 ? y : std::max(a.y, c.y);
+      o.bottom[k] = std::min(o.bottom[k], (float)y);
+      o.top[k] = std::max(o.top[k], (float)yhi);
+    }
+  }
+  // Samples no edge reached (a vertical edge between two samples): take the neighbours'.
+  for (size_t k = 0; k < n; ++k)
+    if (!std::isfinite(o.bottom[k])) {
+      o.bottom[k] = k > 0 ? o.bottom[k - 1] : (float)b.ymin;
+      o.top[k] = k > 0 ? o.top[k - 1] : (float)b.ymax;
+    }
+}
+
 class Nester {
  public:
-  Nester(const FabOptions& o, FabResult& res, std::chrono::steady_clock::time_point start, double optionalSeconds)
-      : m_o(o), m_res(res), m_start(start), m_optional(optionalSeconds), m_R(std::max(1, o.rotations)) {}
+  Nester(const FabOptions& o, FabResult& res, std::chrono::steady_clock::time_point start, double optionalWork)
+      : m_o(o), m_res(res), m_start(start), m_optional(optionalWork), m_R(std::max(1, o.rotations)) {}
 
   void run() {
     auto& pieces = m_res.pieces;
@@ -206,44 +253,87 @@ class Nester {
       return ba != bb ? ba > bb : m_area[a] > m_area[b];
     });
 
-    // Trials: bottom-left gravity in the full width, the used-box score, then gravity in
-    // narrower strips (the fixed width makes the height the packed length), also with the
-    // broadest (most curved) pieces first so that the straighter ones fill around them.
+    // The fixed trial plan, most useful first: bottom-left gravity in the full width, the
+    // used-box and skyline-waste scores, gravity in narrower strips (the fixed width makes the
+    // height the packed length), also with the broadest (most curved) pieces first so that
+    // the straighter ones fill around them, and a few perturbed orders. Then "jostle" passes.
+    // Trials stop early only when the work budget (CPU seconds) or, as a safety stop, the wall
+    // budget runs out, so the same machine gives the same layout at any load until then.
     const std::vector<Trial> trials{
-        {Score::Gravity, 1.0},  {Score::UsedBox, 1.0},  {Score::Gravity, 0.7},
-        {Score::Gravity, 0.5},  {Score::Gravity, 1.0, Order::Breadth}, {Score::Gravity, 0.7, Order::Breadth},
-        {Score::Gravity, 0.85}, {Score::Gravity, 0.6},  {Score::Gravity, 0.5, Order::Breadth},
-        {Score::Gravity, 0.4},  {Score::Gravity, 0.85, Order::Breadth}, {Score::Gravity, 0.6, Order::Breadth},
-        {Score::UsedBox, 0.6},  {Score::Gravity, 0.4, Order::Breadth}, {Score::UsedBox, 1.0, Order::Breadth}};
+        {Score::Gravity, 1.0},  {Score::UsedBox, 1.0},  {Score::Waste, 1.0},  {Score::Gravity, 0.7},
+        {Score::Gravity, 0.5},  {Score::Waste, 1.0, Order::Area, 0.5},  {Score::Gravity, 1.0, Order::Breadth},
+        {Score::Gravity, 0.7, Order::Breadth}, {Score::Gravity, 0.85}, {Score::Gravity, 0.6},
+        {Score::Gravity, 0.4},  {Score::Gravity, 0.5, Order::Breadth}, {Score::Waste, 0.5, Order::Area, 0.5},
+        {Score::Gravity, 0.85, Order::Breadth}, {Score::Gravity, 0.6, Order::Breadth}, {Score::UsedBox, 0.6},
+        {Score::Gravity, 0.45}, {Score::Gravity, 0.35}, {Score::Gravity, 0.4, Order::Breadth},
+        {Score::Gravity, 0.4, Order::Area, 0, 1}, {Score::Gravity, 0.5, Order::Area, 0, 2},
+        {Score::Gravity, 0.7, Order::Area, 0, 3}, {Score::UsedBox, 1.0, Order::Breadth}};
     std::vector<Layout> kept;  // the best few layouts, best first
     auto better = [](const Layout& a, const Layout& b) {
       return a.sheets.size() < b.sheets.size() ||
              (a.sheets.size() == b.sheets.size() && a.usedBoxArea() < b.usedBoxArea() * (1 - 1e-9));
     };
-    bool have = false;
-    double lastTrial = 0;
-    for (size_t k = 0; k < trials.size(); ++k) {
-      const double t0 = elapsed();
-      if (have && t0 + 1.2 * lastTrial > m_optional) break;
-      Layout L;
-      L.at.resize(pieces.size());
-      m_trial = trials[k];
-      m_order = m_trial.order == Order::Area ? byArea : byBreadth;
-      m_abortSheets = have ? (int)kept.front().sheets.size() : -1;
-      const double nfp0 = m_res.secondsNfp;
-      const int st = layOut(L, /*mandatory=*/!have);
-      if (st < 0) return;  // cancelled
-      // Later trials reuse the cached NFPs: about as long as the last one without its NFP time.
-      lastTrial = std::max(0.0, elapsed() - t0 - (m_res.secondsNfp - nfp0));
-      if (k == 0)  // the NFPs are paid for: allow the cheap trials a third of that time at least
-        m_optional = std::min(m_o.budgetSeconds, std::max(m_optional, elapsed() + 0.35 * (elapsed() - t0)));
-      if (st == 0) continue;  // aborted (more sheets than the best, a piece too wide, or out of time)
+    auto keep = [&](Layout&& L) {
       ++m_res.nestTrials;
-      L.trial = (int)k;
       kept.push_back(std::move(L));
       std::stable_sort(kept.begin(), kept.end(), better);
       if (kept.size() > 3) kept.pop_back();
-      have = true;
+    };
+    // Cost of the last trial without its NFPs (later trials reuse the cached ones).
+    double lastWork = 0, lastWall = 0;
+    auto roomFor = [&]() {
+      return work() + 1.2 * lastWork <= m_optional && elapsed() + 1.2 * lastWall <= m_o.budgetSeconds;
+    };
+    auto runTrial = [&](const Trial& t, const std::vector<int>& order, bool mandatory, Layout& L) {
+      const double w0 = work(), t0 = elapsed(), nw0 = m_nfpWork, nt0 = m_res.secondsNfp;
+      L = Layout{};
+      L.at.resize(pieces.size());
+      m_trial = t;
+      m_order = order;
+      m_abortSheets = kept.empty() ? -1 : (int)kept.front().sheets.size();
+      const int st = layOut(L, mandatory);
+      lastWork = std::max(0.0, work() - w0 - (m_nfpWork - nw0));
+      lastWall = std::max(0.0, elapsed() - t0 - (m_res.secondsNfp - nt0));
+      return st;
+    };
+    for (size_t k = 0; k < trials.size(); ++k) {
+      if (!kept.empty() && !roomFor()) break;
+      std::vector<int> order = trials[k].order == Order::Area ? byArea : byBreadth;
+      if (trials[k].shuffle > 0) {  // swaps of near neighbours, a fixed seed per trial
+        std::mt19937 rng(trials[k].shuffle);
+        for (size_t i = 0; i + 1 < order.size(); ++i)
+          if (rng() % 3 == 0) std::swap(order[i], order[std::min(order.size() - 1, i + 1 + rng() % 3)]);
+      }
+      Layout L;
+      const int st = runTrial(trials[k], order, /*mandatory=*/kept.empty(), L);
+      if (st < 0) return;  // cancelled
+      if (k == 0)  // the NFPs are paid for: allow the cheap trials a third of that work at least
+        m_optional = std::max(m_optional, 1.35 * work());
+      if (st == 0) continue;  // aborted (more sheets than the best, a piece too wide, or out of time)
+      L.trial = (int)k;
+      keep(std::move(L));
+    }
+    // Jostle (Dowsland et al.): lay out again with the best layout's trial, in the order of the
+    // previous layout's heights, top pieces first: pieces that ended on the ragged top go in
+    // first, the gaps they left get filled by others.
+    if (!kept.empty()) {
+      Layout prev = kept.front();
+      const Trial base = trials[kept.front().trial];
+      for (int it = 0; it < kJostles && roomFor(); ++it) {
+        std::vector<int> order(pieces.size());
+        for (size_t i = 0; i < order.size(); ++i) order[i] = (int)i;
+        std::vector<std::pair<int, double>> top(pieces.size());
+        for (size_t i = 0; i < order.size(); ++i) top[i] = {prev.at[i].sheet, -boundingBox(prev.at[i].outline).ymax};
+        std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return top[a] < top[b]; });
+        Layout L;
+        const int st = runTrial(base, order, false, L);
+        if (st < 0) return;
+        if (st == 0) break;
+        L.trial = prev.trial;
+        L.jostled = prev.jostled + 1;
+        prev = L;
+        keep(std::move(L));
+      }
     }
     // Compact the best few (compaction may reorder them), keep the best.
     m_trial = Trial{Score::UsedBox, 1.0};
@@ -251,10 +341,15 @@ class Nester {
       if (!L.budgetExceeded) compact(L);
     std::stable_sort(kept.begin(), kept.end(), better);
     m_res.nestTrial = kept.front().trial;
+    m_res.nestJostled = kept.front().jostled;
     commit(kept.front());
   }
 
  private:
+  // Work done since the nesting started: CPU seconds of the process (all threads), which a
+  // loaded machine inflates far less than wall seconds.
+  double work() const { return processCpuSeconds() - m_cpu0; }
+
   double elapsed() const {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - m_start).count();
   }
@@ -280,6 +375,7 @@ class Nester {
       o.shapeBox = boundingBox(o.shape);
       o.outlineBox = boundingBox(o.outline);
       o.centroid = centroidOf(o.shape);
+      envelopes(o);
       m_orients[pi].push_back(std::move(o));
     };
     for (int k = 0; k < m_R; ++k) {
@@ -332,7 +428,7 @@ class Nester {
     for (const NfpKey& k : keys)
       if (!m_cache.count(k)) missing.push_back(k);
     if (missing.empty()) return;
-    const double t0 = elapsed();
+    const double t0 = elapsed(), w0 = work();
     std::vector<PolygonWithHoles> out(missing.size());
     auto one = [&](size_t i) {
       const NfpKey& k = missing[i];
@@ -347,6 +443,8 @@ class Nester {
     for (size_t i = 0; i < missing.size(); ++i) m_cache.emplace(missing[i], std::move(out[i]));
     m_res.nfpsComputed += (int)missing.size();
     m_res.secondsNfp += elapsed() - t0;
+    m_nfpWork += work() - w0;
+    m_res.workNfp = m_nfpWork;
   }
 
   PolygonWithHoles nfp(int a, int oa, int b, int ob) {
@@ -460,7 +558,10 @@ class Nester {
       if (!ok) continue;
       Box nb = shifted(O.outlineBox, p);
       double score;
-      if (m_trial.score == Score::Gravity) {
+      if (m_trial.score == Score::Waste) {
+        score = wasteBelow(sh, O, p, c) + m_trial.lift * O.shapeBox.width() * (O.centroid.y + p.y - c.ymin) +
+                1e-3 * (O.centroid.x + p.x);
+      } else if (m_trial.score == Score::Gravity) {
         // Bottom-left fill by the centroid: lowest first, then leftmost.
         const Vec2 g = O.centroid + p;
         score = g.y + 0.05 * g.x;
@@ -474,6 +575,41 @@ class Nester {
     std::sort(out.begin(), out.end(), [](const Candidate& a, const Candidate& b) { return a.score < b.score; });
     if (out.size() > 6) out.resize(6);
     return out;
+  }
+
+  // Skyline columns of the container c.
+  static size_t skyColumns(const Box& c) { return (size_t)std::ceil(c.width() / kSkylineColumn) + 1; }
+
+  // Area between the lower envelope of piece orientation O at translation t and the sheet's
+  // skyline, over the columns the piece spans (columns where the piece passes under the
+  // skyline, into a pocket, cost nothing).
+  double wasteBelow(const Sheet& sh, const Orient& O, const Vec2& t, const Box& c) const {
+    const double x0 = O.shapeBox.xmin + t.x;
+    const long n = (long)O.bottom.size();
+    const long j0 = std::max(0L, (long)std::ceil((x0 - c.xmin) / kSkylineColumn - 0.5));
+    const long j1 = (long)std::floor((x0 + O.shapeBox.width() - c.xmin) / kSkylineColumn - 0.5);
+    double w = 0;
+    for (long j = j0; j <= j1; ++j) {
+      const double xc = c.xmin + (j + 0.5) * kSkylineColumn;
+      long k = std::lround((xc - x0) / kProfileStep);
+      if (k < 0 || k >= n) continue;
+      const double sky = sh.sky.empty() || j >= (long)sh.sky.size() ? c.ymin : sh.sky[j];
+      const double gap = O.bottom[k] + t.y - sky;
+      if (gap > 0) w += gap;
+    }
+    return w * kSkylineColumn;
+  }
+
+  // Raises the skyline of sheet sh (container c) to the top of the placed piece.
+  void raiseSkyline(Sheet& sh, const Orient& O, const Vec2& t, const Box& c) const {
+    if (sh.sky.empty()) sh.sky.assign(skyColumns(c), c.ymin);
+    const double x0 = O.shapeBox.xmin + t.x;
+    for (size_t k = 0; k < O.top.size(); ++k) {
+      const double x = x0 + k * kProfileStep;
+      const long j = (long)std::floor((x - c.xmin) / kSkylineColumn);
+      if (j < 0 || j >= (long)sh.sky.size()) continue;
+      sh.sky[j] = std::max(sh.sky[j], (double)O.top[k] + t.y);
+    }
   }
 
   bool verify(const Sheet& sh, int pi, int oi, const Vec2& t, Polygon& placedOutline) {
@@ -530,6 +666,7 @@ class Nester {
     a.outline = std::move(placed);
     L.sheets[s].placed.push_back({pi, oi, t, boundingBox(a.outline)});
     L.sheets[s].shapeArea += m_area[pi];
+    if (m_trial.score == Score::Waste) raiseSkyline(L.sheets[s], m_orients[pi][oi], t, container());
   }
 
   // One greedy layout for the current trial. Returns 1 done, 0 aborted, -1 cancelled.
@@ -577,7 +714,7 @@ class Nester {
     bindOutlines(L);
     for (size_t s = 0; s < L.sheets.size(); ++s) {
       for (int round = 0; round < 4 * (int)L.sheets[s].placed.size(); ++round) {
-        if (elapsed() > m_optional) return;
+        if (work() > m_optional || elapsed() > m_o.budgetSeconds) return;
         Sheet& sh = L.sheets[s];
         Box box;
         for (const Placed& p : sh.placed) box.add(p.outlineBox);
@@ -594,7 +731,7 @@ class Nester {
                   [&](int a, int b) { return m_area[sh.placed[a].piece] < m_area[sh.placed[b].piece]; });
         bool improved = false;
         for (int idx : edge) {
-          if (elapsed() > m_optional) return;
+          if (work() > m_optional || elapsed() > m_o.budgetSeconds) return;
           Sheet rest = sh;
           rest.placed.erase(rest.placed.begin() + idx);
           const int pi = sh.placed[idx].piece;
@@ -685,7 +822,9 @@ class Nester {
   const FabOptions& m_o;
   FabResult& m_res;
   std::chrono::steady_clock::time_point m_start;
-  double m_optional;  // optional trials and compaction stop at this many seconds
+  double m_optional;  // optional trials and compaction stop after this much work (CPU s)
+  double m_cpu0 = processCpuSeconds();
+  double m_nfpWork = 0;  // CPU seconds spent on NFPs
   int m_R;
   Trial m_trial{Score::Gravity, 1.0};
   int m_abortSheets = -1;
@@ -698,9 +837,15 @@ class Nester {
 
 }  // namespace
 
+double processCpuSeconds() {
+  rusage u{};
+  if (getrusage(RUSAGE_SELF, &u) != 0) return 0;
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 void nestPieces(const FabOptions& o, FabResult& result, std::chrono::steady_clock::time_point start,
-                double optionalSeconds) {
-  Nester n(o, result, start, std::min(optionalSeconds, o.budgetSeconds));
+                double optionalWork) {
+  Nester n(o, result, start, optionalWork);
   n.run();
 }
 

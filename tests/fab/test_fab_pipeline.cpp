@@ -199,6 +199,7 @@ TEST_CASE("S-curve stays one piece and carries label and arrow", "[fab]") {
   FabOptions o;
   FabResult r = runFab(d, o);
   checkLayout(d, o, r);
+  CAPTURE(r.variantsTried, r.utilisationUsed, r.pieceBreadth, r.pieceAreaFraction);
   REQUIRE(r.pieces.size() == 1);
   CHECK(r.splits.empty());
   bool label = false;
@@ -497,4 +498,46 @@ TEST_CASE("labels on curved pieces follow the centreline and stay inside the str
   CHECK(glyphs >= 5);
   auto dir = test::tempDir("fab-curved-labels");
   REQUIRE_NOTHROW(writeFabOutputs(r, d, o, dir.string()));
+}
+
+// Similar (not identical) arcs: 12 strips of 360-440 mm turning 80-100 degrees, 10 mm wide,
+// one piece each. They stack as near-parallel copies, so the used area is filled far above
+// what bounding-box shelves give; the same design shelf packed (a budget too small for any
+// no-fit polygon) must stay below the threshold, so the check can fail. Measured 2026-12-14:
+// nested 0.415 (trial plan + jostle, at load 8), shelf packed 0.11. Two runs give the same layout (the trial
+// plan is fixed; the work budget is far from reached on 12 pieces).
+TEST_CASE("similar arcs stack: used area far above shelf packing, deterministic", "[fab][nest]") {
+  Design d;
+  for (int i = 0; i < 12; ++i) {
+    const int edges = 72 + 4 * (i % 5);                        // 360-440 mm
+    const double total = (80.0 + 20.0 * ((i * 7) % 12) / 11.0) * M_PI / 180;  // 80-100 degrees
+    DesignRibbon r = test::arcRibbon(i + 1, edges, 5.0, total / edges, 10, false);
+    d.ribbons.push_back(r);
+  }
+  FabOptions o;
+  o.pieceAreaFraction = 1;  // one piece per strip: this tests the nester
+  FabResult r = runFab(d, o);
+  checkLayout(d, o, r);
+  REQUIRE(r.pieces.size() == 12);
+  REQUIRE(r.sheets.size() == 1);
+  INFO("used-area utilisation " << r.utilisationUsed << " after " << r.nestTrials << " trials, kept "
+                                << r.nestTrial << ", jostled " << r.nestJostled);
+  const double threshold = 0.38;
+  CHECK(r.utilisationUsed > threshold);
+
+  FabResult again = runFab(d, o);
+  REQUIRE(again.pieces.size() == r.pieces.size());
+  for (size_t i = 0; i < r.pieces.size(); ++i) {
+    CHECK(again.pieces[i].place.t.x == r.pieces[i].place.t.x);
+    CHECK(again.pieces[i].place.t.y == r.pieces[i].place.t.y);
+    CHECK(again.pieces[i].place.angle == r.pieces[i].place.angle);
+  }
+
+  FabOptions shelf = o;
+  shelf.budgetSeconds = 1e-9;  // past the budget at once: bounding-box shelves
+  FabResult s = runFab(d, shelf);
+  checkLayout(d, shelf, s);
+  REQUIRE(s.budgetExceeded);
+  INFO("shelf packed " << s.utilisationUsed);
+  CHECK(s.utilisationUsed < threshold);
 }

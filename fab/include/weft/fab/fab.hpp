@@ -60,7 +60,12 @@ struct FabOptions {
   double tabLength = 0;            // mm overlap tab; 0: max(20 mm, 2 ribbon widths)
   int rotations = 2;               // stepped rotations tried per piece (multiples of 360/n)
   bool freeRotation = false;       // also try orientations aligned with the piece's hull edges
-  double budgetSeconds = 60;       // nesting time budget; past it, remaining pieces are shelf packed
+  double budgetSeconds = 60;       // nesting time budget (wall); past it, remaining pieces are shelf packed
+  // Work budget for the optional search (piece-size variants, layout trials, compaction) in CPU
+  // seconds of the process; 0: half the wall budget. CPU seconds grow far less with the load of
+  // a shared machine than wall seconds, so the search (and the layout) is the same at any load
+  // as long as the wall budget, a safety stop, is not reached.
+  double workSeconds = 0;
   double simplifyTolerance = 0.4;  // mm, nesting shapes simplify the centerline this much
   // Largest bounding box (at the piece's best rotation) a piece may have, as a fraction of the
   // usable bed. 1 gives the fewest pieces; smaller values split sprawling curved pieces into
@@ -142,9 +147,14 @@ struct FabResult {
   double pieceBreadth = 0;       // and its breadth limit (mm, 0 = none)
   int variantsTried = 1;
   // Nesting of the kept variant: layout trials completed, which one was kept (index into the
-  // nester's trial list: 0 gravity full width, 1 used box, then gravity in narrower strips),
+  // nester's trial list: 0 gravity full width, 1 used box, 2 skyline waste, then gravity in
+  // narrower strips and others, see docs/fab.md),
   // no-fit polygons computed, pieces moved by the compaction pass.
   int nestTrials = 0, nestTrial = -1, nfpsComputed = 0, compactionMoves = 0;
+  int nestJostled = 0;    // jostle passes (re-layouts in the previous layout's height order) behind the kept one
+  double workNest = 0;    // CPU seconds of the process spent nesting (kept variant)
+  double workNfp = 0;     // of which on no-fit polygons
+  double workTotal = 0;   // CPU seconds of the process for the whole run
   double secondsNfp = 0;  // wall seconds spent computing no-fit polygons (kept variant)
   int overlapsFound = 0, offSheetFound = 0, nonSimpleFound = 0;  // exact verification counts
   double secondsSplit = 0, secondsNest = 0, secondsVerify = 0;  // of the kept variant
