@@ -22,12 +22,16 @@
 // Layout trials share that cache: a "gravity" score (lowest centroid of the piece, then
 // leftmost: bottom-left fill, which lays strips into the concavities of their neighbours) in
 // containers of the full usable width and of narrower widths (strip packing with a fixed width:
-// the height is what grows), and the used-box score (area of the bounding box of everything on
-// the sheet). Pieces go in decreasing area, first fit over the open sheets. The trial with the
-// fewest sheets, then the smallest total used box, is kept; a compaction pass then moves the
-// pieces that define the used box to spots that shrink it (exact checks again). Past the time
-// budget, the remaining pieces of the first trial are shelf packed by bounding boxes (always
-// valid, less dense); later trials run only while the time allows.
+// the height is what grows), the used-box score (area of the bounding box of everything on
+// the sheet) and the skyline-waste score (area left empty under the piece, down to the top
+// envelope of the placed shapes: the stacking move). Pieces go in decreasing area (or breadth,
+// or slightly perturbed orders), first fit over the open sheets; the trial plan is a fixed
+// list, followed by jostle passes (the best trial again, pieces in the previous layout's height
+// order, top first). The trial with the fewest sheets, then the smallest total used box, is
+// kept; a compaction pass then moves the pieces that define the used box to spots that shrink
+// it (exact checks again). Past the wall budget, the remaining pieces of the first trial are
+// shelf packed by bounding boxes (always valid, less dense); later trials run only while the
+// work budget (CPU seconds of the process, load-independent) and the wall budget allow.
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
