@@ -129,6 +129,10 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
                   "Stage III: constrained (minimise the stage-II objective subject to no interior crossing "
                   "separating; augmented Lagrangian, Gauss-Newton) or penalty (the authors' objective + contact term)")
       ->capture_default_str();
+  sub->add_option("--stage3-margin", c->opts.stage3Margin,
+                  "Stage III constrained: every interior separation force must end below -margin x |eps| "
+                  "(eps the 75th percentile of the separation forces)")
+      ->capture_default_str();
   sub->add_option("--stage3-optimizer", c->opts.stage3Optimizer,
                   "Stage-III penalty method's optimiser: lbfgs or gauss-newton (its Hessian model has the normal "
                   "contact terms, not the tangential ones)")

@@ -356,6 +356,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     s3.maxIterations = o.stage3MaxIterations;
     s3.optimizer = o.stage3Optimizer == "gauss-newton" ? inverse::DesignOptimizer::GaussNewton : inverse::DesignOptimizer::Lbfgs;
     s3.method = o.stage3Method == "penalty" ? inverse::Stage3Method::Penalty : inverse::Stage3Method::Constrained;
+    s3.marginFraction = o.stage3Margin;
     inverse::Stage3Result r = inverse::runStage3(model, surface, targets, s3, record, progress);
     run.stage3.ran = true;
     run.stage3.seconds = r.stage.seconds;
@@ -406,7 +407,7 @@ nlohmann::json designOptionsJson(const DesignOptions& o) {
           {"stage1_rest_length_weight", o.stage1RestLengthWeight}, {"stage1_smoothing_weight", o.stage1SmoothingWeight},
           {"stage2_max_iterations_per_phase", o.stage2MaxIterationsPerPhase}, {"init_design", o.initDesign},
           {"stage3_max_iterations", o.stage3MaxIterations}, {"stage3_before_flip", o.stage3BeforeFlip},
-          {"optimizer", o.optimizer}, {"stage3_optimizer", o.stage3Optimizer}, {"stage3_method", o.stage3Method}};
+          {"optimizer", o.optimizer}, {"stage3_optimizer", o.stage3Optimizer}, {"stage3_method", o.stage3Method}, {"stage3_margin", o.stage3Margin}};
 }
 
 std::vector<Eigen::Vector3d> ribbonSurfaceCorners(const Design& d) {
@@ -442,6 +443,8 @@ DesignRun runDesign(const DesignOptions& options, Progress* progress) {
     throw InputError("--optimizer: expected lbfgs or gauss-newton, got '" + o.optimizer + "'");
   if (o.stage3Method != "constrained" && o.stage3Method != "penalty")
     throw InputError("--stage3-method: expected constrained or penalty, got '" + o.stage3Method + "'");
+  if (!(o.stage3Margin >= 0) || !(o.stage3Margin <= 1))
+    throw InputError("--stage3-margin: must be between 0 and 1 (a fraction of the threshold)");
   if (o.stage3Optimizer != "lbfgs" && o.stage3Optimizer != "gauss-newton")
     throw InputError("--stage3-optimizer: expected lbfgs or gauss-newton, got '" + o.stage3Optimizer + "'");
   if (o.initialDesign != "surface" && o.initialDesign != "straight")

@@ -52,6 +52,7 @@ struct DesignOptions {
   // stage III: "constrained" (min J s.t. no interior crossing separates; augmented Lagrangian on
   // the Gauss-Newton trust region) or "penalty" (the authors' J + w_c C)
   std::string stage3Method = "constrained";
+  double stage3Margin = 0.01;  // constrained: f_n <= -margin, margin = this x |eps| (the authors' threshold)
   std::string stage3Optimizer = "lbfgs";  // stage III penalty method: "lbfgs" or "gauss-newton"
   int stage3MaxIterations = 200;
   // Order of the last two stages: true = 1, 2, 3, flip (default; flipping then only acts where
