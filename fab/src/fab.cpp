@@ -140,12 +140,12 @@ FabResult runFab(const Design& design, const FabOptions& o) {
   const double narrowBand = std::max(8 * widest, shortSide / 20), wideBand = std::max(14 * widest, shortSide / 10);
   // Nearly straight bands: 3 widths (a sagitta of one width), at least 1/30 of the short side.
   const double straightBand = std::max(3 * widest, shortSide / 30);
+  // (push_back throughout: GCC 12 warns falsely (-Wnonnull) about assigning initializer lists)
   if (o.pieceAreaFraction > 0 || o.pieceBreadth > 0)
-    fracs = {{o.pieceAreaFraction > 0 ? std::min(1.0, o.pieceAreaFraction) : 1.0, o.pieceBreadth}};
+    fracs.push_back({o.pieceAreaFraction > 0 ? std::min(1.0, o.pieceAreaFraction) : 1.0, o.pieceBreadth});
   else if (o.preferFewestPieces)
-    fracs = {{1.0, 0}, {0.5, 0}, {0.25, 0}};
-  else  // shorter, straighter pieces nest denser: try those first (push_back: GCC 12 warns
-    // falsely about assigning an 8-element initializer list)
+    for (double f : {1.0, 0.5, 0.25}) fracs.push_back({f, 0});
+  else  // shorter, straighter pieces nest denser: try those first
     for (Variant v : {Variant{1.0, straightBand}, Variant{1.0, narrowBand}, Variant{0.25, 0}, Variant{1.0, wideBand},
                       Variant{0.0625, 0}, Variant{0.125, 0}, Variant{1.0, 0}, Variant{0.5, 0}})
       fracs.push_back(v);
