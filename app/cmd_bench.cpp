@@ -44,6 +44,7 @@ struct BenchOptions {
   std::string solver = "auto";
   std::string ordering = "default";
   double shiftDecrease = 2;
+  int factorThreads = 1;
   double skipUnshiftedAbove = -1;  // < 0: the solver's default
   int probeEvery = -1;  // < 0: the solver's default
   std::string out;
@@ -177,6 +178,7 @@ int runEquilibrium(const BenchOptions& o) {
     eo.solver = kind;
     eo.ordering = ordering;
     eo.shiftDecrease = o.shiftDecrease;
+    eo.factorizationThreads = o.factorThreads;
     if (o.skipUnshiftedAbove >= 0) eo.skipUnshiftedAbove = o.skipUnshiftedAbove;
     if (o.probeEvery >= 0) eo.probeUnshiftedEvery = o.probeEvery;
     if (entry->value("fix_boundary", false))
@@ -244,6 +246,9 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--threads", opts->threads, "Worker threads (0 = all cores)")->capture_default_str();
   sub->add_option("--max-iterations", opts->maxIterations, "Newton iteration limit")->capture_default_str();
   sub->add_option("--solver", opts->solver, "Sparse solver: auto, cholmod, cholmod-simplicial, ldlt (design: the stage-I factorisation)")->capture_default_str();
+  sub->add_option("--factor-threads", opts->factorThreads,
+                  "equilibrium: threads of the LDL^T factorisation (same factor for any count)")
+      ->capture_default_str();
   sub->add_option("--shift-decrease", opts->shiftDecrease, "equilibrium: tau divisor after a shifted Newton step")->capture_default_str();
   sub->add_option("--skip-unshifted-above", opts->skipUnshiftedAbove,
                   "equilibrium: after a shifted step, start at the decayed shift while it is above this (default: solver's)");

@@ -12,7 +12,6 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
-#include <thread>
 
 namespace weft::sim {
 
@@ -249,7 +248,7 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
                : kind == LinearSolverKind::CholmodSimplicial ? "cholmod_simplicial"
                                                              : "simplicial_ldlt";
   SymmetricSolver solver(kind, opt.ordering);
-  solver.setThreads(model.threads() > 0 ? model.threads() : int(std::max(1u, std::thread::hardware_concurrency())));
+  solver.setThreads(opt.factorizationThreads);
 
   // bounds and fixed variables
   Eigen::VectorXd lower = Eigen::VectorXd::Constant(N, -std::numeric_limits<double>::infinity());

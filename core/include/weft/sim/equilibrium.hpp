@@ -68,6 +68,12 @@ struct EquilibriumOptions {
   // bottle's 79k DoFs (fill 1.66M vs 2.16-2.23M, factorisation 2.2x faster than CHOLMOD METIS),
   // so the cut-over sits above the measured range.
   int autoCholmodMinSize = 200000;
+  // Threads of the LDL^T factorisation (subtrees of the elimination tree and the dense trailing
+  // block in parallel; the factor is the same for any count). 1 by default: on this shared 2-core
+  // machine (load 4.5-6, scheduler autogroups) 2 threads gave no consistent gain in 5 runs of
+  // regular_torus_1 (factorisation wall 1.7-4.1 s vs 1.8-3.2 s serial; a preempted partner thread
+  // stalls every join), and they add CPU time. Worth trying on an idle machine (docs/sim.md §6).
+  int factorizationThreads = 1;
   std::function<void(const EquilibriumIteration&)> callback;  // optional, per iteration
 };
 
