@@ -2,6 +2,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <sstream>
@@ -16,7 +17,7 @@ namespace {
 
 struct DesignCli {
   DesignOptions opts;
-  std::string width, thickness, size, stages = "all", out;
+  std::string width, thickness, size, stages = "all", out, features;
   bool flipFirst = false;
   bool resolutionGiven = false;
 };
@@ -35,6 +36,27 @@ std::set<std::string> parseStages(const std::string& text) {
     out.insert(item);
   }
   if (out.empty()) throw InputError("--stages: empty list");
+  return out;
+}
+
+// "--features 12,40,227": crossing ids (range-checked against the graph by runDesign)
+std::vector<int> parseFeatures(const std::string& text) {
+  std::vector<int> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    if (item.empty()) continue;
+    size_t used = 0;
+    long v = -1;
+    try {
+      v = std::stol(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size() || v < 0 || v > 100000000)
+      throw InputError("--features: '" + item + "' is not a crossing id (a comma list of non-negative integers)");
+    out.push_back((int)v);
+  }
   return out;
 }
 
@@ -71,6 +93,9 @@ int runDesignCommand(DesignCli& c) {
   if (s.given) c.opts.sizeMm = s.value;
   // thickness in mm without a width or size in mm: converted with the default size-derived scale
   c.opts.stages = parseStages(c.stages);
+  c.opts.featureCrossings = parseFeatures(c.features);
+  if (!(c.opts.featureMultiplier > 0) || !std::isfinite(c.opts.featureMultiplier))
+    throw InputError("--feature-weight: must be a positive number");
   c.opts.stage3BeforeFlip = !c.flipFirst;
   if (!c.resolutionGiven && c.opts.accuracy == 0) c.opts.accuracy = kDefaultAccuracy;
   ensureOutputDir(c.out);
@@ -121,6 +146,11 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--threads", c->opts.threads, "Worker threads (0 = all cores)")->capture_default_str();
   sub->add_option("--init", c->opts.initDesign, "Warm-start from an earlier design.json on the same graph (e.g. a morph sequence)");
   sub->add_flag("--resume", c->opts.resume, "Continue from OUT/checkpoint.json, skipping the stages (and stage-II phases) it finished");
+  sub->add_option("--features", c->features,
+                  "Feature crossings (the paper's feature spheres): comma list of crossing ids pulled --feature-weight "
+                  "times harder to their graph nodes than the others");
+  sub->add_option("--feature-weight", c->opts.featureMultiplier, "Weight multiplier of the --features crossings")
+      ->capture_default_str();
   sub->add_flag("--fix-boundary", c->opts.fixBoundary, "Pin the positions of boundary crossings (valence < 4)");
   sub->add_option("--optimizer", c->opts.optimizer,
                   "Stage-II optimiser: lbfgs or gauss-newton (trust-region Newton-CG on the Gauss-Newton Hessian)")

@@ -455,6 +455,11 @@ DesignRun runDesign(const DesignOptions& options, Progress* progress) {
   run.target = std::make_shared<TriangleMesh>(readSurfaceObj(o.targetPath));
   WeaveGraph graph = readGraphObj(o.graphPath);
   run.network = std::make_shared<RibbonNetwork>(RibbonNetwork::build(graph, o.graphPath));
+  for (int c : o.featureCrossings)
+    if (c < 0 || c >= (int)run.network->crossings().size())
+      throw InputError("--features: crossing " + std::to_string(c) + " does not exist (the graph has " +
+                       std::to_string(run.network->crossings().size()) + " crossings, ids 0.." +
+                       std::to_string((int)run.network->crossings().size() - 1) + ")");
   TopologyDesignOptions to;
   Eigen::Vector3d extent = (run.target->V.colwise().maxCoeff() - run.target->V.colwise().minCoeff()).transpose();
   to.extent = extent;

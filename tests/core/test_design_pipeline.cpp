@@ -265,3 +265,25 @@ TEST_CASE("design: a checkpoint inside stage II after each phase; resume continu
   CHECK(resumed.design.metrics.at("sim_fit") == Approx(whole.design.metrics.at("sim_fit")).epsilon(1e-9));
   CHECK(loadDesign(o.checkpointPath).stage == "stage2");
 }
+
+TEST_CASE("design: feature crossings are pulled harder to their graph nodes; bad ids are input errors") {
+  auto dir = weft::test::tempDir("features");
+  DesignOptions o = capOptions(dir);
+  o.stages = {"1", "2"};
+  const WeaveGraph g = readGraphObj(o.graphPath);
+  auto offNode = [&](const DesignRun& r, int c) { return (r.design.crossings[c].position - g.nodes[r.design.crossings[c].node]).norm(); };
+  const DesignRun plain = runDesign(o, nullptr);
+  // the crossing that ends farthest from its node without feature weighting
+  int worst = 0;
+  for (int c = 0; c < (int)plain.design.crossings.size(); ++c)
+    if (offNode(plain, c) > offNode(plain, worst)) worst = c;
+  REQUIRE(offNode(plain, worst) > 0);
+  o.featureCrossings = {worst};
+  o.featureMultiplier = 1000;
+  const DesignRun featured = runDesign(o, nullptr);
+  INFO("crossing " << worst << ": " << offNode(plain, worst) << " -> " << offNode(featured, worst));
+  CHECK(offNode(featured, worst) < 0.8 * offNode(plain, worst));  // measured 0.60 (8 evaluations per phase)
+  CHECK(featured.design.parameters.at("feature_crossings") == std::vector<int>{worst});
+  o.featureCrossings = {(int)plain.design.crossings.size()};
+  CHECK_THROWS_AS(runDesign(o, nullptr), InputError);
+}
