@@ -144,7 +144,9 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--size", c->size, "Physical size of the target's largest extent (e.g. 250mm); default from --width in mm, else 250mm");
   sub->add_option("--stages", c->stages, "Stages to run: comma list of 1,2,3,flip, or all (= 1,2,3,flip, in that order), or none (topology design only)")->capture_default_str();
   sub->add_option("--threads", c->opts.threads, "Worker threads (0 = all cores)")->capture_default_str();
-  sub->add_option("--init", c->opts.initDesign, "Warm-start from an earlier design.json on the same graph (e.g. a morph sequence)");
+  sub->add_option("--init", c->opts.initDesign, "Warm-start from an earlier design.json on the same graph (e.g. a morph sequence); a design of another "
+                  "resolution is transferred to this one and its equilibrium re-solved (with --stages none: check a "
+                  "coarse design in a finer simulation)");
   sub->add_flag("--resume", c->opts.resume, "Continue from OUT/checkpoint.json, skipping the stages (and stage-II phases) it finished");
   sub->add_option("--features", c->features,
                   "Feature crossings (the paper's feature spheres): comma list of crossing ids pulled --feature-weight "

@@ -14,6 +14,7 @@
 #include "weft/metrics.hpp"
 #include "weft/inverse/flipping.hpp"
 #include "weft/inverse/stages.hpp"
+#include "weft/sim/design_transfer.hpp"
 #include "weft/sim/equilibrium.hpp"
 #include "weft/sim/weave_model.hpp"
 #include "weft/surface_query.hpp"
@@ -150,7 +151,28 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
 
   // --init: warm start from an earlier design on the same graph; --resume: from a checkpoint.
   std::string doneStage;
+  bool resampled = false;  // adopted from another resolution: x not restored (continuation below)
   auto adopt = [&](const Design& d, const std::string& what) {
+    if (d.resolution != o.resolution && !d.p.empty()) {
+      // a design made at another resolution: its rest shape moved to this one, state re-solved
+      DesignOptions oc = o;
+      oc.resolution = d.resolution;
+      std::unique_ptr<sim::WeaveModel> coarse = buildModel(*run.network, oc, width, thickness, 1);
+      if ((int)d.p.size() != coarse->numDesignDofs())
+        throw InputError(what, 0, "design has " + std::to_string(d.p.size()) + " design variables, this graph at resolution " +
+                                      std::to_string(d.resolution) + " needs " + std::to_string(coarse->numDesignDofs()));
+      coarse->setDesign(Eigen::Map<const Eigen::VectorXd>(d.p.data(), (Eigen::Index)d.p.size()));
+      for (int c = 0; c < model.numCrossings() && c < (int)d.crossings.size(); ++c) {
+        const auto t = static_cast<CrossingType>(d.crossings[c].type);
+        if (model.network().crossings()[c].type == t) continue;
+        model.setCrossingType(c, t);
+        run.network->crossings()[c].type = t;
+      }
+      model.setDesign(sim::transferDesign(*coarse, model));
+      resampled = true;
+      run.initResolution = d.resolution;
+      return;
+    }
     if ((int)d.p.size() != model.numDesignDofs())
       throw InputError(what, 0, "design has " + std::to_string(d.p.size()) + " design variables, this graph at resolution " +
                                     std::to_string(o.resolution) + " needs " + std::to_string(model.numDesignDofs()));
@@ -276,7 +298,20 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     recordFit(run, *surface, run.stage1);
     checkpoint("stage1");
   } else if (stage2Resume.phasesDone == 0) {
-    sim::solveEquilibrium(model, eo);
+    if (resampled) {
+      // from the straight state to the transferred rest shape: the stage-II attraction schedule
+      // as a continuation (a weak attraction alone can settle on another branch)
+      for (double w : {100.0, std::pow(10.0, -1.5)}) {
+        model.setAttractionWeight(w);
+        sim::solveEquilibrium(model, eo);
+      }
+      model.setAttractionWeight(1e-5);
+    }
+    sim::EquilibriumResult er = sim::solveEquilibrium(model, eo);
+    if (resampled) {
+      run.equilibriumConverged = er.converged || er.gradientNorm < 1e-7;
+      run.equilibriumStatus = er.status;
+    }
   }  // else: the checkpoint holds a stage-II phase's equilibrium, from which the next phase starts
   auto stage2Options = [&]() {
     inverse::Stage2Options s2;
@@ -491,6 +526,7 @@ DesignRun runDesign(const DesignOptions& options, Progress* progress) {
 
   bool wantsOptimisation = false;
   for (auto& s : o.stages) if (s != "none") wantsOptimisation = true;
+  if (!o.initDesign.empty()) wantsOptimisation = true;  // at least the equilibrium of that design
   if (wantsOptimisation) runOptimisation(run, o, width, thickness, progress);
 
   run.design.parameters["width"] = width;
@@ -535,6 +571,10 @@ nlohmann::json designReportJson(const DesignRun& run) {
                               {"predicted_twist", run.resolutionChoice.predictedTwist},
                               {"met", run.resolutionChoice.met}};
   j["threads"] = run.threads;
+  if (run.initResolution > 0)
+    j["transferred_from"] = {{"resolution", run.initResolution},
+                             {"equilibrium_converged", run.equilibriumConverged},
+                             {"equilibrium_status", run.equilibriumStatus}};
   j["sim_fit"] = metric("sim_fit");
   j["mean_fit"] = metric("mean_fit");
   j["max_separation_force"] = maxSep;

@@ -96,9 +96,14 @@ TEST_CASE("design: checkpoint after stage I, resume skips it; --init warm start"
   };
   REQUIRE(warm.design.p.size() == init.p.size());
   CHECK(dist(warm.design.p) < 0.1 * dist(cold.design.p));
-  // a design of another graph size is refused with a clear error
-  DesignOptions bad = capOptions(dir);
-  bad.resolution = 7;
+  // a design of another graph is refused with a clear error (another resolution of the same graph
+  // is transferred: test_design_transfer.cpp)
+  auto other = weft::test::tempDir("resume-other");
+  DesignOptions bad = capOptions(other);
+  WeaveGraph g4 = weft::test::planarGridGraph(4, 0.3);
+  for (auto& p : g4.nodes) p = Eigen::Vector3d(p.x() - 0.45, p.y() - 0.45, 1.0).normalized();
+  validateAndMergeGraph(g4, "cap4");
+  writeGraphObj(g4, (other / "graph.obj").string());
   bad.stages = {"1"};
   bad.initDesign = o.checkpointPath;
   CHECK_THROWS_AS(runDesign(bad, nullptr), InputError);

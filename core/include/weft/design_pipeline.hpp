@@ -128,6 +128,11 @@ struct DesignRun {
   std::vector<int> flippedCrossings;  // over/under flips kept by the flip stage
   int separatingBefore = 0;           // separating crossings before flipping
   StageSeparation stage3Separation;
+  // --init with a design of another resolution: its rest shape was transferred to this one
+  // (weft/sim/design_transfer.hpp) and the equilibrium re-solved; 0 otherwise
+  int initResolution = 0;
+  bool equilibriumConverged = true;  // that re-solve (stages none or from stage II)
+  std::string equilibriumStatus;
 };
 
 // Runs the pipeline; throws InputError on bad inputs or options. Progress may be null.
