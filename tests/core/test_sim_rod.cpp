@@ -215,6 +215,17 @@ TEST_CASE("vertex stencil: closed-form gradient and Hessian equal the forward-AD
       CHECK((H - HAD).norm() <= 1e-10 * HAD.norm());
       CHECK((H - HAD).cwiseAbs().maxCoeff() <= 1e-10 * HAD.cwiseAbs().maxCoeff());
       CHECK((H - H.transpose()).norm() <= 1e-12 * H.norm());
+      // the state-only variant (Newton assembly): the (x, theta) entries bit for bit, design zero
+      Vec14 gs;
+      Mat14 Hs;
+      const double Es = vertexEnergyStateDerivs(v, fr, k, gs, Hs, terms);
+      CHECK(Es == E);
+      CHECK(gs.head<11>() == g.head<11>());
+      CHECK(Hs.topLeftCorner<11, 11>() == H.topLeftCorner<11, 11>());
+      CHECK(gs.tail<3>().isZero(0.0));
+      CHECK(Hs.rightCols<3>().isZero(0.0));
+      CHECK(Hs.bottomRows<3>().isZero(0.0));
+      CHECK(H.rightCols<3>().cwiseAbs().maxCoeff() > 0);  // the full variant does fill them
       ++compared;
     }
   }

@@ -190,6 +190,10 @@ int SymmetricSolver::denseTailSize() const {
   return m_kind == LinearSolverKind::SimplicialLDLT && m_impl->analysed ? m_impl->ldlt.denseTailSize() : 0;
 }
 
+double SymmetricSolver::factorFlops() const {
+  return m_kind == LinearSolverKind::SimplicialLDLT && m_impl->analysed ? m_impl->ldlt.flops() : 0.0;
+}
+
 size_t SymmetricSolver::factorNonZeros() const {
   const Impl& I = *m_impl;
   if (m_kind == LinearSolverKind::SimplicialLDLT) {
@@ -331,11 +335,12 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
         diagSlot[c] = int(std::lower_bound(inner + b, inner + e, c) - inner);
       }
     }
-    for (int c = 0; c < N; ++c)
-      for (int k = H.outerIndexPtr()[c]; k < H.outerIndexPtr()[c + 1]; ++k) {
-        const int r = H.innerIndexPtr()[k];
-        if (frozen[r] || frozen[c]) H.valuePtr()[k] = (r == c) ? 1.0 : 0.0;
-      }
+    if (std::find(frozen.begin(), frozen.end(), char(1)) != frozen.end())
+      for (int c = 0; c < N; ++c)
+        for (int k = H.outerIndexPtr()[c]; k < H.outerIndexPtr()[c + 1]; ++k) {
+          const int r = H.innerIndexPtr()[k];
+          if (frozen[r] || frozen[c]) H.valuePtr()[k] = (r == c) ? 1.0 : 0.0;
+        }
     if (M.size() == 0) M = model.lumpedMassDiagonal();  // the metric, once per solve
     const double tr = H.diagonal().sum();
     if (normH == 0 || std::abs(tr - traceH) > 0.5 * std::abs(traceH)) {

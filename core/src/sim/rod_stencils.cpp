@@ -148,7 +148,9 @@ VertexStiffness selectTerms(const VertexStiffness& k, VertexTerms terms) {
 
 // Stages 3 and 4 of the vertex stencil: from derivatives in y = [t0, t1, th0, th1, lb0, lb1, kbar]
 // (t_j treated as free 3-vectors) to the 14 local variables, through t_j = e_j / r_j and
-// e0 = x1 - x0, e1 = x2 - x1.
+// e0 = x1 - x0, e1 = x2 - x1. R = 5 keeps all of (th0, th1, lb0, lb1, kbar); R = 2 only the angles
+// (the state-only derivatives: the design rows and columns of grad/hess are left as they are).
+template <int R>
 void finishVertexDerivs(const Eigen::Matrix<double, 11, 1>& gy, const Eigen::Matrix<double, 11, 11>& Hy,
                         const Eigen::Vector3d& t0, const Eigen::Vector3d& t1, double r0, double r1, Vec14& grad,
                         Mat14& hess) {
@@ -160,16 +162,16 @@ void finishVertexDerivs(const Eigen::Matrix<double, 11, 1>& gy, const Eigen::Mat
   Eigen::Matrix<double, 11, 11> Hz;
   for (int i = 0; i < 2; ++i) {
     gz.segment<3>(3 * i) = Pr[i] * gy.segment<3>(3 * i);
-    const Eigen::Matrix<double, 3, 5> HiR = Pr[i] * Hy.block<3, 5>(3 * i, 6);
-    Hz.block<3, 5>(3 * i, 6) = HiR;
-    Hz.block<5, 3>(6, 3 * i) = HiR.transpose();
+    const Eigen::Matrix<double, 3, R> HiR = Pr[i] * Hy.template block<3, R>(3 * i, 6);
+    Hz.template block<3, R>(3 * i, 6) = HiR;
+    Hz.template block<R, 3>(6, 3 * i) = HiR.transpose();
     for (int j = i; j < 2; ++j) {
       const Eigen::Matrix3d B = Pr[i] * Hy.block<3, 3>(3 * i, 3 * j) * Pr[j];
       Hz.block<3, 3>(3 * i, 3 * j) = B;
       if (j != i) Hz.block<3, 3>(3 * j, 3 * i) = B.transpose();
     }
   }
-  Hz.bottomRightCorner<5, 5>() = Hy.bottomRightCorner<5, 5>();
+  Hz.template block<R, R>(6, 6) = Hy.template block<R, R>(6, 6);
   for (int j = 0; j < 2; ++j) {
     const Eigen::Vector3d g = gy.segment<3>(3 * j);
     const Eigen::Vector3d t = j == 0 ? t0 : t1;
@@ -183,9 +185,9 @@ void finishVertexDerivs(const Eigen::Matrix<double, 11, 1>& gy, const Eigen::Mat
   grad.segment<3>(0) = -gz.segment<3>(0);
   grad.segment<3>(3) = gz.segment<3>(0) - gz.segment<3>(3);
   grad.segment<3>(6) = gz.segment<3>(3);
-  grad.tail<5>() = gz.tail<5>();
+  grad.template segment<R>(9) = gz.template segment<R>(6);
   const Eigen::Matrix3d E00 = Hz.block<3, 3>(0, 0), E01 = Hz.block<3, 3>(0, 3), E11 = Hz.block<3, 3>(3, 3);
-  const Eigen::Matrix<double, 3, 5> Z0 = Hz.block<3, 5>(0, 6), Z1 = Hz.block<3, 5>(3, 6);
+  const Eigen::Matrix<double, 3, R> Z0 = Hz.template block<3, R>(0, 6), Z1 = Hz.template block<3, R>(3, 6);
   hess.block<3, 3>(0, 0) = E00;
   hess.block<3, 3>(0, 3) = E01 - E00;
   hess.block<3, 3>(0, 6) = -E01;
@@ -195,11 +197,11 @@ void finishVertexDerivs(const Eigen::Matrix<double, 11, 1>& gy, const Eigen::Mat
   hess.block<3, 3>(3, 0) = hess.block<3, 3>(0, 3).transpose();
   hess.block<3, 3>(6, 0) = hess.block<3, 3>(0, 6).transpose();
   hess.block<3, 3>(6, 3) = hess.block<3, 3>(3, 6).transpose();
-  hess.block<3, 5>(0, 9) = -Z0;
-  hess.block<3, 5>(3, 9) = Z0 - Z1;
-  hess.block<3, 5>(6, 9) = Z1;
-  hess.block<5, 9>(9, 0) = hess.block<9, 5>(0, 9).transpose();
-  hess.bottomRightCorner<5, 5>() = Hz.bottomRightCorner<5, 5>();
+  hess.template block<3, R>(0, 9) = -Z0;
+  hess.template block<3, R>(3, 9) = Z0 - Z1;
+  hess.template block<3, R>(6, 9) = Z1;
+  hess.template block<R, 9>(9, 0) = hess.template block<9, R>(0, 9).transpose();
+  hess.template block<R, R>(9, 9) = Hz.template block<R, R>(6, 6);
 }
 
 // --- closed-form derivatives of the vertex stencil (see docs/sim.md §2.1) ---
@@ -391,8 +393,13 @@ double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffnes
   return vertexForm(q, v[11], v[12], v[13], k);
 }
 
-double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffness& kIn, Vec14& grad,
-                    Mat14& hess, VertexTerms terms) {
+namespace {
+// The closed-form stencil derivatives; kDesign = false skips everything that only feeds the design
+// rows and columns (lbar_{i-1}, lbar_i, kbar), which stay zero. The state-state block is computed
+// by the same operations either way.
+template <bool kDesign>
+double vertexEnergyClosed(const Vec14& v, const VertexFrames& fr, const VertexStiffness& kIn, Vec14& grad,
+                          Mat14& hess, VertexTerms terms) {
   const VertexStiffness k = selectTerms(kIn, terms);
   grad.setZero();
   hess.setZero();
@@ -458,7 +465,7 @@ double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffnes
   Eigen::Matrix<double, 9, 3> Hzp = Eigen::Matrix<double, 9, 3>::Zero();
   for (int i = 0; i < 5; ++i) {
     if (FH(i, i) != 0) Hz.noalias() += FH(i, i) * Jq.row(i).transpose() * Jq.row(i);
-    Hzp.noalias() += Jq.row(i).transpose() * FH.block<1, 3>(i, 5);
+    if (kDesign) Hzp.noalias() += Jq.row(i).transpose() * FH.block<1, 3>(i, 5);
   }
   // sum_i Fg_i d2 q_i / d zeta^2
   Eigen::Matrix<double, 7, 7> W = Eigen::Matrix<double, 7, 7>::Zero();
@@ -519,13 +526,30 @@ double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffnes
   Hy.topLeftCorner<6, 6>() = JtH * Js + sd.contract(wsig);
   Hy.block<6, 2>(0, 6) = Js.transpose() * Hz.block<7, 2>(0, 7);
   Hy.block<2, 2>(6, 6) = Hz.block<2, 2>(7, 7);
-  Hy.block<6, 3>(0, 8) = Js.transpose() * Hzp.topRows<7>();
-  Hy.block<2, 3>(6, 8) = Hzp.bottomRows<2>();
-  Hy.bottomRightCorner<3, 3>() = FH.bottomRightCorner<3, 3>();
+  if (kDesign) {
+    Hy.block<6, 3>(0, 8) = Js.transpose() * Hzp.topRows<7>();
+    Hy.block<2, 3>(6, 8) = Hzp.bottomRows<2>();
+    Hy.bottomRightCorner<3, 3>() = FH.bottomRightCorner<3, 3>();
+  }
   Hy.block<2, 6>(6, 0) = Hy.block<6, 2>(0, 6).transpose();
-  Hy.block<3, 8>(8, 0) = Hy.block<8, 3>(0, 8).transpose();
-  finishVertexDerivs(gy, Hy, t0, t1, r0, r1, grad, hess);
+  if (kDesign) {
+    Hy.block<3, 8>(8, 0) = Hy.block<8, 3>(0, 8).transpose();
+    finishVertexDerivs<5>(gy, Hy, t0, t1, r0, r1, grad, hess);
+  } else {
+    finishVertexDerivs<2>(gy, Hy, t0, t1, r0, r1, grad, hess);
+  }
   return Fv;
+}
+}  // namespace
+
+double vertexEnergy(const Vec14& v, const VertexFrames& fr, const VertexStiffness& k, Vec14& grad, Mat14& hess,
+                    VertexTerms terms) {
+  return vertexEnergyClosed<true>(v, fr, k, grad, hess, terms);
+}
+
+double vertexEnergyStateDerivs(const Vec14& v, const VertexFrames& fr, const VertexStiffness& k, Vec14& grad,
+                               Mat14& hess, VertexTerms terms) {
+  return vertexEnergyClosed<false>(v, fr, k, grad, hess, terms);
 }
 
 double vertexEnergyAutoDiff(const Vec14& v, const VertexFrames& fr, const VertexStiffness& kIn, Vec14& grad,
@@ -621,7 +645,7 @@ double vertexEnergyAutoDiff(const Vec14& v, const VertexFrames& fr, const Vertex
   Hy.bottomLeftCorner<3, 8>() = Hy.topRightCorner<8, 3>().transpose();
   Hy.bottomRightCorner<3, 3>() = FH.bottomRightCorner<3, 3>();
 
-  finishVertexDerivs(gy, Hy, t0, t1, r0, r1, grad, hess);
+  finishVertexDerivs<5>(gy, Hy, t0, t1, r0, r1, grad, hess);
   return Fv;
 }
 

@@ -130,6 +130,17 @@ void runParallel(int threads, F&& f) {
   }
 }
 
+// f(segment) for every segment, in parallel on `threads` threads (f must touch only its segment).
+template <class Seg, class F>
+void forEachSegmentOn(int threads, std::vector<Seg>& segs, F&& f) {
+  const int S = int(segs.size());
+  runParallel(threads, [&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, S, 8), [&](const tbb::blocked_range<int>& r) {
+      for (int s = r.begin(); s < r.end(); ++s) f(segs[size_t(s)]);
+    });
+  });
+}
+
 Eigen::Vector3d anyPerpendicular(const Eigen::Vector3d& t) {
   Eigen::Vector3d a = std::abs(t[0]) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   return (a - a.dot(t) * t).normalized();
@@ -180,7 +191,6 @@ struct WeaveModel::Assembly {
   mutable std::vector<std::vector<double>> privH, privG;
   std::vector<int> diagSlot;                               // per x index
   std::vector<std::array<int, 6>> sampleSlots;             // upper 3x3 of each sample vertex
-  mutable std::vector<JointMapDerivs> jm;                  // per segment end, refilled per call
   // Per segment end: the free globals the end-block stencils couple to the driven variables, the
   // slots of (joint DoF d, free f) at d * nf + f (encoded as Stencil::slots) and the gradient
   // indices of the 9 joint DoFs (encoded as Stencil::gidx).
@@ -509,7 +519,7 @@ void WeaveModel::setDesign(const Eigen::VectorXd& p) {
 }
 
 void WeaveModel::applyJoints() {
-  for (auto& sg : m_segs)
+  forEachSegmentOn(m_threads, m_segs, [&](Segment& sg) {
     for (int e = 0; e < 2; ++e) {
       const SegEnd& se = sg.end[e];
       if (se.crossing < 0) continue;
@@ -525,17 +535,18 @@ void WeaveModel::applyJoints() {
       sg.pos[se.edge + 1] = pos + xb.val();
       sg.theta[se.edge] = th;
     }
+  });
 }
 
 void WeaveModel::setDoFs(const Eigen::VectorXd& x) {
   if (x.size() != m_nx) throw std::invalid_argument("setDoFs: wrong size");
   m_x = x;
-  for (auto& sg : m_segs) {
+  forEachSegmentOn(m_threads, m_segs, [&](Segment& sg) {
     for (int v = 0; v <= m_n; ++v)
       if (sg.vdof[v] >= 0) sg.pos[v] = m_x.segment<3>(sg.vdof[v]);
     for (int j = 0; j < m_n; ++j)
       if (sg.tdof[j] >= 0) sg.theta[j] = m_x[sg.tdof[j]];
-  }
+  });
   applyJoints();
   if (m_surface && !m_att.holdClosestPointsFixed) updateClosestPoints();
 }
@@ -593,9 +604,13 @@ WeaveModel::JointMapDerivs WeaveModel::jointMap(int s, int e) const {
 
 void WeaveModel::updateSourceFrames() {
   const int n = m_n;
-  for (auto& sg : m_segs) {
-    std::vector<double> tw(n + 1, 0.0);
-    std::vector<Eigen::Vector3d> t(n);
+  // per segment independent (its own frames and end angles): parallel over segments, the same
+  // result for any thread count
+  forEachSegmentOn(m_threads, m_segs, [&](Segment& sg) {
+    thread_local std::vector<double> tw;
+    thread_local std::vector<Eigen::Vector3d> t;
+    tw.assign(n + 1, 0.0);
+    t.resize(n);
     for (int j = 0; j < n; ++j) t[j] = (sg.pos[j + 1] - sg.pos[j]).normalized();
     for (int i = 1; i < n; ++i) tw[i] = referenceTwist(t[i - 1], t[i], vertexFrames(sg, i));
     for (int j = 0; j < n; ++j) {
@@ -607,7 +622,7 @@ void WeaveModel::updateSourceFrames() {
     for (int i = 1; i < n; ++i) sg.srcTwist[i] = tw[i];
     for (auto& se : sg.end)
       if (se.crossing >= 0) se.sourceTheta = sg.theta[se.edge];
-  }
+  });
   for (int c = 0; c < numCrossings(); ++c) {
     const int o = crossingDofOffset(c);
     const V3<double> w(m_x[o + 3], m_x[o + 4], m_x[o + 5]);
@@ -1149,15 +1164,6 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
   const int nnz = int(as.pattern.nonZeros());
   const bool wantH = HOut != nullptr;
 
-  // joint maps, per segment end
-  auto& jm = as.jm;  // kept between calls (5 KB per segment end: no allocation per assembly)
-  if (jm.size() != size_t(2 * S)) jm.resize(2 * S);
-  runParallel(m_threads, [&] {
-    tbb::parallel_for(0, 2 * S, [&](int q) {
-      if (segmentEndIsJoint(q / 2, q % 2)) jm[q] = jointMap(q / 2, q % 2);
-    });
-  });
-
   Eigen::VectorXd g = Eigen::VectorXd::Zero(as.n);
   if (wantH && (HOut->rows() != as.n || HOut->nonZeros() != nnz || !HOut->isCompressed())) *HOut = as.pattern;
   double* h = wantH ? HOut->valuePtr() : nullptr;
@@ -1168,6 +1174,11 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
     tbb::parallel_for(tbb::blocked_range<int>(0, S, 2), [&](const tbb::blocked_range<int>& range) {
       for (int s = range.begin(); s < range.end(); ++s) {
         const Segment& sg = m_segs[s];
+        // the joint maps of this segment's ends, computed here (only this segment uses them; a
+        // separate pass over all ends wrote and re-read 5 KB per end through memory)
+        JointMapDerivs jm[2];
+        for (int e = 0; e < 2; ++e)
+          if (sg.end[e].crossing >= 0) jm[e] = jointMap(s, e);
         double* ph = as.privH[s].data();
         double* pg = as.privG[s].data();
         std::fill(as.privH[s].begin(), as.privH[s].end(), 0.0);
@@ -1213,7 +1224,9 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
             Vec14 v;
             v << sg.pos[i - 1], sg.pos[i], sg.pos[i + 1], sg.theta[i - 1], sg.theta[i], sg.restLen[i - 1],
                 sg.restLen[i], sg.restKappa[i];
-            vertexEnergy(v, vertexFrames(sg, i), vertexStiffness(sg, i), g14, H14);
+            // x-only assembly: the design rows/columns (type-3 locals) are never read
+            if (as.withDesign) vertexEnergy(v, vertexFrames(sg, i), vertexStiffness(sg, i), g14, H14);
+            else vertexEnergyStateDerivs(v, vertexFrames(sg, i), vertexStiffness(sg, i), g14, H14);
             gl = g14.data();
             Hd = H14.data();
           }
@@ -1256,7 +1269,7 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
                 expN[a] = 1;
                 break;
               case 1: {
-                const auto& J = jm[2 * s + st.end[a]].J;
+                const auto& J = jm[st.end[a]].J;
                 for (int d = 0; d < 9; ++d) {
                   const double c = J(st.k[a], d);
                   if (c == 0.0) continue;
@@ -1295,15 +1308,22 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
         // also holds the other joint-driven stencils' part, which they expanded themselves)
         for (int e = 0; e < 2; ++e) {
           if (sg.end[e].crossing < 0 || !endGradDone[e]) continue;
-          const Eigen::Matrix<double, 9, 1> gq = jm[2 * s + e].J.transpose() * gEndB[e];
+          const Eigen::Matrix<double, 9, 1> gq = jm[e].J.transpose() * gEndB[e];
           for (int d = 0; d < 9; ++d) addG(as.jointGidx[s][e][d], gq[d]);
         }
         if (wantH)
           for (int e = 0; e < 2; ++e) {
             if (sg.end[e].crossing < 0) continue;
-            const auto& Jm = jm[2 * s + e].J;
+            const auto& Jm = jm[e].J;
             Eigen::Matrix<double, 9, 9> Hj = Jm.transpose() * Hdd[e] * Jm;
-            for (int k = 0; k < 7; ++k) Hj += gEnd[e][k] * jm[2 * s + e].H[k];
+            // the map's second derivatives are non-zero only among (omega, alpha, len_X)
+            const int nz[5] = {3, 4, 5, 6, 7 + sg.end[e].label};
+            for (int k = 0; k < 7; ++k) {
+              const double gk = gEnd[e][k];
+              const auto& Hk = jm[e].H[k];
+              for (int a : nz)
+                for (int b : nz) Hj(a, b) += gk * Hk(a, b);
+            }
             const auto& js = as.jointSlots[s][e];
             for (int a = 0; a < 9; ++a)
               for (int b = a; b < 9; ++b) addH(js[a * 9 + b], Hj(a, b));

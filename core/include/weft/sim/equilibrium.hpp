@@ -109,6 +109,9 @@ class SymmetricSolver {
   int denseTailSize() const;
   // Entries of the factor L after the analysis (0 before; supernodal: the stored trapezoids).
   size_t factorNonZeros() const;
+  // SimplicialLDLT: multiply-adds of one full factorisation (from the symbolic structure; 0 before
+  // the analysis and for CHOLMOD).
+  double factorFlops() const;
 
  private:
   struct Impl;

@@ -62,6 +62,11 @@ double vertexEnergy(const Vec14& vars, const VertexFrames& fr, const VertexStiff
                     VertexTerms terms = VertexTerms::Both);
 double vertexEnergy(const Vec14& vars, const VertexFrames& fr, const VertexStiffness& k,
                     Vec14& grad, Mat14& hess, VertexTerms terms = VertexTerms::Both);
+// The same, with the derivatives in the state variables (x, th) only: the entries of grad and hess
+// that involve lbar_{i-1}, lbar_i or kappaBar are zero (the Newton assembly, which does not need
+// them); the others equal vertexEnergy's bit for bit.
+double vertexEnergyStateDerivs(const Vec14& vars, const VertexFrames& fr, const VertexStiffness& k,
+                               Vec14& grad, Mat14& hess, VertexTerms terms = VertexTerms::Both);
 // The same derivatives by second-order forward AD (Dual2) of the transported frames and reference
 // twist: the test oracle of the closed form above (slower; not used by the assembly).
 double vertexEnergyAutoDiff(const Vec14& vars, const VertexFrames& fr, const VertexStiffness& k,
