@@ -40,26 +40,6 @@ std::set<std::string> parseStages(const std::string& text) {
 }
 
 // "--features 12,40,227": crossing ids (range-checked against the graph by runDesign)
-std::vector<int> parseFeatures(const std::string& text) {
-  std::vector<int> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    if (item.empty()) continue;
-    size_t used = 0;
-    long v = -1;
-    try {
-      v = std::stol(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != item.size() || v < 0 || v > 100000000)
-      throw InputError("--features: '" + item + "' is not a crossing id (a comma list of non-negative integers)");
-    out.push_back((int)v);
-  }
-  return out;
-}
-
 class ConsoleProgress : public Progress {
  public:
   // Progress goes to a terminal only: logs and scripts get just the result line.
@@ -93,7 +73,7 @@ int runDesignCommand(DesignCli& c) {
   if (s.given) c.opts.sizeMm = s.value;
   // thickness in mm without a width or size in mm: converted with the default size-derived scale
   c.opts.stages = parseStages(c.stages);
-  c.opts.featureCrossings = parseFeatures(c.features);
+  c.opts.featureCrossings = parseCrossingIds(c.features, "--features");
   if (!(c.opts.featureMultiplier > 0) || !std::isfinite(c.opts.featureMultiplier))
     throw InputError("--feature-weight: must be a positive number");
   c.opts.stage3BeforeFlip = !c.flipFirst;

@@ -341,6 +341,7 @@ void GuiApp::startDesign(const std::set<std::string>& stages, bool warm) {
   DesignOptions o = m_options;
   try {
     o.stages = stages.empty() ? parseStagesText(m_stagesText) : stages;
+    o.featureCrossings = parseCrossingIds(m_featuresText, "Feature crossings");
   } catch (const InputError& e) {
     log(2, e.what());
     m_failure = e.what();
@@ -791,12 +792,22 @@ void GuiApp::drawParametersPanel() {
   m_widgets.inputDouble("Stage II budget (s)", &m_options.timeBudgetSeconds, 10, "%.0f", idle);
   m_widgets.checkbox("Fixed boundary", &m_options.fixBoundary, idle);
   helpMarker("Pin the positions of the crossings of valence < 4.");
+  m_widgets.combo("Stage III", &m_stage3Index, {"Constrained (default)", "Penalty, as the authors"}, idle);
+  helpMarker("Constrained: keep the stage-II objective while no interior crossing separates (augmented Lagrangian). "
+             "Penalty: the authors' objective plus a contact term.");
+  m_options.stage3Method = m_stage3Index == 1 ? "penalty" : "constrained";
+  m_widgets.inputText("Feature crossings", &m_featuresText, idle, "e.g. 12,227");
+  helpMarker("Crossing ids (as in the 3D view and the weaving guide) pulled harder to their graph nodes: the "
+             "paper's feature spheres.");
+  m_widgets.inputDouble("Feature weight", &m_options.featureMultiplier, 10, "%.0f", idle);
+  helpMarker("How many times harder the feature crossings are pulled (the paper: 100).");
   if (m_options.resolution < 5) m_options.resolution = 5;
   m_options.youngModulus = std::max(m_options.youngModulus, 1e-6);
   m_options.poisson = std::clamp(m_options.poisson, 0.0, 0.499);
   m_options.stage1RestLengthWeight = std::max(m_options.stage1RestLengthWeight, 0.0);
   m_options.stage1SmoothingWeight = std::max(m_options.stage1SmoothingWeight, 0.0);
   m_options.timeBudgetSeconds = std::max(m_options.timeBudgetSeconds, 0.0);
+  if (!(m_options.featureMultiplier >= 1e-6) || !std::isfinite(m_options.featureMultiplier)) m_options.featureMultiplier = 100;
   if (m_options.threads < 0) m_options.threads = 0;
   ImGui::Spacing();
 }

@@ -121,6 +121,8 @@ class GuiApp {
   bool m_autoResolution = true;   // resolution chosen from m_options.accuracy (weft design's default)
   double m_accuracy = 5e-4;       // weft::kDefaultAccuracy
   int m_optimizerIndex = 1;       // 0 lbfgs, 1 gauss-newton (the default)
+  int m_stage3Index = 0;          // 0 constrained (the default), 1 penalty
+  std::string m_featuresText;     // feature crossings, comma list (DesignOptions::featureCrossings)
   fab::FabOptions m_fabOptions;
   int m_paper = 0, m_marks = 0;
   std::string m_outDir;

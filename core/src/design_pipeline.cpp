@@ -430,6 +430,28 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
 
 }  // namespace
 
+std::vector<int> parseCrossingIds(const std::string& text, const std::string& what) {
+  std::vector<int> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    item.erase(0, item.find_first_not_of(" \t"));
+    item.erase(item.find_last_not_of(" \t") + 1);
+    if (item.empty()) continue;
+    size_t used = 0;
+    long v = -1;
+    try {
+      v = std::stol(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size() || v < 0 || v > 100000000)
+      throw InputError(what + ": '" + item + "' is not a crossing id (a comma list of non-negative integers)");
+    out.push_back((int)v);
+  }
+  return out;
+}
+
 nlohmann::json designOptionsJson(const DesignOptions& o) {
   nlohmann::json st = nlohmann::json::array();
   for (auto& x : o.stages) st.push_back(x);

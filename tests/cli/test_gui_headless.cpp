@@ -125,6 +125,9 @@ TEST_CASE("weft gui --headless: scripted session on the built-in target") {
     {"action": "wait", "until": "idle", "timeout_s": 120},
     {"action": "set", "label": "Stages", "value": "1"},
     {"action": "set", "label": "Resolution", "value": 5},
+    {"action": "set", "label": "Stage III", "value": "Penalty, as the authors"},
+    {"action": "set", "label": "Feature crossings", "value": "0, 2"},
+    {"action": "set", "label": "Feature weight", "value": 40},
     {"action": "click", "label": "Run design"},
     {"action": "wait", "until": "idle", "timeout_s": 120},
     {"action": "set", "label": "Colour", "value": "Distance"},
@@ -147,6 +150,11 @@ TEST_CASE("weft gui --headless: scripted session on the built-in target") {
   // the run really ran stage I (the report says so), not just the topology preview
   std::string report = slurp(out / "design/report.json");
   CHECK(report.find("\"last_stage\": \"stage1\"") != std::string::npos);
+  // the stage-III method and the feature crossings set in the panel reached the run
+  nlohmann::json params = readJson(out / "design/design.json")["parameters"];
+  CHECK(params["stage3_method"] == "penalty");
+  CHECK(params["feature_crossings"] == nlohmann::json::array({0, 2}));
+  CHECK(params["feature_multiplier"].get<double>() == 40.0);
   for (const char* png : {"designed.png", "final.png"}) {
     INFO(png);
     PngStats s = pngStats(dir / png);

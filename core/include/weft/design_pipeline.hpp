@@ -71,6 +71,11 @@ struct DesignOptions {
   std::function<void(const ConvergenceRow&)> onIteration;
 };
 
+// A comma list of crossing ids ("12,227"; blanks allowed) as `weft design --features` and the UI's
+// "Feature crossings" take it; throws InputError naming `what` on anything else. The ids are
+// range-checked against the graph when the design runs.
+std::vector<int> parseCrossingIds(const std::string& text, const std::string& what);
+
 // Options serialised into design.json ("parameters") and read back (for --resume / reloading).
 nlohmann::json designOptionsJson(const DesignOptions& options);
 
