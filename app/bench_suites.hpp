@@ -22,6 +22,8 @@ struct DesignBenchArgs {
   // design: when set, each model checkpoints to DIR/<model>/checkpoint.json and a run resumes from
   // it (skipping the stages it finished), as weft design --resume does
   std::string checkpointDir;
+  double stage1RestLengthWeight = -1;  // < 0 = the pipeline's default (weft design's)
+  double stage1SmoothingWeight = -1;
 };
 
 // Per model: report.json's fields beside the paper's figures (paper_seconds, paper_sim_fit).

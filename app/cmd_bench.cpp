@@ -57,6 +57,8 @@ struct BenchOptions {
   double stage3Margin = -1;                // design: < 0 = default
   std::string stage3Optimizer;             // design: stage-III optimiser (empty = default)
   std::string checkpointDir;               // design: per-model checkpoints and resume
+  double stage1RestLengthWeight = -1;      // design: < 0 = the pipeline's default
+  double stage1SmoothingWeight = -1;
 };
 
 DesignBenchArgs designArgs(const BenchOptions& o) {
@@ -70,6 +72,8 @@ DesignBenchArgs designArgs(const BenchOptions& o) {
   a.stage3Method = o.stage3Method;
   a.stage3Margin = o.stage3Margin;
   a.checkpointDir = o.checkpointDir;
+  a.stage1RestLengthWeight = o.stage1RestLengthWeight;
+  a.stage1SmoothingWeight = o.stage1SmoothingWeight;
   return a;
 }
 
@@ -265,6 +269,10 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--stage3-method", opts->stage3Method, "design: stage-III method (as weft design --stage3-method)");
   sub->add_option("--stage3-margin", opts->stage3Margin, "design: as weft design --stage3-margin");
   sub->add_option("--stage3-optimizer", opts->stage3Optimizer, "design: stage-III optimiser (as weft design --stage3-optimizer)");
+  sub->add_option("--stage1-rest-length-weight", opts->stage1RestLengthWeight,
+                  "design: stage-I rest-length regularisation weight (as weft design; default 0.001)");
+  sub->add_option("--stage1-smoothing-weight", opts->stage1SmoothingWeight,
+                  "design: stage-I curvature smoothing weight (as weft design; default 0.01)");
   sub->add_option("--checkpoint-dir", opts->checkpointDir,
                   "design: checkpoint each model to DIR/<model>/checkpoint.json and resume from it when present "
                   "(total and CPU seconds then cover the resumed part; the stage cells keep the checkpointed ones)");

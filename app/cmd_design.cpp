@@ -74,6 +74,9 @@ int runDesignCommand(DesignCli& c) {
   // thickness in mm without a width or size in mm: converted with the default size-derived scale
   c.opts.stages = parseStages(c.stages);
   c.opts.featureCrossings = parseCrossingIds(c.features, "--features");
+  for (auto [name, v] : {std::pair<const char*, double>{"--stage1-rest-length-weight", c.opts.stage1RestLengthWeight},
+                         {"--stage1-smoothing-weight", c.opts.stage1SmoothingWeight}})
+    if (!(v >= 0) || !std::isfinite(v)) throw InputError(std::string(name) + ": must be a finite number >= 0");
   if (!(c.opts.featureMultiplier > 0) || !std::isfinite(c.opts.featureMultiplier))
     throw InputError("--feature-weight: must be a positive number");
   c.opts.stage3BeforeFlip = !c.flipFirst;
@@ -148,6 +151,12 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--stage3-optimizer", c->opts.stage3Optimizer,
                   "Stage-III penalty method's optimiser: lbfgs or gauss-newton (its Hessian model has the normal "
                   "contact terms, not the tangential ones)")
+      ->capture_default_str();
+  sub->add_option("--stage1-rest-length-weight", c->opts.stage1RestLengthWeight,
+                  "Stage I: weight of the regularisation towards the initial rest lengths")
+      ->capture_default_str();
+  sub->add_option("--stage1-smoothing-weight", c->opts.stage1SmoothingWeight,
+                  "Stage I: weight of the rest-curvature smoothness along each ribbon")
       ->capture_default_str();
   sub->add_option("--initial-design", c->opts.initialDesign, "Stage-I start: surface (projected, geodesic curvature) or straight")->capture_default_str();
   sub->add_option("--time-budget", c->opts.timeBudgetSeconds, "Time budget in seconds of stage II and, separately, of stage III (0 = none)");
