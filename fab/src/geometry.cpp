@@ -259,12 +259,18 @@ Polygon offsetStrip(const Polyline& cIn, const std::vector<double>& hwIn, const 
     hw.push_back(hwIn[k]);
   }
   if (c.size() < 2) return {};
-  if (opt.squareCapCoversDisk) {
+  if (opt.squareCapCoversDisk || opt.capStart >= 0 || opt.capEnd >= 0) {
     Vec2 u0 = normalized(c[1] - c[0]), u1 = normalized(c.back() - c[c.size() - 2]);
-    c.insert(c.begin(), c.front() - u0 * hw.front());
-    hw.insert(hw.begin(), hw.front());
-    c.push_back(c.back() + u1 * hw.back());
-    hw.push_back(hw.back());
+    const double e0 = opt.capStart >= 0 ? opt.capStart : opt.squareCapCoversDisk ? hw.front() : 0;
+    const double e1 = opt.capEnd >= 0 ? opt.capEnd : opt.squareCapCoversDisk ? hw.back() : 0;
+    if (e0 > 1e-12) {
+      c.insert(c.begin(), c.front() - u0 * e0);
+      hw.insert(hw.begin(), hw.front());
+    }
+    if (e1 > 1e-12) {
+      c.push_back(c.back() + u1 * e1);
+      hw.push_back(hw.back());
+    }
   }
   Polyline left = offsetSide(c, hw, +1, opt), right = offsetSide(c, hw, -1, opt);
   Polygon poly = right;

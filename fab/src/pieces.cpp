@@ -140,7 +140,19 @@ void buildPieceGeometry(const PlanarRibbon& r, double s0, double s1, const FabOp
   }
   const double grow = reach + 0.5 * o.spacing + 1e-3;
   OffsetOptions opt;
-  opt.squareCapCoversDisk = true;
+  // Square end caps just past the outline's flat ends grown by spacing/2 (not the whole tube
+  // radius past the end: pieces laid end to end in a row then sit `spacing` apart, not 2 tube
+  // radii). An outline vertex beyond an end line whose nearest tube point is the end point lies
+  // within `reach` of it, so the cap [0, e] x [-grow, grow] holds the outline grown by
+  // spacing/2 there (vertices farther away, e.g. across a curled strip, are in the tube body).
+  auto capPast = [&](const Vec2& end, const Vec2& outward) {
+    double e = 0;
+    for (const Vec2& q : piece.outline)
+      if ((q - end).norm() <= reach + 1e-6) e = std::max(e, dot(q - end, outward));
+    return e + 0.5 * o.spacing + 1e-3;
+  };
+  opt.capStart = capPast(simple.front(), normalized(simple[0] - simple[1]));
+  opt.capEnd = capPast(simple.back(), normalized(simple.back() - simple[simple.size() - 2]));
   piece.nestShape = offsetStrip(simple, std::vector<double>(simple.size() - 1, grow), opt);
   if (signedArea(piece.nestShape) < 0) std::reverse(piece.nestShape.begin(), piece.nestShape.end());
   check.nestSimple = isSimplePolygon(piece.nestShape);

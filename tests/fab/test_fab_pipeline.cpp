@@ -546,3 +546,27 @@ TEST_CASE("similar arcs stack: used area far above shelf packing, deterministic"
   INFO("shelf packed " << s.utilisationUsed);
   CHECK(s.utilisationUsed < threshold);
 }
+
+TEST_CASE("strips laid end to end sit at the spacing: nesting shapes end just past the outline", "[fab][nest]") {
+  // Four straight 240 x 10 mm strips on a bed whose usable band (980 x 12 mm) holds one row:
+  // end to end at 3 mm they take 4 x 240 + 3 x 3 = 969 mm. Nesting shapes whose ends reached a
+  // whole tube radius (half-width + spacing/2 = 6.5 mm) past the outline would need 4 x 253 mm
+  // and a second sheet.
+  Design d;
+  for (int i = 0; i < 4; ++i) d.ribbons.push_back(test::arcRibbon(i + 1, 48, 5.0, 0.0, 10, false));
+  FabOptions o;
+  o.bedWidth = 1000;
+  o.bedHeight = 32;
+  o.pieceAreaFraction = 1;
+  FabResult r = runFab(d, o);
+  checkLayout(d, o, r);
+  REQUIRE(r.pieces.size() == 4);
+  CHECK(r.sheets.size() == 1);
+  CHECK(r.utilisationUsed > 0.95);  // 9600 mm^2 of strips in a 969 x 10 mm box: 0.99
+  // The nesting shape extends spacing/2 (+ 1 um) past each flat end, and a tube radius sideways.
+  for (const Piece& p : r.pieces) {
+    Box b = boundingBox(p.nestShape), ob = boundingBox(p.outline);
+    CHECK(b.width() - ob.width() == Approx(o.spacing + 2e-3).margin(1e-6));
+    CHECK(b.height() - ob.height() == Approx(o.spacing + 2e-3).margin(1e-6));
+  }
+}

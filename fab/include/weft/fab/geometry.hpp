@@ -82,11 +82,14 @@ Polyline integrateCenterline(const std::vector<double>& lengths, const std::vect
 // offset segments reverse (turn radius below the half-width) are trimmed to the envelope.
 // capExtension > 0 extends both flat end caps outward along the end tangents by that length
 // and makes them cover the disk of the half-width around the end points (used for conservative
-// nesting shapes). Returns a counter-clockwise polygon: left side forward, right side backward.
+// nesting shapes); capStart / capEnd >= 0 instead extend the start / end cap by exactly that
+// length (a square cap shorter than the half-width). Returns a counter-clockwise polygon: left
+// side forward, right side backward.
 struct OffsetOptions {
   double miterLimit = 2.0;
   double roundStep = 0.26;  // radians per round-join step
   bool squareCapCoversDisk = false;
+  double capStart = -1, capEnd = -1;  // mm, >= 0: square cap of this length (overrides the above)
 };
 Polygon offsetStrip(const Polyline& c, const std::vector<double>& halfWidths,
                     const OffsetOptions& options = {});
