@@ -1,6 +1,7 @@
 // Inverse design: the stage-II adjoint gradient against central differences of J(x*(p)), and
 // stages I and II decreasing their objectives on a small woven cap.
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <random>
 #include <sstream>
 
@@ -249,6 +250,49 @@ TEST_CASE("stage II Gauss-Newton trust region: converges, reaches L-BFGS's objec
   INFO("L-BFGS with as many evaluations: " << rl.status << ", J " << rl.objective);
   // with the same number of equilibrium solves L-BFGS is not better (measured: it is worse)
   CHECK(finalG <= rl.objective * (1 + 1e-6));
+}
+
+TEST_CASE("stage II Gauss-Newton: trials whose equilibrium leaves the predicted branch are rejected") {
+  CapScene sc(6);
+  sim::WeaveModel& m = *sc.model;
+  REQUIRE(weft::test::runCapStage1(sc).converged);
+  const sim::WeaveModel start = m;
+  const double width = m.material().width;
+  struct Outcome {
+    inverse::StageResult result;
+    std::vector<double> deviation, objective;
+  };
+  auto run = [&](double maxDeviation) {
+    m = start;
+    inverse::Stage2Options s2;
+    s2.attractionSchedule = {0.0316, 1e-5};
+    s2.maxIterationsPerPhase = 40;
+    s2.maxStateDeviation = maxDeviation;
+    Outcome out;
+    out.result = inverse::runStage2(m, sc.surface, sc.targets, s2,
+                                    [&](const inverse::IterationRecord& r) {
+                                      if (r.stateDeviation >= 0) out.deviation.push_back(r.stateDeviation);
+                                      out.objective.push_back(r.objective);
+                                    },
+                                    nullptr);
+    return out;
+  };
+  // without the test: the deviations it would see (each trial's equilibrium vs its linear prediction)
+  const Outcome free = run(0);
+  REQUIRE(free.deviation.size() >= 3);
+  const double largest = *std::max_element(free.deviation.begin(), free.deviation.end());
+  REQUIRE(largest > 0);
+  CHECK(free.result.status.find("off the predicted branch") == std::string::npos);
+  // a limit below the largest deviation: those trials are rejected, the run still ends finite and
+  // below its start, and it reports the rejections
+  const Outcome limited = run(0.5 * largest / width);
+  INFO("free: " << free.result.status << " J " << free.result.objective << "; limited: " << limited.result.status
+                << " J " << limited.result.objective << "; largest deviation " << largest);
+  CHECK(limited.result.status.find("off the predicted branch") != std::string::npos);
+  CHECK(std::isfinite(limited.result.objective));
+  CHECK(m.getDoFs().allFinite());
+  REQUIRE(!limited.objective.empty());
+  CHECK(limited.result.objective < limited.objective.front());
 }
 
 TEST_CASE("stage II Gauss-Newton: intermediate phases stop at the gradient reduction, the last runs to convergence") {

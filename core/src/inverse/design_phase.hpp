@@ -26,6 +26,7 @@ struct PhaseResult {
   int rejectedSteps = 0;        // trust-region steps not accepted (including failed equilibria)
   int unstableRejected = 0;     // of which: the trial equilibrium was unstable (indefinite Hessian)
   int infeasibleRejected = 0;   // of which: the feasibility check refused the trial
+  int branchRejected = 0;       // of which: the equilibrium left the predicted branch (maxStateDeviation)
   double finalRadius = 0;       // Gauss-Newton: the trust radius at the end (scaled variables)
   std::string describe() const;
 };

@@ -273,6 +273,8 @@ struct Stage2Context {
   double jBest = std::numeric_limits<double>::infinity();
   int evaluations = 0, failures = 0;
   bool cancelled = false, outOfTime = false;
+  // the last evaluation's largest rod-vertex distance between equilibrium and prediction (-1: none)
+  double stateDeviation = -1;
 };
 
 double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
@@ -296,12 +298,14 @@ double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
   };
   restoreGood();
   m.setDesign(p);
+  std::vector<Eigen::Vector3d> predicted;  // rod vertices at the first-order prediction
   {
     // first-order prediction of the new equilibrium, kept only if it lowers the energy
     Eigen::VectorXd dx = c.objective->predictStateChange(p - c.pGood);
     if (dx.size() == c.xGood.size()) {
       const double e0 = m.energy();
       m.setDoFs(c.xGood + dx);
+      predicted = allRodPoints(m);
       const double e1 = m.energy();
       if (!(std::isfinite(e1) && e1 < e0)) m.setDoFs(c.xGood);
     }
@@ -311,6 +315,13 @@ double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
   eo.gradientTolerance = c.options->equilibriumTolerance;
   eo.fixedVariables = c.options->fixedDofs;
   sim::EquilibriumResult er = sim::solveEquilibrium(m, eo);
+  c.stateDeviation = -1;
+  if (!predicted.empty()) {
+    const std::vector<Eigen::Vector3d> reached = allRodPoints(m);
+    c.stateDeviation = 0;
+    for (size_t i = 0; i < reached.size(); ++i)
+      c.stateDeviation = std::max(c.stateDeviation, (reached[i] - predicted[i]).norm());
+  }
   if (!er.converged || !m.getDoFs().allFinite()) {
     ++c.failures;
     restoreGood();
@@ -337,6 +348,7 @@ double stage2Objective(unsigned n, const double* pv, double* grad, void* data) {
   r.stage = c.stage; r.phase = c.phase; r.iteration = c.evaluations; r.seconds = since(c.t0);
   r.objective = J; r.elastic = parts.elastic; r.target = parts.target; r.regularization = parts.restLength;
   r.smoothing = parts.smoothing; r.contact = parts.contact; r.gradientNorm = g.norm();
+  r.stateDeviation = c.stateDeviation;
   if (c.inspect && *c.inspect && (*c.inspect)(m, r)) {
     // the stage's goal is reached at this design: keep it (even if an earlier one had a lower J)
     c.goalReached = true;
@@ -395,7 +407,8 @@ std::string detail::PhaseResult::describe() const {
     return how + " (gauss-newton), " + std::to_string(evaluations) + " evaluations, " + std::to_string(hessianProducts) +
            " Hessian products, " + std::to_string(rejectedSteps) + " steps rejected (" + std::to_string(failures) +
            " failed equilibria, " + std::to_string(unstableRejected) + " unstable" +
-           (infeasibleRejected ? ", " + std::to_string(infeasibleRejected) + " infeasible" : "") + ")";
+           (infeasibleRejected ? ", " + std::to_string(infeasibleRejected) + " infeasible" : "") +
+           (branchRejected ? ", " + std::to_string(branchRejected) + " off the predicted branch" : "") + ")";
   return how + ", " + std::to_string(evaluations) + " evaluations, " + std::to_string(failures) +
          " rejected (equilibrium failed), " + std::to_string(restarts) + " restarts";
 }
@@ -466,7 +479,11 @@ detail::PhaseResult detail::optimiseDesignPhase(sim::WeaveModel& model, DesignOb
 // u = p / d (d = 1 for curvatures, the mean rest length for lengths). Variables at a bound whose
 // gradient pushes outwards are frozen for the step; the step is clamped into the bounds and its
 // model decrease recomputed. A failed equilibrium is a rejected step (the radius shrinks), so a
-// run of failures cannot derail the search as it can L-BFGS's line search.
+// run of failures cannot derail the search as it can L-BFGS's line search. So is a trial whose
+// equilibrium ends farther than maxStateDeviation ribbon widths from its first-order prediction:
+// the state jumped to another branch (measured on ducko_v2_1 at resolution 20: the beak-tip
+// crossing 227 snapping from 19 to 70 degrees off the surface normal in one phase-2 step), where
+// the model built on the linearised state does not hold and J(p) depends on the path taken.
 detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& model, DesignObjective& objective,
                                                            const Stage2Options& o, int maxEvaluations,
                                                            const std::string& stage, const std::string& phase,
@@ -496,6 +513,11 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
     if (meanL > 0)
       for (int s = 0; s < model.numSegments(); ++s) d[model.restLengthIndex(s)] = meanL;
   }
+  // the branch test's distance: maxStateDeviation ribbon widths (the widest edge)
+  double widest = 0;
+  for (int s = 0; s < model.numSegments(); ++s)
+    for (double w : model.edgeWidths(s)) widest = std::max(widest, w);
+  const double branchLimit = o.maxStateDeviation > 0 ? o.maxStateDeviation * widest : 0.0;
   Eigen::VectorXd g(np), gTrial(np);
   double J = stage2Objective((unsigned)np, p.data(), g.data(), &c);
   bool haveState = c.failures == 0 && std::isfinite(J);
@@ -586,6 +608,11 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
       failed = true;
       ++pr.infeasibleRejected;
     }
+    // the equilibrium snapped to another branch: outside the model's validity, whatever J did
+    if (!failed && branchLimit > 0 && c.stateDeviation > branchLimit) {
+      failed = true;
+      ++pr.branchRejected;
+    }
     const double rho = failed ? -1.0 : (J - jTrial) / predicted;
     const double stepNorm = su.norm();
     if (rho < 0.25) radius = 0.25 * stepNorm;
@@ -656,7 +683,7 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
   eo.maxIterations = 200;
   eo.fixedVariables = o.fixedDofs;
   bool allConverged = true;
-  int totalIterations = 0;
+  int totalIterations = 0, branchRejected = 0;
   double earlierSeconds = 0;
   if (o.resume.phasesDone > 0) {
     if (o.resume.phasesDone >= (int)o.attractionSchedule.size())
@@ -681,6 +708,7 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
     if (pr.cancelled) throw Cancelled();
     if (pr.outOfTime) { res.status = "time budget reached in phase " + phaseName; allConverged = false; break; }
     if (!pr.success) allConverged = false;
+    branchRejected += pr.branchRejected;
     res.status = "phase " + phaseName + ": " + pr.describe();
     if (o.onPhaseEnd && phase + 1 < o.attractionSchedule.size()) {
       Stage2Progress pg;
@@ -703,6 +731,8 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
   if (!er.converged) allConverged = false;
   res.converged = allConverged;
   res.iterations = totalIterations;
+  if (branchRejected > 0)
+    res.status += "; stage II: " + std::to_string(branchRejected) + " trials off the predicted branch rejected";
   res.objective = objective.evaluate(model, nullptr, nullptr).total();
   res.seconds = earlierSeconds + since(t0);
   return res;

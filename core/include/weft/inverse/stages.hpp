@@ -40,6 +40,9 @@ struct IterationRecord {
   double simFit = -1;  // < 0: not evaluated at this iteration
   int separating = -1;        // separating interior crossings (stage III; < 0: not evaluated)
   double maxSeparation = -1;  // largest separation force (stage III; < 0: not evaluated)
+  // largest distance (model units) between a rod vertex of this evaluation's equilibrium and its
+  // first-order prediction from the previous accepted equilibrium (< 0: no prediction available)
+  double stateDeviation = -1;
 };
 using IterationCallback = std::function<void(const IterationRecord&)>;
 
@@ -114,6 +117,11 @@ struct Stage2Options {
   // phase's accepted design and equilibrium)
   std::function<void(const Stage2Progress&)> onPhaseEnd;
   double initialRadius = 0;         // Gauss-Newton trust radius at the start (scaled; 0 = 0.1 sqrt(n))
+  // Gauss-Newton: a trial step whose equilibrium lies farther than this many ribbon widths from
+  // its first-order prediction -H^-1 E_xp dp (at any rod vertex) is rejected and the radius shrunk:
+  // the equilibrium jumped to another branch (a crossing snapping round), where the Gauss-Newton
+  // model, built on the linearised state, says nothing and J(p) depends on the path. 0 = off.
+  double maxStateDeviation = 0.5;
 };
 
 StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
