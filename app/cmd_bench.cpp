@@ -9,6 +9,7 @@
 
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -117,6 +118,19 @@ void parseFeatureWeights(const std::string& text, sim::AttractionSettings& att) 
   for (size_t i = 2; i < parts.size(); ++i) att.featureCrossings.push_back(std::stoi(parts[i]));
 }
 
+// The authors' released code on this machine (issue 3: equilibrium from the straight state at
+// resolution 20, 2 threads, wall seconds, medians of 4; the Klein bottle stops at 200 iterations
+// without converging). 0 = not measured.
+double authorsEquilibriumSeconds(const std::string& name) {
+  static const std::map<std::string, double> kSeconds{{"sphere_1", 1.55},
+                                                      {"simple_hemoglobin_5_1", 2.01},
+                                                      {"small_pseudo_sphere_1", 6.10},
+                                                      {"regular_torus_1", 8.27},
+                                                      {"kleinbottle_projected_1", 83.0}};
+  auto it = kSeconds.find(name);
+  return it == kSeconds.end() ? 0.0 : it->second;
+}
+
 int runEquilibrium(const BenchOptions& o) {
   if (o.resolution < 5) throw InputError("--resolution: must be at least 5 edges per segment");
   const nlohmann::json models = readModelsJson(o.data);
@@ -147,8 +161,8 @@ int runEquilibrium(const BenchOptions& o) {
                      {"joint_weight", 0.01}, {"closest_points", "fixed"}, {"gradient_tolerance", 1e-8},
                      {"max_iterations", o.maxIterations}};
   out["models"] = nlohmann::json::array();
-  std::printf("%-26s %8s %6s %9s %9s %13s %10s %5s %8s\n", "model", "sim_dofs", "iters", "seconds", "setup_s",
-              "energy", "|grad|", "conv", "rss_mb");
+  std::printf("%-26s %8s %6s %9s %9s %9s %11s %13s %10s %5s %8s %9s %7s\n", "model", "sim_dofs", "iters", "seconds",
+              "cpu_s", "setup_s", "fact(fail)", "energy", "|grad|", "conv", "rss_mb", "authors_s", "ratio");
   for (const auto& name : names) {
     const nlohmann::json* entry = nullptr;
     for (const auto& m : models["models"])
@@ -216,6 +230,12 @@ int runEquilibrium(const BenchOptions& o) {
     row["status"] = r.status;
     row["solver"] = r.solver;
     row["peak_rss_mb"] = peakRssMb();
+    const double authors = o.resolution == 20 ? authorsEquilibriumSeconds(name) : 0.0;
+    if (authors > 0) {
+      // the authors' wall seconds over ours (the resolution-20 reference figures only)
+      row["authors_seconds"] = authors;
+      row["speedup_vs_authors"] = authors / std::max(1e-9, r.seconds);
+    }
     nlohmann::json hist = nlohmann::json::array();
     for (const auto& h : r.history)
       hist.push_back({{"iteration", h.iteration}, {"energy", h.energy}, {"gradient_norm", h.gradientNorm},
@@ -223,8 +243,15 @@ int runEquilibrium(const BenchOptions& o) {
                       {"factorizations", h.factorizations}, {"energy_evaluations", h.energyEvaluations}});
     row["history"] = hist;
     out["models"].push_back(row);
-    std::printf("%-26s %8d %6d %9.3f %9.3f %13.6e %10.2e %5s %8.0f\n", name.c_str(), model.numSimDofs(),
-                r.iterations, r.seconds, setup, r.energy, r.gradientNorm, r.converged ? "yes" : "no", peakRssMb());
+    char fact[32], ref[32] = "-", ratio[32] = "-";
+    std::snprintf(fact, sizeof fact, "%d(%d)", r.factorizations, r.failedFactorizations);
+    if (authors > 0) {
+      std::snprintf(ref, sizeof ref, "%.2f", authors);
+      std::snprintf(ratio, sizeof ratio, "%.2f", authors / std::max(1e-9, r.seconds));
+    }
+    std::printf("%-26s %8d %6d %9.3f %9.3f %9.3f %11s %13.6e %10.2e %5s %8.0f %9s %7s\n", name.c_str(),
+                model.numSimDofs(), r.iterations, r.seconds, cpu, setup, fact, r.energy, r.gradientNorm,
+                r.converged ? "yes" : "no", peakRssMb(), ref, ratio);
     std::fflush(stdout);
   }
   if (!o.out.empty()) writeFileAtomically(o.out, out.dump(1) + "\n");
