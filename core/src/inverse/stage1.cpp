@@ -1,6 +1,7 @@
 // Stage I (reference-notes.md §6) and the design initialisation of §6.1.
 #include <Eigen/Geometry>
 #include <chrono>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -100,9 +101,14 @@ StageResult runStage1(sim::WeaveModel& model, const Stage1Options& o, const Iter
     kind = N >= sim::EquilibriumOptions().autoCholmodMinSize ? sim::LinearSolverKind::Cholmod
                                                              : sim::LinearSolverKind::SimplicialLDLT;
   sim::SymmetricSolver solver(kind);
-  sim::HessianBlocks blocks;
-  std::vector<Eigen::Triplet<double>> trip;
-  Eigen::SparseMatrix<double> H(N, N);
+  // The Newton matrix [xx xp; . pp] / E0 + smoothing + diagonal, upper triangle: its pattern (the
+  // model's full Hessian, the smoothing pairs and the diagonal) is built once, then every
+  // iteration only writes values through fixed slot maps (no triplets, no allocation).
+  Eigen::SparseMatrix<double> Hf, H;
+  std::vector<int> hfSlot, smSlot, diagSlot;
+  std::vector<Eigen::Triplet<double>> smooth;
+  reg.smoothingHessianTriplets(smooth, sw, nx);
+  std::vector<double> diagBase(N);
   double tau = 0;
   int it = 0;
   for (; it < o.maxIterations; ++it) {
@@ -135,52 +141,54 @@ StageResult runStage1(sim::WeaveModel& model, const Stage1Options& o, const Iter
     if (progress) progress->report("stage 1", -1, "iteration " + std::to_string(it) + ", |g| " + std::to_string(std::sqrt(gn2)));
     if (std::sqrt(gn2) < o.gradientTolerance) { res.converged = true; res.status = "converged"; break; }
 
-    // Hessian [xx xp; . pp] / E0 + smoothing, upper triangle, fixed pattern.
-    model.hessian(blocks);
-    trip.clear();
-    trip.reserve(blocks.xx.nonZeros() + blocks.xp.nonZeros() + blocks.pp.nonZeros() + N + 4 * reg.smoothingPairs().size());
-    auto keep = [&](int r, int c) { return active[r] && active[c]; };
-    for (int k = 0; k < blocks.xx.outerSize(); ++k)
-      for (Eigen::SparseMatrix<double>::InnerIterator itr(blocks.xx, k); itr; ++itr) {
-        int r = (int)itr.row(), c = (int)itr.col();
+    model.hessianFull(Hf);
+    if (hfSlot.empty()) {
+      // the combined pattern, once, and where each contribution lands in its value array
+      std::vector<Eigen::Triplet<double>> trip;
+      trip.reserve(Hf.nonZeros() + smooth.size() + N);
+      for (int k = 0; k < Hf.outerSize(); ++k)
+        for (Eigen::SparseMatrix<double>::InnerIterator itr(Hf, k); itr; ++itr)
+          trip.emplace_back(std::min((int)itr.row(), k), std::max((int)itr.row(), k), 0.0);
+      for (auto& t : smooth) trip.emplace_back(std::min(t.row(), t.col()), std::max(t.row(), t.col()), 0.0);
+      for (int i = 0; i < N; ++i) trip.emplace_back(i, i, 0.0);
+      H.resize(N, N);
+      H.setFromTriplets(trip.begin(), trip.end());
+      H.makeCompressed();
+      auto slot = [&](int r, int c) {
         if (r > c) std::swap(r, c);
-        trip.emplace_back(r, c, keep(r, c) ? itr.value() / E0 : 0.0);
-      }
-    for (int k = 0; k < blocks.xp.outerSize(); ++k)
-      for (Eigen::SparseMatrix<double>::InnerIterator itr(blocks.xp, k); itr; ++itr) {
-        int r = (int)itr.row(), c = nx + (int)itr.col();
-        trip.emplace_back(r, c, keep(r, c) ? itr.value() / E0 : 0.0);
-      }
-    for (int k = 0; k < blocks.pp.outerSize(); ++k)
-      for (Eigen::SparseMatrix<double>::InnerIterator itr(blocks.pp, k); itr; ++itr) {
-        int r = nx + (int)itr.row(), c = nx + (int)itr.col();
-        if (r > c) std::swap(r, c);
-        trip.emplace_back(r, c, keep(r, c) ? itr.value() / E0 : 0.0);
-      }
-    {
-      std::vector<Eigen::Triplet<double>> st;
-      reg.smoothingHessianTriplets(st, sw, nx);
-      for (auto& t : st) trip.emplace_back(t.row(), t.col(), keep(t.row(), t.col()) ? t.value() : 0.0);
+        const int* b = H.innerIndexPtr() + H.outerIndexPtr()[c];
+        const int* e = H.innerIndexPtr() + H.outerIndexPtr()[c + 1];
+        return int(std::lower_bound(b, e, r) - H.innerIndexPtr());
+      };
+      for (int k = 0; k < Hf.outerSize(); ++k)
+        for (Eigen::SparseMatrix<double>::InnerIterator itr(Hf, k); itr; ++itr) hfSlot.push_back(slot((int)itr.row(), k));
+      for (auto& t : smooth) smSlot.push_back(slot(t.row(), t.col()));
+      for (int i = 0; i < N; ++i) diagSlot.push_back(slot(i, i));
     }
-    size_t diagStart = trip.size();
-    for (int i = 0; i < N; ++i) trip.emplace_back(i, i, active[i] ? 0.0 : 1.0);
-    H.setFromTriplets(trip.begin(), trip.end());
+    double* hv = H.valuePtr();
+    std::fill(hv, hv + H.nonZeros(), 0.0);
+    {
+      size_t q = 0;
+      for (int k = 0; k < Hf.outerSize(); ++k)
+        for (Eigen::SparseMatrix<double>::InnerIterator itr(Hf, k); itr; ++itr, ++q)
+          if (active[itr.row()] && active[k]) hv[hfSlot[q]] += itr.value() / E0;
+      for (size_t t = 0; t < smooth.size(); ++t)
+        if (active[smooth[t].row()] && active[smooth[t].col()]) hv[smSlot[t]] += smooth[t].value();
+      for (int i = 0; i < N; ++i) {
+        if (!active[i]) hv[diagSlot[i]] = 1.0;  // a frozen variable: identity row
+        diagBase[i] = hv[diagSlot[i]];
+      }
+    }
     double hmax = 0;
-    for (int k = 0; k < H.outerSize(); ++k)
-      for (Eigen::SparseMatrix<double>::InnerIterator itr(H, k); itr; ++itr)
-        if (itr.row() == itr.col()) hmax = std::max(hmax, std::abs(itr.value()));
+    for (int i = 0; i < N; ++i) hmax = std::max(hmax, std::abs(diagBase[i]));
     const double scale = (hmax > 0 ? hmax : 1.0) / massMax;
     // Cholesky with added multiple of the metric.
     tau = tau > 0 ? tau / 4 : 0;
     bool ok = false;
-    Eigen::SparseMatrix<double> Hs = H;
     for (int attempt = 0; attempt < 60; ++attempt) {
-      if (tau > 0) {
-        trip.resize(diagStart);
-        for (int i = 0; i < N; ++i) trip.emplace_back(i, i, active[i] ? tau * scale * mass[i] : 1.0);
-        Hs.setFromTriplets(trip.begin(), trip.end());
-      }
-      if (solver.factorize(tau > 0 ? Hs : H)) { ok = true; break; }
+      for (int i = 0; i < N; ++i)
+        hv[diagSlot[i]] = active[i] ? diagBase[i] + tau * scale * mass[i] : 1.0;
+      if (solver.factorize(H)) { ok = true; break; }
       tau = std::max(4 * tau, 1e-8);
     }
     if (!ok) { res.status = "Hessian modification failed"; break; }

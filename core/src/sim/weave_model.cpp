@@ -1399,6 +1399,7 @@ void WeaveModel::hessianXX(Eigen::SparseMatrix<double>& H) const { assemble(fals
 void WeaveModel::derivativesXX(Eigen::VectorXd& g, Eigen::SparseMatrix<double>& H) const {
   assemble(false, &g, &H);
 }
+void WeaveModel::hessianFull(Eigen::SparseMatrix<double>& H) const { assemble(true, nullptr, &H); }
 void WeaveModel::hessian(HessianBlocks& blocks) const {
   Eigen::SparseMatrix<double> H;
   assemble(true, nullptr, &H);

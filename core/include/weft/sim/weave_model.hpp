@@ -137,6 +137,9 @@ class WeaveModel {
   void derivativesXX(Eigen::VectorXd& gx, Eigen::SparseMatrix<double>& H) const;
   // All blocks (xx upper, xp full, pp upper).
   void hessian(HessianBlocks& blocks) const;
+  // The same as one matrix over z = [x; p] (upper triangle, numSimDofs() + numDesignDofs() square),
+  // with a pattern fixed per topology: reusing H overwrites its values in place.
+  void hessianFull(Eigen::SparseMatrix<double>& H) const;
   // Lumped mass diagonal in x (rod masses rho A lbar/2 per vertex, rho lbar (I1+I2) per theta,
   // pushed through the joint maps; rho = 1): the metric of the Hessian modification.
   Eigen::VectorXd lumpedMassDiagonal() const;
