@@ -252,6 +252,49 @@ TEST_CASE("stage II Gauss-Newton trust region: converges, reaches L-BFGS's objec
   CHECK(finalG <= rl.objective * (1 + 1e-6));
 }
 
+TEST_CASE("stage II target term: feature weighting as the authors' (listed and valence-2 crossings x m)") {
+  // 4x4 planar grid: 4 corner crossings of valence 2, 8 of valence 3, 4 interior of valence 4
+  RibbonNetwork net = RibbonNetwork::build(weft::test::planarGridGraph(3, 0.35), "grid");
+  sim::WeaveMaterial mat;
+  mat.width = 0.35 / 3;
+  mat.thickness = 0.07 * mat.width;
+  sim::WeaveModel m(net, 5, mat);
+  const int J = m.numCrossings();
+  int corner = -1, interior = -1, nV2 = 0;
+  for (int c = 0; c < J; ++c) {
+    if (net.crossings()[c].valence == 2) { ++nV2; corner = c; }
+    if (net.crossings()[c].valence == 4 && interior < 0) interior = c;
+  }
+  REQUIRE(nV2 == 4);
+  REQUIRE(interior >= 0);
+  int listed = -1, other = -1;  // another interior crossing is the listed feature
+  for (int c = 0; c < J; ++c)
+    if (net.crossings()[c].valence == 4 && c != interior) { listed = c; break; }
+  REQUIRE(listed >= 0);
+  for (int c = 0; c < J; ++c)
+    if (net.crossings()[c].valence == 3) { other = c; break; }
+  inverse::Stage2Options o;
+  o.jointWeight = 0.01;
+  o.featureMultiplier = 100;
+  o.featureCrossings = {listed};
+  const Eigen::Vector3d d(0.01, -0.02, 0.005);
+  auto targetTerm = [&](int displaced) {
+    std::vector<Eigen::Vector3d> targets;
+    for (int c = 0; c < J; ++c) targets.push_back(m.crossingPosition(c) + (c == displaced ? d : Eigen::Vector3d::Zero()));
+    inverse::DesignObjective obj(m, nullptr, targets, o);  // no surface: the crossing term alone
+    return obj.evaluate(m, nullptr, nullptr).target / (o.targetWeight / (obj.l0() * obj.l0()));
+  };
+  const int nF = nV2 + 1;
+  const double denom = 3.0 * (nF * 100.0 + (J - nF));
+  CHECK(targetTerm(corner) == Approx(0.5 * 0.01 * 100 / denom * d.squaredNorm()).epsilon(1e-12));
+  CHECK(targetTerm(listed) == Approx(0.5 * 0.01 * 100 / denom * d.squaredNorm()).epsilon(1e-12));
+  CHECK(targetTerm(other) == Approx(0.5 * 0.01 / denom * d.squaredNorm()).epsilon(1e-12));
+  // without feature weighting every crossing weighs the same and the corners are not special
+  o.featureMultiplier = 1;
+  o.featureCrossings.clear();
+  CHECK(targetTerm(corner) == Approx(0.5 * 0.01 / (3.0 * J) * d.squaredNorm()).epsilon(1e-12));
+}
+
 TEST_CASE("stage II Gauss-Newton: trials whose equilibrium leaves the predicted branch are rejected") {
   CapScene sc(6);
   sim::WeaveModel& m = *sc.model;

@@ -54,6 +54,11 @@ DesignObjective::DesignObjective(const sim::WeaveModel& model, std::shared_ptr<c
   const int J = model.numCrossings();
   std::vector<char> feature(J, 0);
   for (int c : o.featureCrossings) if (c >= 0 && c < J) feature[c] = 1;
+  // as the authors' scaleJointWeights (and the equilibrium's attraction, WeaveModel): once feature
+  // weighting is on, the valence-2 crossings (boundary corners) are features too
+  if (o.featureMultiplier != 1.0 || !o.featureCrossings.empty())
+    for (int c = 0; c < J; ++c)
+      if (model.network().crossings()[c].valence == 2) feature[c] = 1;
   int nF = 0;
   for (char f : feature) nF += f;
   const double mult = o.featureMultiplier > 0 ? o.featureMultiplier : 1.0;
