@@ -64,6 +64,7 @@ struct Orient {
 constexpr double kProfileStep = 0.5;   // mm, envelope samples of a piece
 constexpr double kSkylineColumn = 2.0;  // mm, skyline columns of a sheet
 constexpr int kJostles = 6;             // jostle passes after the trial plan
+constexpr double kCompactionShare = 1.0 / 6;  // of the optional work after the first trial
 
 struct Placed {
   int piece, orient;
@@ -129,10 +130,18 @@ bool boxesOverlap(const Box& a, const Box& b, double pad = 0) {
 
 Box shifted(const Box& b, const Vec2& t) { return Box{b.xmin + t.x, b.ymin + t.y, b.xmax + t.x, b.ymax + t.y}; }
 
-double boundaryDistanceTo(const Vec2& p, const Polygon& poly) {
-  double d = INFINITY;
-  for (size_t i = 0, n = poly.size(); i < n; ++i) d = std::min(d, pointSegmentDistance(p, poly[i], poly[(i + 1) % n]));
-  return d;
+// Whether p is farther than tol from every edge of poly (squared distances, stops at the first
+// edge within tol: this test runs for every candidate inside an NFP).
+bool boundaryFartherThan(const Vec2& p, const Polygon& poly, double tol) {
+  const double tol2 = tol * tol;
+  for (size_t i = 0, n = poly.size(); i < n; ++i) {
+    const Vec2 &a = poly[i], ab = poly[(i + 1) % n] - a, ap = p - a;
+    const double l2 = dot(ab, ab);
+    const double t = l2 > 0 ? std::clamp(dot(ap, ab) / l2, 0.0, 1.0) : 0.0;
+    const Vec2 d = ap - ab * t;
+    if (dot(d, d) <= tol2) return false;
+  }
+  return true;
 }
 
 Vec2 centroidOf(const Polygon& p) {
@@ -186,8 +195,8 @@ bool blocked(const Vec2& p, const PlacedNfp& n, double tol) {
   Vec2 q = p - n.t;
   if (!pointInPolygon(q, n.nfp.outer)) return false;
   for (const Polygon& h : n.nfp.holes)
-    if (pointInPolygon(q, h)) return boundaryDistanceTo(q, h) > tol;
-  return boundaryDistanceTo(q, n.nfp.outer) > tol;
+    if (pointInPolygon(q, h)) return boundaryFartherThan(q, h, tol);
+  return boundaryFartherThan(q, n.nfp.outer, tol);
 }
 
 bool segIntersect(const Vec2& a, const Vec2& b, const Vec2& c, const Vec2& d, Vec2& x) {
@@ -271,7 +280,16 @@ class Nester {
         {Score::Gravity, 0.85, Order::Breadth}, {Score::Gravity, 0.6, Order::Breadth}, {Score::UsedBox, 0.6},
         {Score::Gravity, 0.45}, {Score::Gravity, 0.35}, {Score::Gravity, 0.4, Order::Breadth},
         {Score::Gravity, 0.4, Order::Area, 0, 1}, {Score::Gravity, 0.5, Order::Area, 0, 2},
-        {Score::Gravity, 0.7, Order::Area, 0, 3}, {Score::UsedBox, 1.0, Order::Breadth}};
+        {Score::Gravity, 0.7, Order::Area, 0, 3}, {Score::UsedBox, 1.0, Order::Breadth},
+        // Then more of the kinds that won on the reference designs, where the work budget allows:
+        // skyline waste with a steep lift cost in narrower containers, gravity in widths between
+        // the ones above, more perturbed orders.
+        {Score::Waste, 0.6, Order::Area, 0.5}, {Score::Waste, 0.7, Order::Area, 0.5},
+        {Score::Waste, 0.85, Order::Area, 0.5}, {Score::Gravity, 0.38}, {Score::Gravity, 0.42},
+        {Score::Gravity, 0.55}, {Score::Gravity, 0.65}, {Score::Waste, 0.4, Order::Area, 0.5},
+        {Score::Waste, 1.0, Order::Area, 1.0}, {Score::Gravity, 0.4, Order::Area, 0, 4},
+        {Score::Gravity, 0.6, Order::Area, 0, 5}, {Score::Waste, 0.6, Order::Area, 0.5, 6},
+        {Score::Waste, 1.0, Order::Area, 0.5, 7}, {Score::Gravity, 0.85, Order::Area, 0, 8}};
     std::vector<Layout> kept;  // the best few layouts, best first
     auto better = [](const Layout& a, const Layout& b) {
       return a.sheets.size() < b.sheets.size() ||
@@ -285,8 +303,11 @@ class Nester {
     };
     // Cost of the last trial without its NFPs (later trials reuse the cached ones).
     double lastWork = 0, lastWall = 0;
+    // Trials and jostles leave a sixth of the optional work to the compaction of the best
+    // layouts (on the Klein bottle it moves 5-10 pieces and gains 1-1.5 points).
     auto roomFor = [&]() {
-      return work() + 1.2 * lastWork <= m_optional && elapsed() + 1.2 * lastWall <= m_o.budgetSeconds;
+      return work() + 1.2 * lastWork <= m_optional - kCompactionShare * (m_optional - m_firstTrialWork) &&
+             elapsed() + 1.2 * lastWall <= m_o.budgetSeconds;
     };
     auto runTrial = [&](const Trial& t, const std::vector<int>& order, bool mandatory, Layout& L) {
       const double w0 = work(), t0 = elapsed(), nw0 = m_nfpWork, nt0 = m_res.secondsNfp;
@@ -311,8 +332,10 @@ class Nester {
       Layout L;
       const int st = runTrial(trials[k], order, /*mandatory=*/kept.empty(), L);
       if (st < 0) return;  // cancelled
-      if (k == 0)  // the NFPs are paid for: allow the cheap trials a third of that work at least
+      if (k == 0) {  // the NFPs are paid for: allow the cheap trials a third of that work at least
         m_optional = std::max(m_optional, 1.35 * work());
+        m_firstTrialWork = work();
+      }
       if (st == 0) continue;  // aborted (more sheets than the best, a piece too wide, or out of time)
       L.trial = (int)k;
       keep(std::move(L));
@@ -829,6 +852,7 @@ class Nester {
   double m_optional;  // optional trials and compaction stop after this much work (CPU s)
   double m_cpu0 = processCpuSeconds();
   double m_nfpWork = 0;  // CPU seconds spent on NFPs
+  double m_firstTrialWork = 0;  // work when the first (mandatory) trial ended
   int m_R;
   Trial m_trial{Score::Gravity, 1.0};
   int m_abortSheets = -1;
