@@ -3,6 +3,7 @@
 // width a third of the grid spacing, thickness 0.07 x width, crossings attracted to their nodes.
 #pragma once
 #include <catch2/catch.hpp>
+#include <filesystem>
 #include <memory>
 #include <random>
 #include <vector>
@@ -17,11 +18,19 @@
 
 namespace weft::test {
 
-inline RibbonNetwork capNetwork() {
+inline WeaveGraph capGraph() {
   WeaveGraph g = planarGridGraph(3, 0.35);
   for (auto& p : g.nodes) p = Eigen::Vector3d(p.x() - 0.525, p.y() - 0.525, 1.0).normalized();
   validateAndMergeGraph(g, "cap");
-  return RibbonNetwork::build(g);
+  return g;
+}
+
+inline RibbonNetwork capNetwork() { return RibbonNetwork::build(capGraph()); }
+
+// The cap as pipeline inputs: dir/graph.obj and dir/target.obj (the icosphere).
+inline void writeCapInputs(const std::filesystem::path& dir) {
+  writeGraphObj(capGraph(), (dir / "graph.obj").string());
+  writeSurfaceObj(makeIcosphere(4), (dir / "target.obj").string());
 }
 
 struct CapScene {

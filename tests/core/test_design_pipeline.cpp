@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 #include <filesystem>
 
+#include "cap_scene.hpp"
 #include "fixtures.hpp"
 #include "test_support.hpp"
 #include "weft/builtin_targets.hpp"
@@ -14,11 +15,7 @@ namespace fs = std::filesystem;
 
 namespace {
 DesignOptions capOptions(const fs::path& dir) {
-  WeaveGraph g = weft::test::planarGridGraph(3, 0.35);
-  for (auto& p : g.nodes) p = Eigen::Vector3d(p.x() - 0.525, p.y() - 0.525, 1.0).normalized();
-  validateAndMergeGraph(g, "cap");
-  writeGraphObj(g, (dir / "graph.obj").string());
-  writeSurfaceObj(makeIcosphere(4), (dir / "target.obj").string());
+  weft::test::writeCapInputs(dir);
   DesignOptions o;
   o.targetPath = (dir / "target.obj").string();
   o.graphPath = (dir / "graph.obj").string();

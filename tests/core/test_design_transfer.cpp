@@ -125,11 +125,7 @@ TEST_CASE("design transfer: lengths copied, turning kept, circular arcs exact, s
 
 TEST_CASE("design: --init with a design of another resolution transfers it and re-solves the equilibrium") {
   auto dir = test::tempDir("transfer");
-  WeaveGraph g = test::planarGridGraph(3, 0.35);
-  for (auto& q : g.nodes) q = Eigen::Vector3d(q.x() - 0.525, q.y() - 0.525, 1.0).normalized();
-  validateAndMergeGraph(g, "cap");
-  writeGraphObj(g, (dir / "graph.obj").string());
-  writeSurfaceObj(makeIcosphere(4), (dir / "target.obj").string());
+  test::writeCapInputs(dir);
   DesignOptions o;
   o.targetPath = (dir / "target.obj").string();
   o.graphPath = (dir / "graph.obj").string();
