@@ -41,7 +41,7 @@ struct BenchOptions {
   std::string models;  // comma-separated; empty = all in models.json
   int resolution = 20;
   int threads = 0;
-  int maxIterations = 200;
+  int maxIterations = 400;  // bob_quad_1 (329) and the Klein bottle (305) need more than the authors' 200
   std::string solver = "auto";
   std::string ordering = "default";
   double shiftDecrease = 2;
