@@ -80,7 +80,11 @@ int runDesignCommand(DesignCli& c) {
   if (!(c.opts.featureMultiplier > 0) || !std::isfinite(c.opts.featureMultiplier))
     throw InputError("--feature-weight: must be a positive number");
   c.opts.stage3BeforeFlip = !c.flipFirst;
-  if (!c.resolutionGiven && c.opts.accuracy == 0) c.opts.accuracy = kDefaultAccuracy;
+  // --init without --resolution or --accuracy keeps that design's resolution (a morph sequence
+  // stays at one resolution); otherwise the resolution comes from the accuracy
+  if (!c.resolutionGiven && c.opts.accuracy == 0 && !c.opts.initDesign.empty() && !c.opts.resume)
+    c.opts.resolution = loadDesign(c.opts.initDesign).resolution;
+  else if (!c.resolutionGiven && c.opts.accuracy == 0) c.opts.accuracy = kDefaultAccuracy;
   ensureOutputDir(c.out);
   c.opts.checkpointPath = c.out + "/checkpoint.json";
   ConsoleProgress progress;
@@ -129,7 +133,7 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--threads", c->opts.threads, "Worker threads (0 = all cores)")->capture_default_str();
   sub->add_option("--init", c->opts.initDesign, "Warm-start from an earlier design.json on the same graph (e.g. a morph sequence); a design of another "
                   "resolution is transferred to this one and its equilibrium re-solved (with --stages none: check a "
-                  "coarse design in a finer simulation)");
+                  "coarse design in a finer simulation); without --resolution/--accuracy the design's resolution is kept");
   sub->add_flag("--resume", c->opts.resume, "Continue from OUT/checkpoint.json, skipping the stages (and stage-II phases) it finished");
   sub->add_option("--features", c->features,
                   "Feature crossings (the paper's feature spheres): comma list of crossing ids pulled --feature-weight "

@@ -153,29 +153,18 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
   std::string doneStage;
   bool resampled = false;  // adopted from another resolution: x not restored (continuation below)
   auto adopt = [&](const Design& d, const std::string& what) {
-    if (d.resolution != o.resolution && !d.p.empty()) {
-      // a design made at another resolution: its rest shape moved to this one, state re-solved
-      DesignOptions oc = o;
-      oc.resolution = d.resolution;
-      std::unique_ptr<sim::WeaveModel> coarse = buildModel(*run.network, oc, width, thickness, 1);
-      if ((int)d.p.size() != coarse->numDesignDofs())
-        throw InputError(what, 0, "design has " + std::to_string(d.p.size()) + " design variables, this graph at resolution " +
-                                      std::to_string(d.resolution) + " needs " + std::to_string(coarse->numDesignDofs()));
-      coarse->setDesign(Eigen::Map<const Eigen::VectorXd>(d.p.data(), (Eigen::Index)d.p.size()));
-      for (int c = 0; c < model.numCrossings() && c < (int)d.crossings.size(); ++c) {
-        const auto t = static_cast<CrossingType>(d.crossings[c].type);
-        if (model.network().crossings()[c].type == t) continue;
-        model.setCrossingType(c, t);
-        run.network->crossings()[c].type = t;
-      }
-      model.setDesign(sim::transferDesign(*coarse, model));
-      resampled = true;
-      run.initResolution = d.resolution;
-      return;
+    // a design made at another resolution: its rest shape is moved to this one (the state re-solved)
+    const bool otherResolution = d.resolution != o.resolution && !d.p.empty();
+    std::unique_ptr<sim::WeaveModel> source;
+    if (otherResolution) {
+      DesignOptions os = o;
+      os.resolution = d.resolution;
+      source = buildModel(*run.network, os, width, thickness, 1);
     }
-    if ((int)d.p.size() != model.numDesignDofs())
+    const sim::WeaveModel& shape = otherResolution ? *source : model;
+    if ((int)d.p.size() != shape.numDesignDofs())
       throw InputError(what, 0, "design has " + std::to_string(d.p.size()) + " design variables, this graph at resolution " +
-                                    std::to_string(o.resolution) + " needs " + std::to_string(model.numDesignDofs()));
+                                    std::to_string(shape.resolution()) + " needs " + std::to_string(shape.numDesignDofs()));
     // over/under as in that design (flips made by the flip stage or in the UI), then its state
     for (int c = 0; c < model.numCrossings() && c < (int)d.crossings.size(); ++c) {
       const auto t = static_cast<CrossingType>(d.crossings[c].type);
@@ -183,7 +172,14 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
       model.setCrossingType(c, t);
       run.network->crossings()[c].type = t;
     }
-    restoreState(model, d);
+    if (!otherResolution) {
+      restoreState(model, d);
+      return;
+    }
+    source->setDesign(Eigen::Map<const Eigen::VectorXd>(d.p.data(), (Eigen::Index)d.p.size()));
+    model.setDesign(sim::transferDesign(*source, model));
+    resampled = true;
+    run.initResolution = d.resolution;
   };
   nlohmann::json resumed = nlohmann::json::object();  // the checkpoint's parameters, when resuming
   if (o.resume && !o.checkpointPath.empty() && std::filesystem::exists(o.checkpointPath)) {

@@ -119,7 +119,8 @@ TEST_CASE("design transfer: lengths copied, turning kept, circular arcs exact, s
     mat.width = 0.1;
     mat.thickness = 0.007;
     sim::WeaveModel mo(other, 8, mat);
-    if (mo.numSegments() != mc.numSegments()) CHECK_THROWS_AS(sim::transferDesign(mc, mo), std::invalid_argument);
+    REQUIRE(mo.numSegments() != mc.numSegments());
+    CHECK_THROWS_AS(sim::transferDesign(mc, mo), std::invalid_argument);
   }
 }
 
