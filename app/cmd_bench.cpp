@@ -141,7 +141,8 @@ int runEquilibrium(const BenchOptions& o) {
   if (o.solver == "cholmod") kind = sim::LinearSolverKind::Cholmod;
   else if (o.solver == "ldlt") kind = sim::LinearSolverKind::SimplicialLDLT;
   else if (o.solver == "cholmod-simplicial") kind = sim::LinearSolverKind::CholmodSimplicial;
-  else if (o.solver != "auto") throw InputError("--solver: expected auto, cholmod, cholmod-simplicial or ldlt");
+  else if (o.solver == "supernodal") kind = sim::LinearSolverKind::Supernodal;
+  else if (o.solver != "auto") throw InputError("--solver: expected auto, cholmod, cholmod-simplicial, ldlt or supernodal");
   sim::SparseOrdering ordering = sim::SparseOrdering::Default;
   if (o.ordering == "amd") ordering = sim::SparseOrdering::Amd;
   else if (o.ordering == "metis") ordering = sim::SparseOrdering::Metis;
@@ -276,7 +277,7 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--resolution", opts->resolution, "Rod edges per segment (>= 5)")->capture_default_str();
   sub->add_option("--threads", opts->threads, "Worker threads (0 = all cores)")->capture_default_str();
   sub->add_option("--max-iterations", opts->maxIterations, "Newton iteration limit")->capture_default_str();
-  sub->add_option("--solver", opts->solver, "Sparse solver: auto, cholmod, cholmod-simplicial, ldlt (design: the stage-I factorisation)")->capture_default_str();
+  sub->add_option("--solver", opts->solver, "Sparse solver: auto, cholmod, cholmod-simplicial, ldlt, supernodal (design: the stage-I factorisation)")->capture_default_str();
   sub->add_option("--factor-threads", opts->factorThreads,
                   "equilibrium: threads of the LDL^T factorisation (same factor for any count)")
       ->capture_default_str();

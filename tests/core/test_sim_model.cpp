@@ -219,11 +219,12 @@ TEST_CASE("elastic gradient is orthogonal to rigid motions", "[sim][model]") {
   }
 }
 
-TEST_CASE("Newton equilibrium converges on a grid, CHOLMOD and LDLT agree", "[sim][equilibrium]") {
+TEST_CASE("Newton equilibrium converges on a grid, CHOLMOD, LDLT and supernodal LLT agree", "[sim][equilibrium]") {
   const auto net = weft::RibbonNetwork::build(gridGraph(4, 4), "grid");
-  double energies[2];
+  double energies[3];
   int k = 0;
-  for (auto kind : {weft::sim::LinearSolverKind::Cholmod, weft::sim::LinearSolverKind::SimplicialLDLT}) {
+  for (auto kind : {weft::sim::LinearSolverKind::Cholmod, weft::sim::LinearSolverKind::SimplicialLDLT,
+                    weft::sim::LinearSolverKind::Supernodal}) {
     weft::sim::WeaveModel model(net, 8, material(0.08));
     weft::sim::AttractionSettings att;
     att.weight = 100;
@@ -243,6 +244,7 @@ TEST_CASE("Newton equilibrium converges on a grid, CHOLMOD and LDLT agree", "[si
     energies[k++] = res.energy;
   }
   CHECK(energies[0] == Approx(energies[1]).epsilon(1e-8));
+  CHECK(energies[0] == Approx(energies[2]).epsilon(1e-8));
 }
 
 TEST_CASE("Newton reports an honest failure when the iteration budget is too small", "[sim][equilibrium]") {

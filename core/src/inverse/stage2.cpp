@@ -155,11 +155,11 @@ Eigen::VectorXd DesignObjective::adjointGradient(sim::WeaveModel& model, DesignO
   pinRows(blocks.xx, fixed);
   for (int i : fixedDofs) gx[i] = 0;
   if (!m_solver)
-    // The same simulation Hessian the equilibrium solver factorises, so the same size rule (Eigen's
-    // SimplicialLDLT with AMD measured fastest on the reference models' Hessians up to 79k DoFs).
+    // The same simulation Hessian the equilibrium solver factorises, so the same size rule (our
+    // supernodal LL^T with AMD measured fastest on the reference models' Hessians up to 79k DoFs).
     m_solver = std::make_unique<sim::SymmetricSolver>(
         model.numSimDofs() >= sim::EquilibriumOptions().autoCholmodMinSize ? sim::LinearSolverKind::Cholmod
-                                                                           : sim::LinearSolverKind::SimplicialLDLT);
+                                                                           : sim::LinearSolverKind::Supernodal);
   sim::SymmetricSolver& solver = *m_solver;
   m_factorised = false;
   Eigen::SparseMatrix<double>& H = blocks.xx;

@@ -2,6 +2,7 @@
 #include "weft/sim/equilibrium.hpp"
 
 #include "sparse_ldlt.hpp"
+#include "supernodal_llt.hpp"
 
 #include <cholmod.h>
 #include <dlfcn.h>
@@ -53,6 +54,9 @@ struct SymmetricSolver::Impl {
   // upper triangle formed as Eigen's SimplicialCholeskyBase does, then refilled by a value gather
   // on every factorisation.
   SparseLdlt ldlt;
+  // Supernodal LL^T (SupernodalLlt) on the same permuted pattern; it reads H's values directly
+  // (its entry map composed with the gather), so Hp only serves the analysis.
+  SupernodalLlt sn;
   int threads = 1;
   Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> P, Pinv;
   SpMat Hp;
@@ -155,9 +159,11 @@ bool SymmetricSolver::factorize(const Eigen::SparseMatrix<double>& H) {
     }
     I.gather.resize(I.Hp.nonZeros());
     for (Eigen::Index k = 0; k < I.Hp.nonZeros(); ++k) I.gather[k] = int(I.Hp.valuePtr()[k]);
-    I.ldlt.analyze(I.Hp, I.threads);
+    if (m_kind == LinearSolverKind::Supernodal) I.sn.analyze(I.Hp, I.threads, 32, &I.gather);
+    else I.ldlt.analyze(I.Hp, I.threads);
     I.analysed = true;
   }
+  if (m_kind == LinearSolverKind::Supernodal) return I.sn.factorize(H.valuePtr());
   for (size_t k = 0; k < I.gather.size(); ++k) I.Hp.valuePtr()[k] = H.valuePtr()[I.gather[k]];
   return I.ldlt.factorize(I.Hp);
 }
@@ -180,25 +186,30 @@ Eigen::VectorXd SymmetricSolver::solve(const Eigen::VectorXd& b) const {
     return x;
   }
   Eigen::VectorXd pb = I.P * b;
-  I.ldlt.solveInPlace(pb.data());
+  if (m_kind == LinearSolverKind::Supernodal) I.sn.solveInPlace(pb.data());
+  else I.ldlt.solveInPlace(pb.data());
   return I.Pinv * pb;
 }
 
 void SymmetricSolver::setThreads(int threads) { m_impl->threads = std::max(1, threads); }
 
 int SymmetricSolver::denseTailSize() const {
-  return m_kind == LinearSolverKind::SimplicialLDLT && m_impl->analysed ? m_impl->ldlt.denseTailSize() : 0;
+  if (!m_impl->analysed) return 0;
+  if (m_kind == LinearSolverKind::Supernodal) return m_impl->sn.denseTailSize();
+  return m_kind == LinearSolverKind::SimplicialLDLT ? m_impl->ldlt.denseTailSize() : 0;
 }
 
 double SymmetricSolver::factorFlops() const {
-  return m_kind == LinearSolverKind::SimplicialLDLT && m_impl->analysed ? m_impl->ldlt.flops() : 0.0;
+  if (!m_impl->analysed) return 0.0;
+  if (m_kind == LinearSolverKind::Supernodal) return m_impl->sn.flops();
+  return m_kind == LinearSolverKind::SimplicialLDLT ? m_impl->ldlt.flops() : 0.0;
 }
 
 size_t SymmetricSolver::factorNonZeros() const {
   const Impl& I = *m_impl;
-  if (m_kind == LinearSolverKind::SimplicialLDLT) {
+  if (m_kind == LinearSolverKind::SimplicialLDLT || m_kind == LinearSolverKind::Supernodal) {
     if (!I.analysed) return 0;
-    return I.ldlt.nonZeros();
+    return m_kind == LinearSolverKind::Supernodal ? I.sn.nonZeros() : I.ldlt.nonZeros();
   }
   if (!I.L) return 0;
   if (I.L->is_super) {
@@ -247,9 +258,10 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
   const int N = model.numSimDofs();
   LinearSolverKind kind = opt.solver;
   if (kind == LinearSolverKind::Auto)
-    kind = N >= opt.autoCholmodMinSize ? LinearSolverKind::Cholmod : LinearSolverKind::SimplicialLDLT;
+    kind = N >= opt.autoCholmodMinSize ? LinearSolverKind::Cholmod : LinearSolverKind::Supernodal;
   res.solver = kind == LinearSolverKind::Cholmod             ? "cholmod"
                : kind == LinearSolverKind::CholmodSimplicial ? "cholmod_simplicial"
+               : kind == LinearSolverKind::Supernodal        ? "supernodal_llt"
                                                              : "simplicial_ldlt";
   SymmetricSolver solver(kind, opt.ordering);
   solver.setThreads(opt.factorizationThreads);

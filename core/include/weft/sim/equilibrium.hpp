@@ -3,7 +3,8 @@
 // "Cholesky with added multiple", scaled by ||H||/||M||), a backtracking Armijo line search with
 // projection onto bound constraints (terminal-edge lengths >= factor x initial minimum edge rest
 // length), fixed variables, and a per-iteration convergence report. The sparse factorisation is
-// CHOLMOD (supernodal) or an up-looking LDL^T (core/src/sim/sparse_ldlt.hpp) behind one small class; the symbolic analysis
+// CHOLMOD (supernodal), our supernodal LL^T (core/src/sim/supernodal_llt.hpp) or up-looking LDL^T
+// (core/src/sim/sparse_ldlt.hpp) behind one small class; the symbolic analysis
 // runs once per solve (the Hessian pattern is fixed per topology; fixed/active variables keep the
 // pattern by becoming identity rows). A solve that does not converge says so; x is never NaN.
 #pragma once
@@ -20,8 +21,11 @@ namespace weft::sim {
 
 // Cholmod: CHOLMOD supernodal LL^T; CholmodSimplicial: CHOLMOD simplicial LDL^T; SimplicialLDLT:
 // our up-looking LDL^T (Eigen's algorithm, with a dense trailing block and subtree parallelism;
-// core/src/sim/sparse_ldlt.hpp). Auto picks by size (EquilibriumOptions::autoCholmodMinSize).
-enum class LinearSolverKind { Auto, Cholmod, SimplicialLDLT, CholmodSimplicial };
+// core/src/sim/sparse_ldlt.hpp); Supernodal: our left-looking supernodal LL^T with small dense
+// kernels and a dense trailing supernode (core/src/sim/supernodal_llt.hpp; same AMD ordering and
+// fill as SimplicialLDLT, about 40% less factorisation time, docs/sim.md §8.6). Auto picks by size
+// (EquilibriumOptions::autoCholmodMinSize): Supernodal below, CHOLMOD at or above.
+enum class LinearSolverKind { Auto, Cholmod, SimplicialLDLT, CholmodSimplicial, Supernodal };
 // Fill-reducing ordering, computed once per pattern. Default: METIS for CHOLMOD, Eigen's AMD for
 // SimplicialLDLT (METIS/NESDIS orderings for it come from CHOLMOD's analysis).
 enum class SparseOrdering { Default, Amd, Metis, Nesdis };
@@ -82,7 +86,7 @@ struct EquilibriumResult {
   std::string status;  // "converged", "iteration limit", "line search failed", ...
   int iterations = 0;
   double energy = 0, gradientNorm = 0, seconds = 0;
-  std::string solver;  // "cholmod" or "simplicial_ldlt"
+  std::string solver;  // "cholmod", "cholmod_simplicial", "supernodal_llt" or "simplicial_ldlt"
   // wall seconds inside the solve: gradient+Hessian assembly, numeric factorisations (all shift
   // attempts), triangular solves, line search (setDoFs + energy), source-frame updates, ||H|| estimates
   double factorSeconds = 0, assemblySeconds = 0, solveSeconds = 0, lineSearchSeconds = 0;
@@ -102,14 +106,14 @@ class SymmetricSolver {
   bool factorize(const Eigen::SparseMatrix<double>& H);
   Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
   LinearSolverKind kind() const { return m_kind; }
-  // Threads of the SimplicialLDLT factorisation (1 = serial, the default); set before the first
+  // Threads of the SimplicialLDLT / Supernodal factorisation (1 = serial, the default); set before the first
   // factorize. The factor does not depend on it.
   void setThreads(int threads);
-  // SimplicialLDLT: rows of the trailing block factored densely (0 before the analysis).
+  // SimplicialLDLT / Supernodal: rows of the trailing block factored densely (0 before the analysis).
   int denseTailSize() const;
   // Entries of the factor L after the analysis (0 before; supernodal: the stored trapezoids).
   size_t factorNonZeros() const;
-  // SimplicialLDLT: multiply-adds of one full factorisation (from the symbolic structure; 0 before
+  // SimplicialLDLT / Supernodal: multiply-adds of one full factorisation (from the symbolic structure; 0 before
   // the analysis and for CHOLMOD).
   double factorFlops() const;
 
