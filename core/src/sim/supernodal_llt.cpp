@@ -33,6 +33,20 @@ std::vector<int> etree(const int* Ap, const int* Ai, int n) {
   return parent;
 }
 
+// sum a[i] b[i] in four interleaved partial sums (vectorisable without reassociation flags)
+double dot(const double* a, const double* b, int n) {
+  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  int j = 0;
+  for (; j + 4 <= n; j += 4) {
+    s0 += a[j] * b[j];
+    s1 += a[j + 1] * b[j + 1];
+    s2 += a[j + 2] * b[j + 2];
+    s3 += a[j + 3] * b[j + 3];
+  }
+  for (; j < n; ++j) s0 += a[j] * b[j];
+  return (s0 + s1) + (s2 + s3);
+}
+
 using MapM = Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
 using CMapM = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
 
@@ -448,28 +462,39 @@ int SupernodalLlt::maxColumns() const {
 
 void SupernodalLlt::solveInPlace(double* x) const {
   const int ns = int(m_super.size()) - 1;
+  // per supernode: the diagonal block by columns, the rows below as one dense block (accumulated
+  // in tmp, scattered / gathered once)
+  std::vector<double> tmp(size_t(m_sched->maxRows), 0.0);
+  double* t = tmp.data();
   for (int s = 0; s < ns; ++s) {
     const int f = m_super[s], nc = m_super[s + 1] - f;
-    const int r0 = m_rowPtr[s], m = m_rowPtr[s + 1] - r0;
-    const int* rows = m_rows.data() + r0;
+    const int r0 = m_rowPtr[s], m = m_rowPtr[s + 1] - r0, nb = m - nc;
+    const int* below = m_rows.data() + r0 + nc;
     const double* P = m_Lx.data() + m_off[s];
+    double* xs = x + f;
+    std::fill(t, t + nb, 0.0);
     for (int c = 0; c < nc; ++c) {
       const double* col = P + size_t(c) * m;
-      const double xc = x[f + c] / col[c];
-      x[f + c] = xc;
-      for (int i = c + 1; i < m; ++i) x[rows[i]] -= col[i] * xc;
+      const double xc = xs[c] / col[c];
+      xs[c] = xc;
+      for (int i = c + 1; i < nc; ++i) xs[i] -= col[i] * xc;
+      const double* cb = col + nc;
+      for (int i = 0; i < nb; ++i) t[i] += cb[i] * xc;
     }
+    for (int i = 0; i < nb; ++i) x[below[i]] -= t[i];
   }
   for (int s = ns - 1; s >= 0; --s) {
     const int f = m_super[s], nc = m_super[s + 1] - f;
-    const int r0 = m_rowPtr[s], m = m_rowPtr[s + 1] - r0;
-    const int* rows = m_rows.data() + r0;
+    const int r0 = m_rowPtr[s], m = m_rowPtr[s + 1] - r0, nb = m - nc;
+    const int* below = m_rows.data() + r0 + nc;
     const double* P = m_Lx.data() + m_off[s];
+    double* xs = x + f;
+    for (int i = 0; i < nb; ++i) t[i] = x[below[i]];
     for (int c = nc - 1; c >= 0; --c) {
       const double* col = P + size_t(c) * m;
-      double v = x[f + c];
-      for (int i = c + 1; i < m; ++i) v -= col[i] * x[rows[i]];
-      x[f + c] = v / col[c];
+      double v = xs[c];
+      for (int i = c + 1; i < nc; ++i) v -= col[i] * xs[i];
+      xs[c] = (v - dot(col + nc, t, nb)) / col[c];
     }
   }
 }
