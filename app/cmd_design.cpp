@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <iostream>
 #include <sstream>
+#include <stdexcept>
 
 #include "commands.hpp"
 #include "weft/design_pipeline.hpp"
@@ -17,7 +18,7 @@ namespace {
 
 struct DesignCli {
   DesignOptions opts;
-  std::string width, thickness, size, stages = "all", out, features;
+  std::string width, thickness, size, stages = "all", out, features, variableWidth;
   bool flipFirst = false;
   bool resolutionGiven = false;
 };
@@ -71,6 +72,25 @@ int runDesignCommand(DesignCli& c) {
   if (w.given) (w.physical ? c.opts.widthMm : c.opts.width) = w.value;
   if (t.given) (t.physical ? c.opts.thicknessMm : c.opts.thickness) = t.value;
   if (s.given) c.opts.sizeMm = s.value;
+  if (!c.variableWidth.empty()) {
+    // "LO,HI": density-based widths between LO and HI times the width (models.json width_scale_range)
+    const size_t comma = c.variableWidth.find(',');
+    double lo = 0, hi = 0;
+    try {
+      if (comma == std::string::npos) throw std::invalid_argument("no comma");
+      size_t n1 = 0, n2 = 0;
+      lo = std::stod(c.variableWidth.substr(0, comma), &n1);
+      hi = std::stod(c.variableWidth.substr(comma + 1), &n2);
+      if (n1 != comma || n2 != c.variableWidth.size() - comma - 1) throw std::invalid_argument("trailing text");
+    } catch (const std::exception&) {
+      throw InputError("--variable-width: expected LO,HI (e.g. 0.5,1.5), got '" + c.variableWidth + "'");
+    }
+    if (!(lo > 0) || !(hi >= lo) || !std::isfinite(hi))
+      throw InputError("--variable-width: need 0 < LO <= HI, got '" + c.variableWidth + "'");
+    c.opts.variableWidth = true;
+    c.opts.widthScale[0] = lo;
+    c.opts.widthScale[1] = hi;
+  }
   // thickness in mm without a width or size in mm: converted with the default size-derived scale
   c.opts.stages = parseStages(c.stages);
   c.opts.featureCrossings = parseCrossingIds(c.features, "--features");
@@ -128,6 +148,9 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
       ->excludes(resOpt);
   sub->add_option("--width", c->width, "Ribbon width: model units (0.118) or physical (12mm); default a third of the median graph edge");
   sub->add_option("--thickness", c->thickness, "Ribbon thickness: model units or physical (0.8mm); default 0.07 x width");
+  sub->add_option("--variable-width", c->variableWidth,
+                  "LO,HI: widths by crossing density between LO and HI x --width (the paper's variable width, "
+                  "models.json width_scale_range, e.g. 0.5,1.5 for the Klein bottle); default constant width");
   sub->add_option("--size", c->size, "Physical size of the target's largest extent (e.g. 250mm); default from --width in mm, else 250mm");
   sub->add_option("--stages", c->stages, "Stages to run: comma list of 1,2,3,flip, or all (= 1,2,3,flip, in that order), or none (topology design only)")->capture_default_str();
   sub->add_option("--threads", c->opts.threads, "Worker threads (0 = all cores)")->capture_default_str();

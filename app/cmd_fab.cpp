@@ -51,6 +51,7 @@ int runFabCommand(FabCli& c) {
   else if (c.prefer == "pieces") c.opts.preferFewestPieces = true;
   else throw InputError("--prefer: use utilisation or pieces, got '" + c.prefer + "'");
   if (c.opts.threads < 1 || c.opts.threads > 64) throw InputError("--threads: between 1 and 64");
+  if (c.opts.searchMoves < 0) throw InputError("--search: must be >= 0");
 
   const auto t0 = std::chrono::steady_clock::now();
   Design d = loadDesign(c.design);
@@ -118,6 +119,10 @@ void addFabCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--prefer", c->prefer,
                   "Automatic piece size: utilisation (fewest sheets, then densest) or pieces (fewest sheets, then "
                   "fewest pieces)")
+      ->capture_default_str();
+  sub->add_option("--search", c->opts.searchMoves,
+                  "Local search after the layout trials: at most this many order changes of the best layout "
+                  "(while the work budget allows; 0 = off)")
       ->capture_default_str();
   sub->add_option("--threads", c->opts.threads, "Threads computing no-fit polygons")->capture_default_str();
   sub->callback([c, &run] { run = [c] { return runFabCommand(*c); }; });

@@ -336,7 +336,7 @@ std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions&
   j["prefer"] = o.preferFewestPieces ? "pieces" : "utilisation";
   j["nest"] = {{"trials", r.nestTrials}, {"kept_trial", r.nestTrial}, {"nfps", r.nfpsComputed},
                {"compaction_moves", r.compactionMoves}, {"threads", o.threads},
-               {"nfp_seconds", r.secondsNfp}, {"nfp_cpu_seconds", r.workNfp}, {"jostled", r.nestJostled},
+               {"nfp_seconds", r.secondsNfp}, {"nfp_cpu_seconds", r.workNfp}, {"jostled", r.nestJostled}, {"searched", r.nestSearched},
                {"cpu_seconds", r.workNest}};
   j["seconds"] = {{"split", r.secondsSplit}, {"nest", r.secondsNest}, {"verify", r.secondsVerify}, {"total", r.secondsTotal}};
   j["cpu_seconds"] = r.workTotal;

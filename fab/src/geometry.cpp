@@ -193,6 +193,22 @@ Polyline offsetSide(const Polyline& c, const std::vector<double>& hw, double sig
       bool inner = sigma * sn > 0 && cs > -0.999999;
       Vec2 x;
       bool ok = intersectLines(top.line.p, uj, L.p, u, x);
+      const bool within = ok && dot(x - top.line.start, uj) >= 0 && dot(c[k + 1] + nrm * L.hw - x, u) >= 0;
+      const double hmax = std::max(top.line.hw, L.hw);
+      // No fold possible at this vertex: the turn radius exceeds the half-width on both edges.
+      const bool noFold = std::fabs(sn) * hmax < 0.5 * std::min((c[k] - c[k - 1]).norm(), (c[k + 1] - c[k]).norm());
+      // The width change dominates the join where it exceeds the inner miter's own setback.
+      const bool widthDominates = std::fabs(top.line.hw - L.hw) > hmax * (1 - cs);
+      if (inner && ok && std::fabs(top.line.hw - L.hw) > 1e-12 && noFold && widthDominates &&
+          (!within || (x - vtx).norm() > opt.miterLimit * hmax)) {
+        // Different widths at a slight inner turn: the offset lines meet far from the vertex
+        // (width step / turn), possibly behind the top line's start, so join by a step across
+        // the vertex normals instead.
+        top.tail.clear();
+        top.tail.push_back(vtx + perpCcw(uj) * sigma * top.line.hw);
+        L.start = vtx + nrm * L.hw;
+        break;
+      }
       if (inner && ok) {
         // The join lies before the top line's own start: that segment vanished (a fold of the
         // inner side); drop it and join its predecessor directly, as the offset envelope does.
@@ -205,9 +221,10 @@ Polyline offsetSide(const Polyline& c, const std::vector<double>& hw, double sig
         break;
       }
       // Outer side (or a reversal): miter if short enough, else a circumscribed round join.
-      double hmax = std::max(top.line.hw, L.hw);
+      // (With different widths the offset lines may meet behind the top line's start or past
+      // the next edge, however slight the turn: a step there, which the round join makes.)
       top.tail.clear();
-      if (ok && !inner && (x - vtx).norm() <= opt.miterLimit * hmax) {
+      if (ok && !inner && within && (x - vtx).norm() <= opt.miterLimit * hmax) {
         L.start = x;
         break;
       }

@@ -93,6 +93,8 @@ struct Layout {
   int trial = -1;
   int moves = 0;  // by the compaction pass
   int jostled = 0;  // jostle passes that led to it
+  int searched = 0;  // accepted local-search moves that led to it
+  std::vector<int> order;  // the piece order it was laid out in
   double usedBoxArea() const {
     double a = 0;
     for (const Sheet& s : sheets) {
@@ -316,6 +318,7 @@ class Nester {
       m_trial = t;
       m_order = order;
       m_abortSheets = kept.empty() ? -1 : (int)kept.front().sheets.size();
+      L.order = order;
       const int st = layOut(L, mandatory);
       lastWork = std::max(0.0, work() - w0 - (m_nfpWork - nw0));
       lastWall = std::max(0.0, elapsed() - t0 - (m_res.secondsNfp - nt0));
@@ -362,6 +365,53 @@ class Nester {
         keep(std::move(L));
       }
     }
+    // Local search over the order (what is left of the trial work): the best layout's trial
+    // again with its order changed by one move — a swap of two near pieces, a piece from the
+    // ragged top moved earlier, or a short block reversed; a move is kept when the layout gets
+    // better (fewer sheets, then a smaller used box). Seeded, so the same number of moves gives
+    // the same layout. A move costs one trial (the NFPs are cached).
+    if (!kept.empty() && kept.front().order.size() > 2) {
+      std::mt19937 rng(12345);
+      Layout cur = kept.front();
+      const Trial base = trials[cur.trial];
+      const size_t n = cur.order.size();
+      // At most as much work as the optional trials and jostles took (so a variant whose trials
+      // are cheap leaves the rest of the work budget to the next piece-size variants).
+      const double searchStart = work(), searchWork = std::max(0.0, searchStart - m_firstTrialWork);
+      for (int it = 0; it < m_o.searchMoves && roomFor() && work() - searchStart <= searchWork; ++it) {
+        std::vector<int> order = cur.order;
+        const unsigned kind = rng() % 3;
+        if (kind == 0) {  // swap near neighbours
+          const size_t i = rng() % (n - 1), j = std::min(n - 1, i + 1 + rng() % 8);
+          std::swap(order[i], order[j]);
+        } else if (kind == 1) {  // one of the highest pieces (top fifth) moved earlier
+          std::vector<std::pair<double, size_t>> tops;
+          for (size_t k = 0; k < n; ++k) {
+            const Placement& a = cur.at[order[k]];
+            tops.push_back({-(double)a.sheet * 1e9 - boundingBox(a.outline).ymax, k});
+          }
+          std::sort(tops.begin(), tops.end());
+          const size_t pick = tops[rng() % std::max<size_t>(1, n / 5)].second;
+          if (pick == 0) continue;
+          const size_t to = rng() % pick;
+          const int piece = order[pick];
+          order.erase(order.begin() + pick);
+          order.insert(order.begin() + to, piece);
+        } else {  // reverse a block of 2-6
+          const size_t len = 2 + rng() % 5, i = rng() % (n - 1), j = std::min(n, i + len);
+          std::reverse(order.begin() + i, order.begin() + j);
+        }
+        Layout L;
+        const int st = runTrial(base, order, false, L);
+        if (st < 0) return;
+        if (st == 0 || !better(L, cur)) continue;
+        L.trial = cur.trial;
+        L.jostled = cur.jostled;
+        L.searched = cur.searched + 1;
+        cur = L;
+        keep(std::move(L));
+      }
+    }
     // Compact the best few (compaction may reorder them), keep the best.
     m_trial = Trial{Score::UsedBox, 1.0};
     for (Layout& L : kept)
@@ -369,6 +419,7 @@ class Nester {
     std::stable_sort(kept.begin(), kept.end(), better);
     m_res.nestTrial = kept.front().trial;
     m_res.nestJostled = kept.front().jostled;
+    m_res.nestSearched = kept.front().searched;
     commit(kept.front());
   }
 

@@ -10,6 +10,7 @@
 // pieces for a given start (acceptability shrinks monotonically with the interval).
 #include <algorithm>
 #include <cmath>
+#include <functional>
 
 #include "fab_internal.hpp"
 #include "weft/errors.hpp"
@@ -121,39 +122,77 @@ void buildPieceGeometry(const PlanarRibbon& r, double s0, double s1, const FabOp
   if (!check.fits) return;
   check.outlineSimple = isSimplePolygon(piece.outline);
   if (!check.outlineSimple) return;
-  // Nesting shape: a uniform tube around the simplified centerline that contains the outline
-  // grown by spacing/2 (every outline edge lies within `reach` of one simplified segment).
+  // Nesting shape: a tube around the simplified centerline that contains the outline grown by
+  // spacing/2. Every outline edge is assigned to its nearest simplified segment (both end points
+  // within `reach` of it); each segment's tube radius is the largest reach of its edges, so a
+  // strip of varying width (the paper's density-based widths) is nested at its own width along
+  // its length, not at its widest. Simplified segments are subdivided where the half-width
+  // varies by more than the simplification tolerance along them.
   std::vector<int> keep = simplifyIndices(piece.centerline, o.simplifyTolerance);
+  {
+    std::vector<int> fine{keep.front()};
+    std::function<void(int, int)> refine = [&](int i0, int i1) {
+      double lo = INFINITY, hi = -INFINITY;
+      for (int k = i0; k < i1; ++k) lo = std::min(lo, piece.halfWidths[k]), hi = std::max(hi, piece.halfWidths[k]);
+      if (i1 - i0 >= 2 && hi - lo > o.simplifyTolerance) {
+        const int mid = (i0 + i1) / 2;
+        refine(i0, mid);
+        refine(mid, i1);
+        return;
+      }
+      fine.push_back(i1);
+    };
+    for (size_t j = 0; j + 1 < keep.size(); ++j) refine(keep[j], keep[j + 1]);
+    keep = std::move(fine);
+  }
   Polyline simple;
   for (int i : keep) simple.push_back(piece.centerline[i]);
-  double reach = 0;
+  const size_t segs = simple.size() - 1;
+  std::vector<double> segReach(segs, 0.0);
   const size_t n = piece.outline.size();
   for (size_t i = 0; i < n; ++i) {
     const Vec2 &q1 = piece.outline[i], &q2 = piece.outline[(i + 1) % n];
     double bestEdge = INFINITY;
-    for (size_t j = 0; j + 1 < simple.size(); ++j) {
+    size_t bestSeg = 0;
+    for (size_t j = 0; j < segs; ++j) {
       double d = std::max(pointSegmentDistance(q1, simple[j], simple[j + 1]),
                           pointSegmentDistance(q2, simple[j], simple[j + 1]));
-      bestEdge = std::min(bestEdge, d);
+      if (d < bestEdge) bestEdge = d, bestSeg = j;
     }
-    reach = std::max(reach, bestEdge);
+    segReach[bestSeg] = std::max(segReach[bestSeg], bestEdge);
   }
-  const double grow = reach + 0.5 * o.spacing + 1e-3;
+  // A segment that no outline edge chose still needs its own strip's half-width.
+  for (size_t j = 0; j < segs; ++j) {
+    double hw = 0;
+    for (int k = keep[j]; k < keep[j + 1]; ++k) hw = std::max(hw, piece.halfWidths[k]);
+    segReach[j] = std::max(segReach[j], hw);
+  }
+  // Each segment also takes its neighbours' reach: the round end of a neighbour's capsule
+  // reaches past the shared vertex into this segment's part of the tube (the offset joins
+  // there are miters or steps, not round).
+  std::vector<double> grow(segs);
+  for (size_t j = 0; j < segs; ++j) {
+    double r = segReach[j];
+    if (j > 0) r = std::max(r, segReach[j - 1]);
+    if (j + 1 < segs) r = std::max(r, segReach[j + 1]);
+    grow[j] = r + 0.5 * o.spacing + 1e-3;
+  }
   OffsetOptions opt;
   // Square end caps just past the outline's flat ends grown by spacing/2 (not the whole tube
   // radius past the end: pieces laid end to end in a row then sit `spacing` apart, not 2 tube
   // radii). An outline vertex beyond an end line whose nearest tube point is the end point lies
-  // within `reach` of it, so the cap [0, e] x [-grow, grow] holds the outline grown by
-  // spacing/2 there (vertices farther away, e.g. across a curled strip, are in the tube body).
-  auto capPast = [&](const Vec2& end, const Vec2& outward) {
+  // within the end segment's reach of it, so the cap [0, e] x [-grow, grow] holds the outline
+  // grown by spacing/2 there (vertices farther away, e.g. across a curled strip, are in the
+  // tube body).
+  auto capPast = [&](const Vec2& end, const Vec2& outward, double reach) {
     double e = 0;
     for (const Vec2& q : piece.outline)
       if ((q - end).norm() <= reach + 1e-6) e = std::max(e, dot(q - end, outward));
     return e + 0.5 * o.spacing + 1e-3;
   };
-  opt.capStart = capPast(simple.front(), normalized(simple[0] - simple[1]));
-  opt.capEnd = capPast(simple.back(), normalized(simple.back() - simple[simple.size() - 2]));
-  piece.nestShape = offsetStrip(simple, std::vector<double>(simple.size() - 1, grow), opt);
+  opt.capStart = capPast(simple.front(), normalized(simple[0] - simple[1]), segReach.front());
+  opt.capEnd = capPast(simple.back(), normalized(simple.back() - simple[simple.size() - 2]), segReach.back());
+  piece.nestShape = offsetStrip(simple, grow, opt);
   if (signedArea(piece.nestShape) < 0) std::reverse(piece.nestShape.begin(), piece.nestShape.end());
   check.nestSimple = isSimplePolygon(piece.nestShape);
 }

@@ -67,6 +67,8 @@ TEST_CASE("weft: bad inputs exit 2 with one line naming the file and leave no ou
        "design --stages none --target @ --graph " + gridPath + " --out " + (dir / "outB").string(), "binary"},
       {"bad resolution", "v 0 0 0\n", "inspect --target " + good + " --graph " + gridPath + " --resolution 3", "resolution"},
       {"bad width", "v 0 0 0\n", "design --stages none --target " + good + " --graph " + gridPath + " --width 12parsecs --out " + (dir / "outC").string(), "--width"},
+      {"bad variable width", "v 0 0 0\n", "design --stages none --target " + good + " --graph " + gridPath + " --variable-width 1.5,0.5 --out " + (dir / "outD").string(), "--variable-width"},
+      {"variable width no comma", "v 0 0 0\n", "design --stages none --target " + good + " --graph " + gridPath + " --variable-width 0.5 --out " + (dir / "outE").string(), "--variable-width"},
   };
   for (auto& c : cases) {
     INFO(c.name);
@@ -81,7 +83,7 @@ TEST_CASE("weft: bad inputs exit 2 with one line naming the file and leave no ou
     CHECK(r.err.find(c.expect) != std::string::npos);
     if (at != std::string::npos) CHECK(r.err.find(file) != std::string::npos);
   }
-  for (const char* d : {"outA", "outB", "outC"}) CHECK(!fs::exists(dir / d / "design.json"));
+  for (const char* d : {"outA", "outB", "outC", "outD", "outE"}) CHECK(!fs::exists(dir / d / "design.json"));
   Result r = runWeft("frobnicate --now", dir);
   CHECK(r.code == 2);
   CHECK(countLines(r.err) == 1);

@@ -570,3 +570,71 @@ TEST_CASE("strips laid end to end sit at the spacing: nesting shapes end just pa
     CHECK(b.height() - ob.height() == Approx(o.spacing + 2e-3).margin(1e-6));
   }
 }
+
+// Variable-width strips (the paper's density-based widths, e.g. 0.5-1.5 x on the Klein bottle):
+// the nesting shape follows the strip's own width along its length. It must still contain the
+// outline grown by spacing/2 (every outline point inside it, at least spacing/2 from its
+// boundary, sampled along every outline edge), and it must be clearly smaller than a uniform
+// tube at the widest width (which is what a single tube radius per piece gives).
+TEST_CASE("variable-width strips: nesting shapes follow the width and contain the grown outline", "[fab][nest]") {
+  Design d;
+  const int edges = 120;
+  for (int i = 0; i < 4; ++i) {
+    DesignRibbon r = test::arcRibbon(i + 1, edges, 4.0, 0.0, 3, false);
+    for (int k = 1; k < edges; ++k) r.turningAngles[k] = (i % 2 ? 0.012 : 0.006) * std::sin(2 * M_PI * k / edges + i);
+    // Width 3 -> 9 -> 3 mm along the strip (piecewise linear, like the density-based widths).
+    for (int k = 0; k < edges; ++k) r.widths[k] = 3 + 6 * (1 - std::fabs(2.0 * k / (edges - 1) - 1));
+    d.ribbons.push_back(r);
+  }
+  FabOptions o;
+  o.pieceAreaFraction = 1;
+  FabResult r = runFab(d, o);
+  checkLayout(d, o, r);
+  REQUIRE(r.pieces.size() == 4);
+  for (const Piece& p : r.pieces) {
+    const Polygon& S = p.nestShape;
+    REQUIRE(isSimplePolygon(S));
+    double nearest = INFINITY;
+    const size_t n = p.outline.size();
+    for (size_t i = 0; i < n; ++i)
+      for (int t = 0; t < 4; ++t) {
+        const Vec2 q = p.outline[i] + (p.outline[(i + 1) % n] - p.outline[i]) * (t / 4.0);
+        REQUIRE(pointInPolygon(q, S));
+        for (size_t j = 0; j < S.size(); ++j) nearest = std::min(nearest, pointSegmentDistance(q, S[j], S[(j + 1) % S.size()]));
+      }
+    CHECK(nearest >= 0.5 * o.spacing - 1e-9);
+    double maxHalf = 0;
+    for (double h : p.halfWidths) maxHalf = std::max(maxHalf, h);
+    // One tube radius per piece (the widest half-width + the simplification tolerance +
+    // spacing/2) covers at least this much; the 3-9-3 mm strip's own width gives about 0.78 of it.
+    const double uniformTube = p.length * (2 * (maxHalf + o.simplifyTolerance) + o.spacing);
+    INFO("nesting shape " << std::fabs(signedArea(S)) << " mm^2, uniform tube " << uniformTube);
+    CHECK(std::fabs(signedArea(S)) < 0.85 * uniformTube);
+  }
+}
+
+// Local search over the piece order (after the fixed trial plan and the jostles): on 12 similar
+// arcs it must find at least one order that lays out better than every trial of the plan, and
+// the kept layout is never worse than without the search; it verifies like any other layout.
+TEST_CASE("local search over the order improves on the trial plan", "[fab][nest]") {
+  Design d;
+  for (int i = 0; i < 12; ++i) {
+    const int edges = 72 + 4 * (i % 5);                                      // 360-440 mm
+    const double total = (80.0 + 20.0 * ((i * 7) % 12) / 11.0) * M_PI / 180;  // 80-100 degrees
+    d.ribbons.push_back(test::arcRibbon(i + 1, edges, 5.0, total / edges, 10, false));
+  }
+  FabOptions o;
+  o.pieceAreaFraction = 1;
+  o.searchMoves = 0;
+  FabResult plain = runFab(d, o);
+  checkLayout(d, o, plain);
+  CHECK(plain.nestSearched == 0);
+  o.searchMoves = 60;
+  FabResult searched = runFab(d, o);
+  checkLayout(d, o, searched);
+  REQUIRE(searched.sheets.size() == 1);
+  INFO("used area: plan " << plain.utilisationUsed << ", with the search " << searched.utilisationUsed << " ("
+                          << searched.nestSearched << " moves kept)");
+  CHECK(searched.nestSearched > 0);
+  CHECK(searched.utilisationUsed > plain.utilisationUsed);
+}

@@ -67,6 +67,9 @@ struct FabOptions {
   // as long as the wall budget, a safety stop, is not reached.
   double workSeconds = 0;
   double simplifyTolerance = 0.4;  // mm, nesting shapes simplify the centerline this much
+  // Local search after the trial plan and jostles: at most this many order changes of the best
+  // layout are tried (while the work budget allows); 0 turns it off.
+  int searchMoves = 400;
   // Largest bounding box (at the piece's best rotation) a piece may have, as a fraction of the
   // usable bed. 1 gives the fewest pieces; smaller values split sprawling curved pieces into
   // shorter ones that nest densely. 0 (auto): try a breadth limit of 8 widths, 1/4, 14 widths,
@@ -152,6 +155,7 @@ struct FabResult {
   // no-fit polygons computed, pieces moved by the compaction pass.
   int nestTrials = 0, nestTrial = -1, nfpsComputed = 0, compactionMoves = 0;
   int nestJostled = 0;    // jostle passes (re-layouts in the previous layout's height order) behind the kept one
+  int nestSearched = 0;   // accepted local-search moves (order changes) behind the kept one
   double workNest = 0;    // CPU seconds of the process spent nesting (kept variant)
   double workNfp = 0;     // of which on no-fit polygons
   double workTotal = 0;   // CPU seconds of the process for the whole run
