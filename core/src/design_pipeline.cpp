@@ -278,6 +278,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     s1.maxIterations = o.stage1MaxIterations;
     if (o.stage1Solver == "cholmod") s1.solver = sim::LinearSolverKind::Cholmod;
     else if (o.stage1Solver == "ldlt") s1.solver = sim::LinearSolverKind::SimplicialLDLT;
+    else if (o.stage1Solver == "supernodal") s1.solver = sim::LinearSolverKind::Supernodal;
     s1.extraFixedDofs = fixedDofs;
     inverse::StageResult r = inverse::runStage1(model, s1, record, progress);
     // release the pins: the true equilibrium of the stage-I design

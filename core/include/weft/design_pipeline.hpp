@@ -44,7 +44,7 @@ struct DesignOptions {
   std::string initialDesign = "surface";  // stage-I start: "surface" (projected, geodesic) or "straight"
   double stage1RestLengthWeight = 0.001, stage1SmoothingWeight = 0.01;
   int stage1MaxIterations = 500;
-  std::string stage1Solver = "auto";  // auto, cholmod, ldlt (benchmarking the stage-I factorisation)
+  std::string stage1Solver = "auto";  // auto, cholmod, ldlt, supernodal (benchmarking the stage-I factorisation)
   int stage2MaxIterationsPerPhase = 200;
   // Stage-II optimiser: "lbfgs" (NLopt L-BFGS with bounds) or "gauss-newton" (trust-region
   // Newton-CG on the Gauss-Newton Hessian of J). Stage III always uses L-BFGS.
