@@ -95,6 +95,7 @@ DesignOptions optionsFor(const json& m, const std::string& data, const DesignBen
   o.optimizer = a.optimizer;
   if (!a.stage3Optimizer.empty()) o.stage3Optimizer = a.stage3Optimizer;
   if (!a.stage3Method.empty()) o.stage3Method = a.stage3Method;
+  if (a.singleOrder) o.bothOrders = false;
   if (a.stage3Margin >= 0) o.stage3Margin = a.stage3Margin;
   if (a.stage1RestLengthWeight >= 0) o.stage1RestLengthWeight = a.stage1RestLengthWeight;
   if (a.stage1SmoothingWeight >= 0) o.stage1SmoothingWeight = a.stage1SmoothingWeight;

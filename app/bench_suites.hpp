@@ -17,6 +17,7 @@ struct DesignBenchArgs {
   std::string solver = "auto";  // design: stage-I factorisation (auto, cholmod, ldlt)
   std::string optimizer = "gauss-newton";  // stage-II optimiser (weft design --optimizer)
   std::string stage3Method;     // empty = the pipeline's default (weft design --stage3-method)
+  bool singleOrder = false;     // weft design --single-order
   double stage3Margin = -1;     // < 0 = the pipeline's default (weft design --stage3-margin)
   std::string stage3Optimizer;  // empty = the pipeline's default (weft design --stage3-optimizer)
   // design: when set, each model checkpoints to DIR/<model>/checkpoint.json and a run resumes from

@@ -55,6 +55,7 @@ struct BenchOptions {
   double accuracy = 0;         // design: > 0 = resolution chosen per model from this accuracy
   std::string optimizer = "gauss-newton";  // design, tradeoff: stage-II optimiser
   std::string stage3Method;                // design: stage-III method (empty = default)
+  bool singleOrder = false;                // design: weft design --single-order
   double stage3Margin = -1;                // design: < 0 = default
   std::string stage3Optimizer;             // design: stage-III optimiser (empty = default)
   std::string checkpointDir;               // design: per-model checkpoints and resume
@@ -71,6 +72,7 @@ DesignBenchArgs designArgs(const BenchOptions& o) {
   a.optimizer = o.optimizer;
   a.stage3Optimizer = o.stage3Optimizer;
   a.stage3Method = o.stage3Method;
+  a.singleOrder = o.singleOrder;
   a.stage3Margin = o.stage3Margin;
   a.checkpointDir = o.checkpointDir;
   a.stage1RestLengthWeight = o.stage1RestLengthWeight;
@@ -295,6 +297,7 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
       ->capture_default_str();
   sub->add_option("--time-budget", opts->timeBudget, "design, tradeoff: stage-II time budget per model (s, 0 = none)");
   sub->add_option("--stage3-method", opts->stage3Method, "design: stage-III method (as weft design --stage3-method)");
+  sub->add_flag("--single-order", opts->singleOrder, "design: stage III then flipping only (as weft design --single-order)");
   sub->add_option("--stage3-margin", opts->stage3Margin, "design: as weft design --stage3-margin");
   sub->add_option("--stage3-optimizer", opts->stage3Optimizer, "design: stage-III optimiser (as weft design --stage3-optimizer)");
   sub->add_option("--stage1-rest-length-weight", opts->stage1RestLengthWeight,

@@ -20,6 +20,7 @@ struct DesignCli {
   DesignOptions opts;
   std::string width, thickness, size, stages = "all", out, features, variableWidth;
   bool flipFirst = false;
+  bool singleOrder = false;
   bool resolutionGiven = false;
 };
 
@@ -100,6 +101,7 @@ int runDesignCommand(DesignCli& c) {
   if (!(c.opts.featureMultiplier > 0) || !std::isfinite(c.opts.featureMultiplier))
     throw InputError("--feature-weight: must be a positive number");
   c.opts.stage3BeforeFlip = !c.flipFirst;
+  c.opts.bothOrders = !c.flipFirst && !c.singleOrder;
   // --init without --resolution or --accuracy keeps that design's resolution (a morph sequence
   // stays at one resolution); otherwise the resolution comes from the accuracy
   if (!c.resolutionGiven && c.opts.accuracy == 0 && !c.opts.initDesign.empty() && !c.opts.resume)
@@ -175,6 +177,9 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
                   "Stage III constrained: every interior separation force must end below -margin x |eps| "
                   "(eps the 75th percentile of the separation forces)")
       ->capture_default_str();
+  sub->add_option("--stage3-initial-penalty", c->opts.stage3InitialPenalty,
+                  "Stage III constrained: the first penalty of the augmented Lagrangian as a multiple of J")
+      ->capture_default_str();
   sub->add_option("--stage3-optimizer", c->opts.stage3Optimizer,
                   "Stage-III penalty method's optimiser: lbfgs or gauss-newton (its Hessian model has the normal "
                   "contact terms, not the tangential ones)")
@@ -187,6 +192,10 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
       ->capture_default_str();
   sub->add_option("--initial-design", c->opts.initialDesign, "Stage-I start: surface (projected, geodesic curvature) or straight")->capture_default_str();
   sub->add_option("--time-budget", c->opts.timeBudgetSeconds, "Time budget in seconds of stage II and, separately, of stage III (0 = none)");
+  sub->add_option("--max-flips", c->opts.maxFlips, "Flipping: accepted over/under flips at most")->capture_default_str();
+  sub->add_flag("--single-order", c->singleOrder,
+                "Run stage III then flipping only (default: when stage III has crossings to close, also flipping "
+                "then stage III from the same stage-II state, keeping the lower sim_fit)");
   sub->add_flag("--flip-before-stage3", c->flipFirst, "Run the flipping stage before stage III (default: stage III first)");
   sub->callback([c, &run, resOpt] {
     c->resolutionGiven = resOpt->count() > 0;

@@ -216,8 +216,9 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
         !(stage2Resume.l0 > 0) || !(stage2Resume.rl0 > 0))
       throw InputError(o.checkpointPath, 0, "stage2_progress: bad values");
   }
+  bool suppressCheckpoints = false;  // while the second stage order runs (see bothOrders below)
   auto checkpoint = [&](const std::string& stage, const nlohmann::json& extra = nlohmann::json::object()) {
-    if (o.checkpointPath.empty()) return;
+    if (o.checkpointPath.empty() || suppressCheckpoints) return;
     captureModel(run, model, stage);
     Design d = run.design;
     d.parameters = designOptionsJson(o);
@@ -352,6 +353,8 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     const double cpu0 = processCpuSeconds();
     inverse::FlipOptions fo;
     fo.fixedDofs = fixedDofs;
+    fo.maxFlips = o.maxFlips;
+    fo.maxTrials = (5 * o.maxFlips + 1) / 2;
     inverse::FlipResult fr = inverse::runFlipping(model, fo, progress);
     if (!fr.flipped.empty() && o.stages.count("2")) {
       // as the authors do after flipping: a short single-phase stage II at the final attraction
@@ -389,6 +392,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     s3.optimizer = o.stage3Optimizer == "gauss-newton" ? inverse::DesignOptimizer::GaussNewton : inverse::DesignOptimizer::Lbfgs;
     s3.method = o.stage3Method == "penalty" ? inverse::Stage3Method::Penalty : inverse::Stage3Method::Constrained;
     s3.marginFraction = o.stage3Margin;
+    s3.initialPenaltyRatio = o.stage3InitialPenalty;
     inverse::Stage3Result r = inverse::runStage3(model, surface, targets, s3, record, progress);
     run.stage3.ran = true;
     run.stage3.seconds = r.stage.seconds;
@@ -412,10 +416,97 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     lastStage = "stage3";
     checkpoint("stage3");
   };
+  // Both orders (DesignOptions::bothOrders): stage III then flipping as below, and, when stage III
+  // had separating crossings to close, flipping then stage III from the same stage-II state; the
+  // design with the lower sim_fit is kept (measured: ducko_v2_1, docs/inverse.md "Stage order").
+  const bool tryBoth = o.bothOrders && o.stage3BeforeFlip && o.stages.count("3") && o.stages.count("flip") &&
+                       !done("stage3") && !done("flip");
+  struct Branch {
+    Eigen::VectorXd p, x;
+    std::vector<double> frames;
+    std::vector<CrossingType> types;
+    StageReport stage3, flip;
+    std::vector<int> flipped;
+    int separatingBefore = 0;
+    StageSeparation separation;
+    std::vector<ConvergenceRow> rows;
+    std::string lastStage;
+    double simFit = 0;
+    int separating = 0;
+  };
+  auto takeBranch = [&](Branch& b) {
+    b.p = model.getDesign();
+    b.x = model.getDoFs();
+    b.frames = model.sourceFrames();
+    b.types.clear();
+    for (int c = 0; c < model.numCrossings(); ++c) b.types.push_back(model.network().crossings()[c].type);
+    b.stage3 = run.stage3;
+    b.flip = run.flip;
+    b.flipped = run.flippedCrossings;
+    b.separatingBefore = run.separatingBefore;
+    b.separation = run.stage3Separation;
+    b.rows = run.convergence;
+    b.lastStage = lastStage;
+  };
+  auto restoreBranch = [&](const Branch& b) {
+    for (int c = 0; c < model.numCrossings(); ++c) {
+      if (model.network().crossings()[c].type != b.types[c]) model.setCrossingType(c, b.types[c]);
+      run.network->crossings()[c].type = b.types[c];
+    }
+    model.setDesign(b.p);
+    model.setSourceFrames(b.frames);
+    model.setDoFs(b.x);
+    run.stage3 = b.stage3;
+    run.flip = b.flip;
+    run.flippedCrossings = b.flipped;
+    run.separatingBefore = b.separatingBefore;
+    run.stage3Separation = b.separation;
+    run.convergence = b.rows;
+    lastStage = b.lastStage;
+  };
+  Branch start;
+  if (tryBoth) takeBranch(start);
   for (const std::string& st : order) {
     if (done(st)) continue;
     if (st == "flip" && o.stages.count("flip")) runFlip();
     if (st == "stage3" && o.stages.count("3")) runContact();
+  }
+  if (tryBoth && run.stage3.ran && !run.stage3Separation.skipped) {
+    Branch first;
+    takeBranch(first);
+    first.simFit = run.flip.simFit;  // the flip stage ran last
+    first.separating = inverse::separationForces(model).separating;
+    const StageReport firstStage3 = run.stage3, firstFlip = run.flip;
+    restoreBranch(start);
+    suppressCheckpoints = true;  // the first order's final checkpoint stays until one is chosen
+    runFlip();
+    runContact();
+    suppressCheckpoints = false;
+    Branch second;
+    takeBranch(second);
+    second.simFit = run.stage3.simFit;
+    second.separating = inverse::separationForces(model).separating;
+    // fewer separating crossings first, then the fit
+    const bool keepSecond = second.separating < first.separating ||
+                            (second.separating == first.separating && second.simFit < first.simFit);
+    char note[240];
+    std::snprintf(note, sizeof note,
+                  "; stage order: stage III then flipping sim_fit %.5f (%d separating), flipping then stage III "
+                  "%.5f (%d): kept %s",
+                  first.simFit, first.separating, second.simFit, second.separating,
+                  keepSecond ? "flipping first" : "stage III first");
+    if (!keepSecond) {
+      restoreBranch(first);
+      // the other order's cost is part of this run
+      run.stage3.seconds += second.stage3.seconds + second.flip.seconds;
+      run.stage3.cpuSeconds += second.stage3.cpuSeconds + second.flip.cpuSeconds;
+    } else {
+      run.stage3.seconds += firstStage3.seconds + firstFlip.seconds;
+      run.stage3.cpuSeconds += firstStage3.cpuSeconds + firstFlip.cpuSeconds;
+    }
+    run.stage3.status += note;
+    captureModel(run, model, "flip");
+    checkpoint("flip");
   }
   run.network->recheckAlternation();
   captureModel(run, model, lastStage.empty() ? "equilibrium" : lastStage);
@@ -461,7 +552,9 @@ nlohmann::json designOptionsJson(const DesignOptions& o) {
           {"stage1_rest_length_weight", o.stage1RestLengthWeight}, {"stage1_smoothing_weight", o.stage1SmoothingWeight},
           {"stage2_max_iterations_per_phase", o.stage2MaxIterationsPerPhase}, {"init_design", o.initDesign},
           {"stage3_max_iterations", o.stage3MaxIterations}, {"stage3_before_flip", o.stage3BeforeFlip},
-          {"optimizer", o.optimizer}, {"stage3_optimizer", o.stage3Optimizer}, {"stage3_method", o.stage3Method}, {"stage3_margin", o.stage3Margin}};
+          {"both_orders", o.bothOrders},
+          {"optimizer", o.optimizer}, {"stage3_optimizer", o.stage3Optimizer}, {"stage3_method", o.stage3Method}, {"stage3_margin", o.stage3Margin},
+          {"stage3_initial_penalty", o.stage3InitialPenalty}, {"max_flips", o.maxFlips}};
 }
 
 std::vector<Eigen::Vector3d> ribbonSurfaceCorners(const Design& d) {
@@ -497,6 +590,9 @@ DesignRun runDesign(const DesignOptions& options, Progress* progress) {
     throw InputError("--optimizer: expected lbfgs or gauss-newton, got '" + o.optimizer + "'");
   if (o.stage3Method != "constrained" && o.stage3Method != "penalty")
     throw InputError("--stage3-method: expected constrained or penalty, got '" + o.stage3Method + "'");
+  if (o.maxFlips < 0) throw InputError("--max-flips: must be >= 0");
+  if (!(o.stage3InitialPenalty > 0) || !std::isfinite(o.stage3InitialPenalty))
+    throw InputError("--stage3-initial-penalty: must be a positive number (a multiple of J)");
   if (!(o.stage3Margin >= 0) || !(o.stage3Margin <= 1))
     throw InputError("--stage3-margin: must be between 0 and 1 (a fraction of the threshold)");
   if (o.stage3Optimizer != "lbfgs" && o.stage3Optimizer != "gauss-newton")

@@ -220,6 +220,70 @@ TEST_CASE("design: stage III after stage II reports separation, checkpoints, res
   CHECK(loadDesign(o.checkpointPath).stage == "stage2");
 }
 
+TEST_CASE("design: both stage orders from one stage-II state, the lower sim_fit kept") {
+  auto dir = weft::test::tempDir("orders");
+  DesignOptions o = capOptions(dir);
+  o.stages = {"1", "2"};
+  o.checkpointPath = (dir / "checkpoint.json").string();
+  runDesign(o, nullptr);
+  const Design cp2 = loadDesign(o.checkpointPath);
+  REQUIRE(cp2.stage == "stage2");
+  size_t S = 0;
+  for (auto& r : cp2.ribbons) S += r.segments.size();
+  // as above: a ribbon 4% short separates from the others; find one
+  o.stages = {"1", "2", "3", "flip"};
+  o.stage3MaxIterations = 15;
+  o.maxFlips = 3;
+  o.resume = true;
+  DesignRun single, both;
+  Design shortened;
+  bool separated = false;
+  for (size_t rb = 0; rb < cp2.ribbons.size() && !separated; ++rb) {
+    shortened = cp2;
+    for (int sgi : shortened.ribbons[rb].segments) shortened.p[(o.resolution - 1) * S + sgi] *= 0.96;
+    saveDesign(shortened, o.checkpointPath);
+    o.bothOrders = false;
+    single = runDesign(o, nullptr);
+    separated = single.stage3.ran && !single.stage3Separation.skipped;
+  }
+  REQUIRE(separated);
+  saveDesign(shortened, o.checkpointPath);
+  o.bothOrders = true;
+  both = runDesign(o, nullptr);
+  INFO(both.stage3.status);
+  CHECK(both.stage3.status.find("stage order:") != std::string::npos);
+  // the first order is the single-order run (deterministic), the second cost more time on top
+  const bool keptFlipFirst = both.stage3.status.find("kept flipping first") != std::string::npos;
+  CHECK(both.stage3.cpuSeconds > single.stage3.cpuSeconds);
+  auto sepOf = [](const DesignRun& r) {
+    int n = 0;
+    for (auto& c : r.design.crossings) n += c.separationForce > 0;
+    return n;
+  };
+  const double fitSingle = single.design.metrics["sim_fit"], fitBoth = both.design.metrics["sim_fit"];
+  CHECK(sepOf(both) <= sepOf(single));
+  if (sepOf(both) == sepOf(single)) CHECK(fitBoth <= fitSingle + 1e-12);
+  if (!keptFlipFirst) {
+    CHECK(fitBoth == Approx(fitSingle).epsilon(1e-9));
+    CHECK(both.flippedCrossings == single.flippedCrossings);
+  }
+  // over/under in the saved design is the kept order's, and the design reloads to its equilibrium
+  WeaveGraph g = readGraphObj(o.graphPath);
+  RibbonNetwork fresh = RibbonNetwork::build(g);
+  int changed = 0;
+  for (size_t c = 0; c < fresh.crossings().size(); ++c)
+    changed += both.design.crossings[c].type != static_cast<int>(fresh.crossings()[c].type);
+  CHECK(changed == (int)both.flippedCrossings.size());
+  writeDesignOutputs(both, (dir / "out").string());
+  ReloadCheck rc = checkDesignReload(loadDesign((dir / "out" / "design.json").string()));
+  CHECK(rc.converged);
+  CHECK(rc.maxPointDeviation < 1e-5);
+  // the checkpoint holds the kept design with every stage done: a resume re-runs nothing
+  DesignRun again = runDesign(o, nullptr);
+  CHECK(again.convergence.empty());
+  CHECK(double(again.design.metrics["sim_fit"]) == Approx(fitBoth).epsilon(1e-6));
+}
+
 namespace {
 // Cancels at the first stage-II progress report of the given phase ("phase 2 evaluation ...").
 struct CancelInPhase : Progress {

@@ -53,6 +53,8 @@ struct DesignOptions {
   // the Gauss-Newton trust region) or "penalty" (the authors' J + w_c C)
   std::string stage3Method = "constrained";
   double stage3Margin = 0.01;  // constrained: f_n <= -margin, margin = this x |eps| (the authors' threshold)
+  // constrained: the first penalty is this multiple of J (the augmented Lagrangian's mu at the start)
+  double stage3InitialPenalty = 1;
   std::string stage3Optimizer = "lbfgs";  // stage III penalty method: "lbfgs" or "gauss-newton"
   int stage3MaxIterations = 200;
   // Order of the last two stages: true = 1, 2, 3, flip (default; flipping then only acts where
@@ -60,6 +62,13 @@ struct DesignOptions {
   // resolution 10 from one stage-II checkpoint: 3 first ends at sim_fit 0.0080 in 47 s, flip first
   // at 0.0089 in 97 s (README, Status).
   bool stage3BeforeFlip = true;
+  // With stage3BeforeFlip and both stages requested: when stage III has separating crossings to
+  // close, also run flipping then stage III from the same stage-II state and keep the design with
+  // the lower sim_fit (both end without separation or with the fewest the stages left). Measured
+  // on ducko_v2_1 at resolution 20 (docs/inverse.md "Stage order"): stage III first 0.0082, flipping
+  // first 0.0077; costs the second order's time where stage III runs.
+  bool bothOrders = true;
+  int maxFlips = 10;  // flipping: accepted flips at most (trials at most 2.5x this)
   double timeBudgetSeconds = 0;  // budget of stage II and, separately, of stage III (0 = none)
   // Checkpointing: after every stage the current design is written here (atomically); with
   // `resume`, a checkpoint found here is loaded and the stages it already finished are skipped.

@@ -86,7 +86,7 @@ MethodOutcome runConstrained(sim::WeaveModel& model, DesignObjective& fit, const
       maxViol = std::max(maxViol, v);
     }
   // mu such that the first penalty (mu/2) sum c_+^2 equals J: the constraints matter from the start
-  double mu = j0 > 0 && viol > 0 ? 2 * j0 / viol : 1.0;
+  double mu = j0 > 0 && viol > 0 ? o.initialPenaltyRatio * 2 * j0 / viol : 1.0;
   Snapshot best;
   const double feasibleBelow = -0.1 * margin;
   detail::PhaseInspector inspect = [&](const sim::WeaveModel& m, IterationRecord& r) {
@@ -97,7 +97,7 @@ MethodOutcome runConstrained(sim::WeaveModel& model, DesignObjective& fit, const
     if (maxInteriorForce(m, s) < feasibleBelow && !fit.lastHessianIndefinite() && jfit < best.j) best.take(m, jfit);
     return false;
   };
-  double radius = 0;
+  double radius = o.initialRadius;
   int left = o.maxIterations;
   std::string log;
   int outer = 0, subproblems = 0;

@@ -267,6 +267,10 @@ struct Stage3Options {
   int innerEvaluations = 25;
   double innerTolerance = 1e-5;
   int outerIterations = 12;
+  // Constrained method: the first penalty (mu/2) sum c_+^2 is this multiple of J (mu's start), and
+  // the first subproblem's trust radius (scaled variables; 0 = the stage-II default 0.1 sqrt(n)).
+  double initialPenaltyRatio = 1;
+  double initialRadius = 0;
   // After the goal is reached: up to this many evaluations of the stage-II objective (no contact
   // term) on the Gauss-Newton trust region, rejecting every step after which a crossing separates,
   // to win back the fit the contact term cost (0 = off).
