@@ -66,14 +66,15 @@ struct EquilibriumOptions {
   std::vector<int> fixedVariables;  // x indices held at their current values
   LinearSolverKind solver = LinearSolverKind::Auto;
   SparseOrdering ordering = SparseOrdering::Default;
-  // Auto: CHOLMOD (supernodal) at or above this many DoFs, else Eigen's SimplicialLDLT (AMD).
+  // Auto: CHOLMOD (supernodal) at or above this many DoFs, else our supernodal LL^T (AMD).
   // Measured on this 2-core machine with the real Hessians (docs/sim.md §6): SimplicialLDLT with
   // AMD has the least fill and the fastest factorisation at every size measured, up to the Klein
   // bottle's 79k DoFs (fill 1.66M vs 2.16-2.23M, factorisation 2.2x faster than CHOLMOD METIS),
   // so the cut-over sits above the measured range.
   int autoCholmodMinSize = 200000;
-  // Threads of the LDL^T factorisation (subtrees of the elimination tree and the dense trailing
-  // block in parallel; the factor is the same for any count). 1 by default: on this shared 2-core
+  // Threads of the LDL^T / supernodal LL^T factorisation (subtrees of the elimination tree in
+  // parallel; the factor is the same for any count). 1 by default (the supernodal LL^T: no gain
+  // with 2 threads at load 4-6 either, docs/sim.md §8.6): on this shared 2-core
   // machine (load 4.5-6, scheduler autogroups) 2 threads gave no consistent gain in 5 runs of
   // regular_torus_1 (factorisation wall 1.7-4.1 s vs 1.8-3.2 s serial; a preempted partner thread
   // stalls every join), and they add CPU time. Worth trying on an idle machine (docs/sim.md §6).
