@@ -104,7 +104,7 @@ void addFabCommand(CLI::App& app, CommandRunner& run) {
                   "Time budget in wall seconds (a safety stop: past it, the rest is shelf packed)")
       ->capture_default_str();
   sub->add_option("--work", c->opts.workSeconds,
-                  "Work budget of the layout search in CPU seconds (0 = half the --budget); the layout "
+                  "Work budget of the layout search in CPU seconds (0 = 3/4 of the --budget); the layout "
                   "does not depend on the machine's load while this, not --budget, ends the search")
       ->capture_default_str();
   sub->add_option("--rotations", c->opts.rotations, "Stepped rotations tried per piece (360/N degrees apart)")

@@ -15,6 +15,9 @@ namespace {
 // At most this many pieces in the first piece-size variant that is nested (NFP work grows with
 // the square of the count; 100 pieces take 10-20 CPU s).
 constexpr size_t kFirstVariantPieces = 100;
+// Default work budget (CPU seconds of the layout search) as a share of the wall budget: on an
+// idle 2-core machine the search then ends well inside the wall budget (NFPs run on 2 threads).
+constexpr double kDefaultWorkShare = 0.75;
 
 // Whether layout a beats b (same sheet count): a denser used area, and where a has more pieces
 // (more glue joints) its used boxes must also be smaller by at least 2 % of one sheet: splitting
@@ -154,7 +157,7 @@ FabResult runFab(const Design& design, const FabOptions& o) {
   // The search is planned in work (CPU seconds of the process), the wall budget is a safety stop.
   const double cpu0 = detail::processCpuSeconds();
   auto workSince = [&](double c) { return detail::processCpuSeconds() - c; };
-  const double workBudget = o.workSeconds > 0 ? o.workSeconds : 0.5 * o.budgetSeconds;
+  const double workBudget = o.workSeconds > 0 ? o.workSeconds : kDefaultWorkShare * o.budgetSeconds;
   double lastVariant = 0, lastVariantWork = 0, lastNest = 0, lastNfpWork = 0;
   size_t lastPieces = 0;
   std::string lastError;
@@ -340,7 +343,7 @@ std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions&
                {"cpu_seconds", r.workNest}};
   j["seconds"] = {{"split", r.secondsSplit}, {"nest", r.secondsNest}, {"verify", r.secondsVerify}, {"total", r.secondsTotal}};
   j["cpu_seconds"] = r.workTotal;
-  j["work_budget_cpu_s"] = o.workSeconds > 0 ? o.workSeconds : 0.5 * o.budgetSeconds;
+  j["work_budget_cpu_s"] = o.workSeconds > 0 ? o.workSeconds : kDefaultWorkShare * o.budgetSeconds;
   j["warnings"] = r.warnings;
   return j.dump(1);
 }

@@ -375,10 +375,12 @@ class Nester {
       Layout cur = kept.front();
       const Trial base = trials[cur.trial];
       const size_t n = cur.order.size();
-      // At most as much work as the optional trials and jostles took (so a variant whose trials
-      // are cheap leaves the rest of the work budget to the next piece-size variants).
-      const double searchStart = work(), searchWork = std::max(0.0, searchStart - m_firstTrialWork);
-      for (int it = 0; it < m_o.searchMoves && roomFor() && work() - searchStart <= searchWork; ++it) {
+      // At most as many moves as trials and jostles ran before (a move costs about one trial, so
+      // a variant whose trials are cheap leaves the rest of the work budget to the next
+      // piece-size variants). A count, not a time, so the layout stays deterministic while the
+      // work budget is not reached.
+      const int moves = std::min(m_o.searchMoves, m_res.nestTrials);
+      for (int it = 0; it < moves && roomFor(); ++it) {
         std::vector<int> order = cur.order;
         const unsigned kind = rng() % 3;
         if (kind == 0) {  // swap near neighbours

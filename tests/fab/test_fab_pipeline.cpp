@@ -350,7 +350,7 @@ TEST_CASE("bad options and designs are input errors", "[fab]") {
   bad.ribbons[0].restLengths[3] = -1;
   CHECK_THROWS_AS(runFab(bad, FabOptions{}), InputError);
   FabOptions work;
-  work.workSeconds = -1;  // the work budget (CPU s) must be >= 0 (0 = half the wall budget)
+  work.workSeconds = -1;  // the work budget (CPU s) must be >= 0 (0 = 3/4 of the wall budget)
   CHECK_THROWS_AS(runFab(d, work), InputError);
   work.workSeconds = NAN;
   CHECK_THROWS_AS(runFab(d, work), InputError);

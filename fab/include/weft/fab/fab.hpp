@@ -62,7 +62,7 @@ struct FabOptions {
   bool freeRotation = false;       // also try orientations aligned with the piece's hull edges
   double budgetSeconds = 60;       // nesting time budget (wall); past it, remaining pieces are shelf packed
   // Work budget for the optional search (piece-size variants, layout trials, compaction) in CPU
-  // seconds of the process; 0: half the wall budget. CPU seconds grow far less with the load of
+  // seconds of the process; 0: 3/4 of the wall budget. CPU seconds grow far less with the load of
   // a shared machine than wall seconds, so the search (and the layout) is the same at any load
   // as long as the wall budget, a safety stop, is not reached.
   double workSeconds = 0;
