@@ -336,6 +336,7 @@ TEST_CASE("design: feature crossings are pulled harder to their graph nodes; bad
   auto dir = weft::test::tempDir("features");
   DesignOptions o = capOptions(dir);
   o.stages = {"1", "2"};
+  o.stage2MaxIterationsPerPhase = 16;
   const WeaveGraph g = readGraphObj(o.graphPath);
   auto offNode = [&](const DesignRun& r, int c) { return (r.design.crossings[c].position - g.nodes[r.design.crossings[c].node]).norm(); };
   const DesignRun plain = runDesign(o, nullptr);
@@ -348,7 +349,7 @@ TEST_CASE("design: feature crossings are pulled harder to their graph nodes; bad
   o.featureMultiplier = 1000;
   const DesignRun featured = runDesign(o, nullptr);
   INFO("crossing " << worst << ": " << offNode(plain, worst) << " -> " << offNode(featured, worst));
-  CHECK(offNode(featured, worst) < 0.8 * offNode(plain, worst));  // measured 0.60 (8 evaluations per phase)
+  CHECK(offNode(featured, worst) < 0.8 * offNode(plain, worst));  // measured 0.66 (16 evaluations per phase)
   CHECK(featured.design.parameters.at("feature_crossings") == std::vector<int>{worst});
   o.featureCrossings = {(int)plain.design.crossings.size()};
   CHECK_THROWS_AS(runDesign(o, nullptr), InputError);

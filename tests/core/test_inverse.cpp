@@ -24,7 +24,8 @@ using weft::test::tightEquilibrium;
 
 TEST_CASE("smoothing regulariser: gradient and Hessian are exact") {
   CapScene sc(6);
-  inverse::DesignRegularization reg(*sc.model);
+  inverse::DesignRegularization reg(*sc.model, true);
+  REQUIRE(reg.resolutionScale() == Approx(std::pow(6.0 / 20, 3)));
   std::mt19937 rng(3);
   std::normal_distribution<double> N01;
   Eigen::VectorXd p(reg.numDesignDofs());
@@ -50,6 +51,32 @@ TEST_CASE("smoothing regulariser: gradient and Hessian are exact") {
   for (auto& c : sc.net.crossings())
     for (int X = 0; X < 2; ++X) continuing += c.incoming[X] >= 0 && c.outgoing[X] >= 0;
   CHECK(reg.smoothingPairs().size() == size_t(4 * sc.model->numSegments() + continuing));
+}
+
+TEST_CASE("smoothing regulariser: one functional at every resolution") {
+  // A smooth curvature density k(s) = c cos(2 pi s / L) on every segment (flat at the segment
+  // ends, so the pairs across crossings and the missing end intervals add only O(h^2)), sampled at
+  // n edges (kb_i = k(s_i) h): the scaled sum converges to c' int k'^2 ds, the bare sum falls as
+  // h^3, so without the (n/20)^3 scale a coarse design was smoothed far harder than a fine one.
+  auto smoothingAt = [](int n, double* bare) {
+    CapScene sc(n);
+    inverse::DesignRegularization reg(*sc.model, true);
+    Eigen::VectorXd p = sc.model->getDesign();
+    for (int s = 0; s < sc.model->numSegments(); ++s) {
+      const double L = p[sc.model->restLengthIndex(s)], h = L / n;
+      for (int i = 1; i <= n - 1; ++i) p[sc.model->restKappaIndex(s, i)] = 0.8 * std::cos(2 * M_PI * i / n) * h;
+    }
+    *bare = reg.smoothing(p) / reg.resolutionScale();
+    return reg.smoothing(p);
+  };
+  double b10, b20, b40;
+  const double s10 = smoothingAt(10, &b10), s20 = smoothingAt(20, &b20), s40 = smoothingAt(40, &b40);
+  REQUIRE(s40 > 0);
+  INFO("scaled " << s10 << " " << s20 << " " << s40 << ", bare " << b10 << " " << b20 << " " << b40);
+  CHECK(b20 == Approx(s20).epsilon(1e-14));          // the authors' weights at 20 edges
+  CHECK(std::abs(s20 - s40) < 0.05 * s40);           // resolution-independent
+  CHECK(std::abs(s10 - s40) > 2 * std::abs(s20 - s40));  // and converging
+  CHECK(b10 > 5 * b20);                                 // the bare sum is not
 }
 
 TEST_CASE("stage II adjoint gradient matches central differences of J(x*(p)), error O(h^2)") {
@@ -236,7 +263,7 @@ TEST_CASE("stage II Gauss-Newton trust region: converges, reaches L-BFGS's objec
                               [&](const inverse::IterationRecord& r) { J.push_back(r.objective); }, nullptr);
   };
   std::vector<double> jg, jl;
-  auto rg = run(inverse::DesignOptimizer::GaussNewton, 60, jg);
+  auto rg = run(inverse::DesignOptimizer::GaussNewton, 100, jg);
   const double finalG = rg.objective;
   const int evalG = rg.iterations;
   INFO("Gauss-Newton: " << rg.status << ", J " << finalG);

@@ -1,13 +1,16 @@
 // Design regularisers (see weft/inverse/regularization.hpp).
 #include "weft/inverse/regularization.hpp"
 
+#include <cmath>
+
 namespace weft::inverse {
 
-DesignRegularization::DesignRegularization(const sim::WeaveModel& model) {
+DesignRegularization::DesignRegularization(const sim::WeaveModel& model, bool resolutionIndependent) {
   m_np = model.numDesignDofs();
   m_numSegments = model.numSegments();
   m_firstLength = model.restLengthIndex(0);
   const int n = model.resolution();
+  if (resolutionIndependent) m_scale = std::pow(double(n) / kReferenceResolution, 3);
   for (int s = 0; s < m_numSegments; ++s)
     for (int i = 1; i + 1 <= n - 1; ++i) m_pairs.push_back({model.restKappaIndex(s, i), model.restKappaIndex(s, i + 1)});
   const auto& net = model.network();
@@ -28,12 +31,12 @@ void DesignRegularization::restLengthSumGradient(Eigen::VectorXd& g, double weig
 double DesignRegularization::smoothing(const Eigen::VectorXd& p) const {
   double s = 0;
   for (auto& [a, b] : m_pairs) s += 0.5 * (p[b] - p[a]) * (p[b] - p[a]);
-  return s;
+  return m_scale * s;
 }
 
 void DesignRegularization::smoothingGradient(const Eigen::VectorXd& p, Eigen::VectorXd& g, double w) const {
   for (auto& [a, b] : m_pairs) {
-    double d = w * (p[b] - p[a]);
+    double d = w * m_scale * (p[b] - p[a]);
     g[b] += d;
     g[a] -= d;
   }
@@ -41,6 +44,7 @@ void DesignRegularization::smoothingGradient(const Eigen::VectorXd& p, Eigen::Ve
 
 void DesignRegularization::smoothingHessianTriplets(std::vector<Eigen::Triplet<double>>& out, double w,
                                                     int offset) const {
+  w *= m_scale;
   for (auto& [a, b] : m_pairs) {
     out.emplace_back(offset + a, offset + a, w);
     out.emplace_back(offset + b, offset + b, w);

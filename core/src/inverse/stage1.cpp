@@ -54,7 +54,7 @@ StageResult runStage1(sim::WeaveModel& model, const Stage1Options& o, const Iter
   const int nx = model.numSimDofs(), np = model.numDesignDofs(), N = nx + np;
   const sim::AttractionSettings savedAttraction = model.attraction();
   model.setAttractionWeight(0.0);  // stage I: elastic energy only
-  DesignRegularization reg(model);
+  DesignRegularization reg(model, false);
 
   double E0 = model.elasticEnergy();
   if (!(E0 > 1e-300) || !std::isfinite(E0)) E0 = 1.0;

@@ -43,7 +43,7 @@ void pinRows(Eigen::SparseMatrix<double>& H, const std::vector<char>& fixed) {
 DesignObjective::DesignObjective(const sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
                                  const std::vector<Eigen::Vector3d>& crossingTargets, const Stage2Options& o)
     : m_surface(std::move(surface)), m_targets(crossingTargets) {
-  m_reg = std::make_shared<DesignRegularization>(model);
+  m_reg = std::make_shared<DesignRegularization>(model, true);
   const int n = model.resolution();
   for (int s = 0; s < model.numSegments(); ++s)
     for (int v = 0; v <= n; ++v)
