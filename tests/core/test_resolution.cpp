@@ -83,11 +83,11 @@ TEST_CASE("resolution: the twist error is zero along lines of curvature, (w/2) t
   CHECK(predictDiscretisationError(net, 7, 2 * w).twist == Approx(2 * predictDiscretisationError(net, 7, w).twist).epsilon(1e-12));
   CHECK(predictDiscretisationError(net, 5, w).twist == Approx(2 * predictDiscretisationError(net, 10, w).twist).epsilon(1e-12));
   // the chooser accounts for it: a width that makes the twist dominate needs a finer resolution
-  const ResolutionChoice narrow = chooseResolution(net, 2e-3, 5, 40, 0.0);
-  const ResolutionChoice wide = chooseResolution(net, 2e-3, 5, 40, 0.5);
+  const ResolutionChoice narrow = chooseResolution(net, 1e-3, 5, 40, 0.0);
+  const ResolutionChoice wide = chooseResolution(net, 1e-3, 5, 40, 0.5);
   CHECK(wide.resolution > narrow.resolution);
   CHECK(wide.predictedTwist > 0);
-  CHECK(wide.predictedError <= 2e-3);
+  CHECK(wide.predictedError <= 1e-3);
 }
 
 TEST_CASE("resolution: a planar grid has no curvature, a design ring's sag matches the circle") {

@@ -13,10 +13,12 @@
 //   (w / 2) tau_g h off the surface. tau_g L is estimated per segment from the surface normals at its
 //   end nodes (the direction least spanned by each node's edges): the turn of the normal about the
 //   chord. Falls as 1 / n; zero along lines of curvature (a sphere, a torus' meridians/parallels).
-//   The constant kTwistErrorCalibration was fitted to `weft bench tradeoff` sweeps (resolutions 5,
-//   8, 12, 20): sim_fit(n) - sim_fit(20) ~ C (1/n - 1/20) with C / (predicted C) = 1.5 on
-//   regular_torus_1 and 1.4 on simple_hemoglobin_5_1, while sphere_1's sim_fit does not change
-//   with n (the predictor gives it a small C from the graph's normal estimates).
+//   The constant kTwistErrorCalibration is fitted to `weft bench tradeoff` sweeps (resolutions 5,
+//   8, 12, 20; stages I-II with the resolution-independent smoothing of stage II):
+//   sim_fit(n) - sim_fit(20) ~ C (1/n - 1/20) with C / (predicted C) = 0.53-0.70 on
+//   simple_hemoglobin_5_1 (0.7 kept: the larger) and 0.10-0.12 on regular_torus_1 (the predictor is
+//   conservative there), while sphere_1's sim_fit does not change with n. (Before the smoothing
+//   was made resolution-independent, coarse designs were over-smoothed and the fit gave 1.5.)
 // The total is their sum. A posteriori the sag is evaluated on a solved design's centrelines (per
 // vertex kappa = 2 sin(psi / 2) / h_mean with psi the turning angle).
 #pragma once
@@ -31,8 +33,8 @@ namespace weft {
 // trade-off section for what it gives on the reference models).
 constexpr double kDefaultAccuracy = 5e-4;
 
-// See the top of this file: twist ~ 1.5 x (w / 2) tau_g h.
-constexpr double kTwistErrorCalibration = 1.5;
+// See the top of this file: twist ~ 0.7 x (w / 2) tau_g h.
+constexpr double kTwistErrorCalibration = 0.7;
 
 struct PredictedError {
   double sag = 0, twist = 0;  // fractions of the bbox diagonal
