@@ -99,6 +99,7 @@ DesignOptions optionsFor(const json& m, const std::string& data, const DesignBen
   if (a.stage3Margin >= 0) o.stage3Margin = a.stage3Margin;
   if (a.stage1RestLengthWeight >= 0) o.stage1RestLengthWeight = a.stage1RestLengthWeight;
   if (a.stage1SmoothingWeight >= 0) o.stage1SmoothingWeight = a.stage1SmoothingWeight;
+  o.stage2Tolerance = a.stage2Tolerance;
   if (!a.checkpointDir.empty()) {
     const std::filesystem::path dir = std::filesystem::path(a.checkpointDir) / name;
     std::filesystem::create_directories(dir);
@@ -174,32 +175,42 @@ int runTradeoffBench(const DesignBenchArgs& a) {
   json out;
   out["model"] = a.model;
   out["runs"] = json::array();
-  std::vector<std::array<double, 3>> pts;  // resolution, seconds, sim_fit
-  std::printf("%-10s %10s %10s %10s %10s\n", "resolution", "seconds", "cpu s", "sim_fit", "converged");
+  std::vector<std::array<double, 4>> pts;  // resolution, seconds, sim_fit, stage-II tolerance
+  std::printf("%-10s %10s %10s %10s %10s %10s %10s\n", "resolution", "tolerance", "seconds", "cpu s", "sim_fit", "stage2 evals", "converged");
+  // resolution x stage-II stopping tolerance (--stage2-tolerance): the reference point, resolution
+  // 20 at 1e-6 (the Table 1 setting), comes last
+  const std::vector<double> tolerances = a.stage2Tolerance > 0 ? std::vector<double>{a.stage2Tolerance}
+                                                                : std::vector<double>{1e-4, 1e-5, 1e-6};
   for (int res : {5, 8, 12, 20}) {
-    DesignBenchArgs b = a;
-    b.resolution = res;
-    b.accuracy = 0;
-    json r = runOne(*m, a.data, b);
-    json row = {{"resolution", res}, {"seconds", r["total_seconds"]}, {"cpu_seconds", r["cpu_seconds"]},
-                {"load_average", r["load_average"]}, {"sim_fit", r["sim_fit"]},
-                {"converged", r["stage2"].value("converged", false)}, {"sim_dofs", r["sim_dofs"]}};
-    out["runs"].push_back(row);
-    pts.push_back({(double)res, r.value("total_seconds", 0.0), r.value("sim_fit", 0.0)});
-    std::printf("%-10d %10.1f %10.1f %10.4f %10s\n", res, r.value("total_seconds", 0.0), r.value("cpu_seconds", 0.0),
-                r.value("sim_fit", 0.0),
-                row["converged"].get<bool>() ? "yes" : "no");
-    std::fflush(stdout);
-    if (!a.out.empty()) writeFileAtomically(a.out, out.dump(1) + "\n");
+    for (double tol : tolerances) {
+      DesignBenchArgs b = a;
+      b.resolution = res;
+      b.accuracy = 0;
+      b.stage2Tolerance = tol;
+      json r = runOne(*m, a.data, b);
+      json row = {{"resolution", res}, {"stage2_tolerance", tol}, {"seconds", r["total_seconds"]},
+                  {"cpu_seconds", r["cpu_seconds"]}, {"load_average", r["load_average"]}, {"sim_fit", r["sim_fit"]},
+                  {"stage2_evaluations", r["stage2"].value("iterations", 0)},
+                  {"converged", r["stage2"].value("converged", false)}, {"sim_dofs", r["sim_dofs"]}};
+      out["runs"].push_back(row);
+      pts.push_back({(double)res, r.value("total_seconds", 0.0), r.value("sim_fit", 0.0), tol});
+      std::printf("%-10d %10.0e %10.1f %10.1f %10.4f %10d %10s\n", res, tol, r.value("total_seconds", 0.0),
+                  r.value("cpu_seconds", 0.0), r.value("sim_fit", 0.0), row["stage2_evaluations"].get<int>(),
+                  row["converged"].get<bool>() ? "yes" : "no");
+      std::fflush(stdout);
+      if (!a.out.empty()) writeFileAtomically(a.out, out.dump(1) + "\n");
+    }
   }
-  // The automatic choice: --accuracy A picks the resolution from the graph's curvature; compared
-  // with the finest sweep point (resolution 20): sim_fit ratio and time ratio.
+  // The automatic choice: --accuracy A picks the resolution from the graph's curvature (and the
+  // stage-II tolerance: the automatic one unless --stage2-tolerance is given); compared with the
+  // reference sweep point (resolution 20 at the tightest tolerance): sim_fit ratio and time ratio.
   const json& fine = out["runs"].back();
   out["accuracy_runs"] = json::array();
   std::printf("%-10s %10s %10s %10s %10s %10s\n", "accuracy", "resolution", "seconds", "sim_fit", "fit/fit20", "cpu/cpu20");
   for (double acc : {2 * kDefaultAccuracy, kDefaultAccuracy}) {
     DesignOptions o = optionsFor(*m, a.data, a);
     o.accuracy = acc;
+    o.stage2Tolerance = a.stage2Tolerance;
     const double cpu0 = processCpuSeconds();
     DesignRun run = runDesign(o, nullptr);
     json r = designReportJson(run);
@@ -211,6 +222,7 @@ int runTradeoffBench(const DesignBenchArgs& a) {
                 {"resolution", r["resolution"]},
                 {"predicted_error", r["resolution_choice"]["predicted_error"]},
                 {"discretisation_error", r["discretisation_error"]},
+                {"stage2_tolerance", run.design.parameters.value("stage2_tolerance", 0.0)},
                 {"seconds", r["total_seconds"]},
                 {"cpu_seconds", cpu},
                 {"load_average", loadAverage()},
@@ -243,7 +255,7 @@ int runTradeoffBench(const DesignBenchArgs& a) {
     cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
     cairo_set_font_size(cr, 12);
     char buf[128];
-    std::snprintf(buf, sizeof buf, "%s: sim_fit vs seconds (log), labels = resolution", a.model.c_str());
+    std::snprintf(buf, sizeof buf, "%s: sim_fit vs seconds (log), labels = resolution/stage-II tolerance", a.model.c_str());
     cairo_move_to(cr, L, 15); cairo_show_text(cr, buf);
     cairo_move_to(cr, W / 2 - 30, H - 12); cairo_show_text(cr, "seconds");
     cairo_move_to(cr, 5, H / 2); cairo_show_text(cr, "sim_fit");
@@ -259,15 +271,20 @@ int runTradeoffBench(const DesignBenchArgs& a) {
     }
     cairo_set_source_rgb(cr, 0.1, 0.3, 0.8);
     cairo_set_line_width(cr, 2);
-    for (size_t k = 0; k < pts.size(); ++k) {
-      if (k == 0) cairo_move_to(cr, X(pts[k][1]), Y(pts[k][2]));
-      else cairo_line_to(cr, X(pts[k][1]), Y(pts[k][2]));
+    for (double tol : tolerances) {  // one line per tolerance, through the resolutions
+      bool first = true;
+      for (auto& p : pts) {
+        if (p[3] != tol) continue;
+        if (first) cairo_move_to(cr, X(p[1]), Y(p[2]));
+        else cairo_line_to(cr, X(p[1]), Y(p[2]));
+        first = false;
+      }
+      cairo_stroke(cr);
     }
-    cairo_stroke(cr);
     for (auto& p : pts) {
       cairo_arc(cr, X(p[1]), Y(p[2]), 4, 0, 2 * M_PI);
       cairo_fill(cr);
-      std::snprintf(buf, sizeof buf, "n=%d", (int)p[0]);
+      std::snprintf(buf, sizeof buf, "%d/%.0e", (int)p[0], p[3]);
       cairo_move_to(cr, X(p[1]) + 6, Y(p[2]) - 6); cairo_show_text(cr, buf);
     }
     std::string png = a.out + ".png";

@@ -25,6 +25,7 @@ struct DesignBenchArgs {
   std::string checkpointDir;
   double stage1RestLengthWeight = -1;  // < 0 = the pipeline's default (weft design's)
   double stage1SmoothingWeight = -1;
+  double stage2Tolerance = 0;  // 0 = the pipeline's automatic choice (weft design --stage2-tolerance)
 };
 
 // Per model: report.json's fields beside the paper's figures (paper_seconds, paper_sim_fit).

@@ -52,6 +52,7 @@ struct BenchOptions {
   std::string model;           // tradeoff: the one model
   std::string stages = "1,2";  // design, tradeoff: stages to run
   double timeBudget = 0;       // design, tradeoff: stage-II budget per model (0 = none)
+  double stage2Tolerance = 0;  // design, tradeoff: 0 = automatic (tradeoff: sweep 1e-4, 1e-5, 1e-6)
   double accuracy = 0;         // design: > 0 = resolution chosen per model from this accuracy
   std::string optimizer = "gauss-newton";  // design, tradeoff: stage-II optimiser
   std::string stage3Method;                // design: stage-III method (empty = default)
@@ -67,6 +68,7 @@ DesignBenchArgs designArgs(const BenchOptions& o) {
   DesignBenchArgs a;
   a.data = o.data; a.models = o.models; a.model = o.model; a.resolution = o.resolution;
   a.threads = o.threads; a.out = o.out; a.stages = o.stages; a.timeBudget = o.timeBudget;
+  a.stage2Tolerance = o.stage2Tolerance;
   a.accuracy = o.accuracy;
   a.solver = o.solver;
   a.optimizer = o.optimizer;
@@ -296,6 +298,8 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--optimizer", opts->optimizer, "design, tradeoff: stage-II optimiser, lbfgs or gauss-newton")
       ->capture_default_str();
   sub->add_option("--time-budget", opts->timeBudget, "design, tradeoff: stage-II time budget per model (s, 0 = none)");
+  sub->add_option("--stage2-tolerance", opts->stage2Tolerance,
+                  "design, tradeoff: stage-II relative stopping tolerance (0 = automatic, as weft design; tradeoff: sweep 1e-4, 1e-5, 1e-6)");
   sub->add_option("--stage3-method", opts->stage3Method, "design: stage-III method (as weft design --stage3-method)");
   sub->add_flag("--single-order", opts->singleOrder, "design: stage III then flipping only (as weft design --single-order)");
   sub->add_option("--stage3-margin", opts->stage3Margin, "design: as weft design --stage3-margin");

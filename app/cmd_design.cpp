@@ -98,6 +98,8 @@ int runDesignCommand(DesignCli& c) {
   for (auto [name, v] : {std::pair<const char*, double>{"--stage1-rest-length-weight", c.opts.stage1RestLengthWeight},
                          {"--stage1-smoothing-weight", c.opts.stage1SmoothingWeight}})
     if (!(v >= 0) || !std::isfinite(v)) throw InputError(std::string(name) + ": must be a finite number >= 0");
+  if (!(c.opts.stage2Tolerance >= 0) || !(c.opts.stage2Tolerance < 1))
+    throw InputError("--stage2-tolerance: must be a number in [0, 1) (0 = automatic)");
   if (!(c.opts.featureMultiplier > 0) || !std::isfinite(c.opts.featureMultiplier))
     throw InputError("--feature-weight: must be a positive number");
   c.opts.stage3BeforeFlip = !c.flipFirst;
@@ -196,6 +198,8 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_flag("--single-order", c->singleOrder,
                 "Run stage III then flipping only (default: when stage III has crossings to close, also flipping "
                 "then stage III from the same stage-II state, keeping the lower sim_fit)");
+  sub->add_option("--stage2-tolerance", c->opts.stage2Tolerance,
+                  "Stage II stops after 3 accepted steps each lowering J by less than this fraction; default 1e-5 with a resolution from --accuracy, 1e-6 with --resolution");
   sub->add_flag("--flip-before-stage3", c->flipFirst, "Run the flipping stage before stage III (default: stage III first)");
   sub->callback([c, &run, resOpt] {
     c->resolutionGiven = resOpt->count() > 0;

@@ -318,6 +318,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     s2.featureMultiplier = o.featureCrossings.empty() ? 1.0 : o.featureMultiplier;
     s2.jointWeight = att.jointWeight;
     s2.maxIterationsPerPhase = o.stage2MaxIterationsPerPhase;
+    s2.relativeTolerance = o.stage2Tolerance;
     s2.timeBudgetSeconds = o.timeBudgetSeconds;
     s2.optimizer = o.optimizer == "lbfgs" ? inverse::DesignOptimizer::Lbfgs : inverse::DesignOptimizer::GaussNewton;
     return s2;
@@ -550,7 +551,7 @@ nlohmann::json designOptionsJson(const DesignOptions& o) {
           {"feature_crossings", o.featureCrossings}, {"feature_multiplier", o.featureMultiplier},
           {"feature_joint_weight", o.featureJointWeight}, {"initial_design", o.initialDesign},
           {"stage1_rest_length_weight", o.stage1RestLengthWeight}, {"stage1_smoothing_weight", o.stage1SmoothingWeight},
-          {"stage2_max_iterations_per_phase", o.stage2MaxIterationsPerPhase}, {"init_design", o.initDesign},
+          {"stage2_max_iterations_per_phase", o.stage2MaxIterationsPerPhase}, {"stage2_tolerance", o.stage2Tolerance}, {"init_design", o.initDesign},
           {"stage3_max_iterations", o.stage3MaxIterations}, {"stage3_before_flip", o.stage3BeforeFlip},
           {"both_orders", o.bothOrders},
           {"optimizer", o.optimizer}, {"stage3_optimizer", o.stage3Optimizer}, {"stage3_method", o.stage3Method}, {"stage3_margin", o.stage3Margin},
@@ -597,6 +598,8 @@ DesignRun runDesign(const DesignOptions& options, Progress* progress) {
     throw InputError("--stage3-margin: must be between 0 and 1 (a fraction of the threshold)");
   if (o.stage3Optimizer != "lbfgs" && o.stage3Optimizer != "gauss-newton")
     throw InputError("--stage3-optimizer: expected lbfgs or gauss-newton, got '" + o.stage3Optimizer + "'");
+  if (!(o.stage2Tolerance >= 0) || !(o.stage2Tolerance < 1))
+    throw InputError("--stage2-tolerance: must be a number in [0, 1) (0 = automatic)");
   if (o.initialDesign != "surface" && o.initialDesign != "straight")
     throw InputError("--initial-design: expected surface or straight, got '" + o.initialDesign + "'");
   DesignRun run;
@@ -625,6 +628,7 @@ DesignRun runDesign(const DesignOptions& options, Progress* progress) {
     run.resolutionChoice = chooseResolution(*run.network, o.accuracy, 5, 40, widest);
     o.resolution = run.resolutionChoice.resolution;
   }
+  if (o.stage2Tolerance == 0) o.stage2Tolerance = o.accuracy > 0 ? kAccuracyStage2Tolerance : kStage2Tolerance;
   to.resolution = o.resolution;
   double thickness = o.thickness > 0 ? o.thickness : (o.thicknessMm > 0 ? o.thicknessMm / mmPerUnit : 0.07 * width);
   to.width = width;

@@ -354,3 +354,28 @@ TEST_CASE("design: feature crossings are pulled harder to their graph nodes; bad
   o.featureCrossings = {(int)plain.design.crossings.size()};
   CHECK_THROWS_AS(runDesign(o, nullptr), InputError);
 }
+
+TEST_CASE("design: the stage-II stopping tolerance ends phases earlier and is recorded; automatic by mode") {
+  auto dir = weft::test::tempDir("tolerance");
+  DesignOptions o = capOptions(dir);
+  o.stages = {"1", "2"};
+  o.stage2MaxIterationsPerPhase = 40;
+  o.stage2Tolerance = 1e-7;
+  const DesignRun tight = runDesign(o, nullptr);
+  o.stage2Tolerance = 1e-3;
+  const DesignRun loose = runDesign(o, nullptr);
+  INFO("stage II evaluations: tight " << tight.stage2.iterations << " (" << tight.stage2.status << "), loose "
+                                      << loose.stage2.iterations << " (" << loose.stage2.status << ")");
+  CHECK(loose.stage2.iterations < tight.stage2.iterations);
+  CHECK(loose.stage2.objective >= tight.stage2.objective * (1 - 1e-9));  // stopped earlier, not lower
+  CHECK(loose.stage2.objective <= tight.stage2.objective * (1 + 1e-2));  // but close
+  CHECK(loose.design.parameters.at("stage2_tolerance").get<double>() == 1e-3);
+  // automatic: 1e-6 at a given resolution, 1e-5 with a resolution chosen from the accuracy
+  o.stages = {"none"};
+  o.stage2Tolerance = 0;
+  CHECK(runDesign(o, nullptr).design.parameters.at("stage2_tolerance").get<double>() == kStage2Tolerance);
+  o.accuracy = 1e-3;
+  CHECK(runDesign(o, nullptr).design.parameters.at("stage2_tolerance").get<double>() == kAccuracyStage2Tolerance);
+  o.stage2Tolerance = -1;
+  CHECK_THROWS_AS(runDesign(o, nullptr), InputError);
+}

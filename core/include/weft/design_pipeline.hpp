@@ -19,6 +19,10 @@ namespace weft {
 
 struct ConvergenceRow;
 
+// Stage II's relative stopping tolerance (DesignOptions::stage2Tolerance = 0): at a given
+// resolution, and when the resolution is chosen from an accuracy.
+constexpr double kStage2Tolerance = 1e-6, kAccuracyStage2Tolerance = 1e-5;
+
 struct DesignOptions {
   std::string targetPath;      // target surface OBJ
   std::string graphPath;       // topology graph OBJ
@@ -46,6 +50,12 @@ struct DesignOptions {
   int stage1MaxIterations = 500;
   std::string stage1Solver = "auto";  // auto, cholmod, ldlt, supernodal (benchmarking the stage-I factorisation)
   int stage2MaxIterationsPerPhase = 200;
+  // Stage II: an accepted step that lowers J by less than this fraction of
+  // |J| counts as a stall, 3 in a row end the phase (Stage2Options::relativeTolerance). 0 =
+  // automatic: 1e-5 when the resolution comes from `accuracy` (the default job: the last 1e-6-steps
+  // of a phase move sim_fit by ~1 % at several times the cost, docs/inverse.md "Stopping
+  // tolerance"), 1e-6 at a given resolution (the Table 1 setting).
+  double stage2Tolerance = 0;
   // Stage-II optimiser: "lbfgs" (NLopt L-BFGS with bounds) or "gauss-newton" (trust-region
   // Newton-CG on the Gauss-Newton Hessian of J). Stage III always uses L-BFGS.
   std::string optimizer = "gauss-newton";
