@@ -1,6 +1,8 @@
 // Sparse LDL^T with a dense trailing block and subtree parallelism; see sparse_ldlt.hpp.
 #include "sparse_ldlt.hpp"
 
+#include "etree_tasks.hpp"
+
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -50,11 +52,7 @@ double dot(const double* a, const double* b, int n) {
 // range [lo, hi] (a whole small subtree, postordered so contiguous), then its rows (a path of
 // the elimination tree, increasing).
 struct SparseLdlt::Sched {
-  struct Task {
-    int lo = 0, hi = -1;
-    std::vector<int> rows;
-    std::vector<int> kids;
-  };
+  using Task = EtreeTask;  // path = rows
   std::vector<Task> tasks;
   int root = -1;
   std::unique_ptr<tbb::task_arena> arena;
@@ -209,41 +207,8 @@ void SparseLdlt::analyze(const Eigen::SparseMatrix<double>& A, int threads, int 
     }
   }
   for (int k = 0; k < n0; ++k) post = post && size[k] == k - first[k] + 1;
-  double leading = 0;
-  for (int r : roots) leading += sw[r];
-  const double cutoff = leading / 64;
-  auto serialTask = [&](int k) {
-    Sched::Task t;
-    t.lo = first[k];
-    t.hi = k;
-    sc.tasks.push_back(std::move(t));
-    return int(sc.tasks.size()) - 1;
-  };
-  // a path from k down while exactly one child is big; the small children are serial kids
-  std::function<int(int)> build = [&](int k) -> int {
-    Sched::Task t;
-    for (int v = k;;) {
-      t.rows.push_back(v);
-      std::vector<int> big;
-      for (int c : kids[v]) {
-        if (sw[c] >= cutoff) big.push_back(c);
-        else t.kids.push_back(serialTask(c));
-      }
-      if (big.size() == 1) {
-        v = big[0];
-        continue;
-      }
-      for (int c : big) t.kids.push_back(build(c));
-      break;
-    }
-    std::reverse(t.rows.begin(), t.rows.end());
-    sc.tasks.push_back(std::move(t));
-    return int(sc.tasks.size()) - 1;
-  };
   if (post && m_threads > 1) {
-    Sched::Task top;
-    for (int r : roots) top.kids.push_back(sw[r] >= cutoff ? build(r) : serialTask(r));
-    sc.tasks.push_back(std::move(top));
+    buildEtreeTasks(kids, sw, first, roots, sc.tasks);
   } else {
     Sched::Task all;
     all.lo = 0;
@@ -357,7 +322,7 @@ bool SparseLdlt::factorize(const Eigen::SparseMatrix<double>& A) {
       if (sc.failed.load(std::memory_order_relaxed)) return;
       if (!factorRow(k, Ap, Ai, Ax, y)) sc.failed.store(true, std::memory_order_relaxed);
     }
-    for (int k : t.rows) {
+    for (int k : t.path) {
       if (sc.failed.load(std::memory_order_relaxed)) return;
       if (!factorRow(k, Ap, Ai, Ax, y)) sc.failed.store(true, std::memory_order_relaxed);
     }

@@ -1,6 +1,8 @@
 // Supernodal left-looking sparse Cholesky with a dense trailing supernode; see supernodal_llt.hpp.
 #include "supernodal_llt.hpp"
 
+#include "etree_tasks.hpp"
+
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/task_arena.h>
 #include <tbb/task_group.h>
@@ -107,10 +109,7 @@ struct SupernodalLlt::Work {
 // own range [lo, hi] of supernodes (a whole small subtree, contiguous in the postorder), then its
 // path of supernodes (increasing).
 struct SupernodalLlt::Sched {
-  struct Task {
-    int lo = 0, hi = -1;
-    std::vector<int> path, kids;
-  };
+  using Task = EtreeTask;
   std::vector<Task> tasks;
   int root = -1;
   int maxRows = 0;
@@ -304,39 +303,7 @@ void SupernodalLlt::analyze(const Eigen::SparseMatrix<double>& A, int threads, i
         roots.push_back(s);
       }
     }
-    double all = 0;
-    for (int r : roots) all += sw[r];
-    const double cutoff = all / 64;
-    auto serialTask = [&](int s) {
-      Sched::Task t;
-      t.lo = first[s];
-      t.hi = s;
-      sc.tasks.push_back(std::move(t));
-      return int(sc.tasks.size()) - 1;
-    };
-    std::function<int(int)> build = [&](int s) -> int {
-      Sched::Task t;
-      for (int v = s;;) {
-        t.path.push_back(v);
-        std::vector<int> big;
-        for (int c : kids[v]) {
-          if (sw[c] >= cutoff) big.push_back(c);
-          else t.kids.push_back(serialTask(c));
-        }
-        if (big.size() == 1) {
-          v = big[0];
-          continue;
-        }
-        for (int c : big) t.kids.push_back(build(c));
-        break;
-      }
-      std::reverse(t.path.begin(), t.path.end());
-      sc.tasks.push_back(std::move(t));
-      return int(sc.tasks.size()) - 1;
-    };
-    Sched::Task top;
-    for (int r : roots) top.kids.push_back(sw[r] >= cutoff ? build(r) : serialTask(r));
-    sc.tasks.push_back(std::move(top));
+    buildEtreeTasks(kids, sw, first, roots, sc.tasks);
   } else {
     Sched::Task t;
     t.lo = 0;
