@@ -1,7 +1,7 @@
 // Sparse LDL^T with a dense trailing block and subtree parallelism; see sparse_ldlt.hpp.
 #include "sparse_ldlt.hpp"
 
-#include "etree_tasks.hpp"
+#include "sparse_common.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -17,34 +17,8 @@
 namespace weft::sim {
 
 namespace {
-// Elimination tree of the upper-triangle pattern (Liu's algorithm as in Davis' LDL).
 std::vector<int> etree(const Eigen::SparseMatrix<double>& A) {
-  const int n = int(A.rows());
-  std::vector<int> parent(n, -1), tags(n, -1);
-  const int* Ap = A.outerIndexPtr();
-  const int* Ai = A.innerIndexPtr();
-  for (int k = 0; k < n; ++k) {
-    tags[k] = k;
-    for (int p = Ap[k]; p < Ap[k + 1]; ++p)
-      for (int i = Ai[p]; i < k && tags[i] != k; i = parent[i]) {
-        if (parent[i] == -1) parent[i] = k;
-        tags[i] = k;
-      }
-  }
-  return parent;
-}
-
-double dot(const double* a, const double* b, int n) {
-  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
-  int j = 0;
-  for (; j + 4 <= n; j += 4) {
-    s0 += a[j] * b[j];
-    s1 += a[j + 1] * b[j + 1];
-    s2 += a[j + 2] * b[j + 2];
-    s3 += a[j + 3] * b[j + 3];
-  }
-  for (; j < n; ++j) s0 += a[j] * b[j];
-  return (s0 + s1) + (s2 + s3);
+  return ::weft::sim::etree(A.outerIndexPtr(), A.innerIndexPtr(), int(A.rows()));
 }
 }  // namespace
 

@@ -1,7 +1,7 @@
 // Supernodal left-looking sparse Cholesky with a dense trailing supernode; see supernodal_llt.hpp.
 #include "supernodal_llt.hpp"
 
-#include "etree_tasks.hpp"
+#include "sparse_common.hpp"
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/task_arena.h>
@@ -22,32 +22,6 @@ namespace {
 // updates or panels with at least this many columns use Eigen's blocked kernels
 constexpr int kBlasColumns = 12;
 
-std::vector<int> etree(const int* Ap, const int* Ai, int n) {
-  std::vector<int> parent(n, -1), tags(n, -1);
-  for (int k = 0; k < n; ++k) {
-    tags[k] = k;
-    for (int p = Ap[k]; p < Ap[k + 1]; ++p)
-      for (int i = Ai[p]; i < k && tags[i] != k; i = parent[i]) {
-        if (parent[i] == -1) parent[i] = k;
-        tags[i] = k;
-      }
-  }
-  return parent;
-}
-
-// sum a[i] b[i] in four interleaved partial sums (vectorisable without reassociation flags)
-double dot(const double* a, const double* b, int n) {
-  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
-  int j = 0;
-  for (; j + 4 <= n; j += 4) {
-    s0 += a[j] * b[j];
-    s1 += a[j + 1] * b[j + 1];
-    s2 += a[j + 2] * b[j + 2];
-    s3 += a[j + 3] * b[j + 3];
-  }
-  for (; j < n; ++j) s0 += a[j] * b[j];
-  return (s0 + s1) + (s2 + s3);
-}
 
 using MapM = Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
 using CMapM = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
