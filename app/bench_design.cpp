@@ -1,6 +1,5 @@
 // `weft bench design` and `weft bench tradeoff`: the inverse-design pipeline on the reference
 // models with the paper's parameters (models.json), beside the paper's Table 1 figures.
-#include <sys/resource.h>
 
 #include <cairo.h>
 
@@ -9,9 +8,7 @@
 #include <cstdlib>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <thread>
 
 #include "bench_suites.hpp"
@@ -24,69 +21,35 @@ namespace weft::app {
 namespace {
 using nlohmann::json;
 
-double loadAverage() {
-  double l[1] = {0};
-  return getloadavg(l, 1) == 1 ? l[0] : -1;
-}
-
-double peakRssMb() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return ru.ru_maxrss / 1024.0;
-}
-
-json loadModels(const std::string& data) {
-  std::string path = (std::filesystem::path(data) / "models.json").string();
-  std::string text = readFileBytes(path);
-  try {
-    return json::parse(text);
-  } catch (const json::exception&) {
-    throw InputError(path, 0, "not valid JSON");
-  }
-}
-
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
 // The paper's parameters of one models.json entry applied to the pipeline options.
-DesignOptions optionsFor(const json& m, const std::string& data, const DesignBenchArgs& a) {
+DesignOptions optionsFor(const BenchModel& m, const std::string& data, const DesignBenchArgs& a) {
   DesignOptions o;
-  std::string name = m.at("name");
+  const std::string& name = m.name;
   o.targetPath = (std::filesystem::path(data) / name / "surface.obj").string();
   o.graphPath = (std::filesystem::path(data) / name / "graph.obj").string();
   o.resolution = a.resolution;
   o.accuracy = a.accuracy;
   o.stage1Solver = a.solver;
   o.threads = a.threads;
-  o.width = m.at("ribbon_width");
-  o.thickness = m.at("ribbon_thickness");
-  o.variableWidth = m.value("variable_width", false);
+  o.width = m.width;
+  o.thickness = m.thickness;
+  o.variableWidth = m.variableWidth;
   if (o.variableWidth) {
-    o.widthScale[0] = m.at("width_scale_range")[0];
-    o.widthScale[1] = m.at("width_scale_range")[1];
+    o.widthScale[0] = m.widthScale[0];
+    o.widthScale[1] = m.widthScale[1];
   }
-  o.fixBoundary = m.value("fix_boundary", false);
-  std::string fw = m.value("feature_weights", std::string("-1"));
-  if (fw != "-1") {
-    auto parts = split(fw);
-    if (parts.size() >= 2) {
-      o.featureJointWeight = std::stod(parts[0]);
-      o.featureMultiplier = std::stod(parts[1]);
-      for (size_t k = 2; k < parts.size(); ++k) o.featureCrossings.push_back(std::stoi(parts[k]));
-    }
+  o.fixBoundary = m.fixBoundary;
+  if (m.hasFeatures) {
+    o.featureJointWeight = m.featureJointWeight;
+    o.featureMultiplier = m.featureMultiplier;
+    o.featureCrossings = m.featureCrossings;
   }
   o.stages.clear();
-  for (auto& s : split(a.stages)) {
+  for (auto& s : splitList(a.stages)) {
     if (s == "all") o.stages.insert({"1", "2", "flip", "3"});
     else if (s == "paper") {
       // the paper's Table 1: stages I and II only where models.json says two_stages_only
-      if (m.value("two_stages_only", false)) o.stages.insert({"1", "2"});
+      if (m.twoStagesOnly) o.stages.insert({"1", "2"});
       else o.stages.insert({"1", "2", "flip", "3"});
     } else if (s == "1" || s == "2" || s == "3" || s == "flip") o.stages.insert(s);
     else if (s != "none") throw InputError("--stages: unknown stage '" + s + "' (use 1,2,3,flip, all, paper or none)");
@@ -109,16 +72,16 @@ DesignOptions optionsFor(const json& m, const std::string& data, const DesignBen
   return o;
 }
 
-json runOne(const json& m, const std::string& data, const DesignBenchArgs& a) {
+json runOne(const BenchModel& m, const std::string& data, const DesignBenchArgs& a) {
   DesignOptions o = optionsFor(m, data, a);
   const double cpu0 = processCpuSeconds();
   DesignRun run = runDesign(o, nullptr);
   json r = designReportJson(run);
   r["cpu_seconds"] = processCpuSeconds() - cpu0;
   r["load_average"] = loadAverage();
-  r["name"] = m.at("name");
-  r["paper_seconds"] = m.at("paper_seconds");
-  r["paper_sim_fit"] = m.at("paper_sim_fit");
+  r["name"] = m.name;
+  r["paper_seconds"] = m.paperSeconds;
+  r["paper_sim_fit"] = m.paperSimFit;
   r["peak_rss_mb"] = peakRssMb();
   r["stages_requested"] = a.stages;
   r["optimizer"] = a.optimizer;
@@ -138,8 +101,7 @@ std::string stageCell(const json& s) {
 }  // namespace
 
 int runDesignBench(const DesignBenchArgs& a) {
-  json models = loadModels(a.data);
-  std::vector<std::string> wanted = split(a.models);
+  const std::vector<BenchModel> models = selectModels(readModelsJson(a.data), a.data, a.models);
   json out;
   out["machine"] = {{"hardware_threads", std::thread::hardware_concurrency()}};
   out["resolution"] = a.resolution;
@@ -147,16 +109,15 @@ int runDesignBench(const DesignBenchArgs& a) {
   std::printf("(stage cells: wall s / CPU s)\n");
   std::printf("%-26s %4s %13s %13s %13s %8s %8s %9s %9s %9s %9s %5s\n", "model", "res", "stage1 s", "stage2 s", "stage3 s",
               "total s", "cpu s", "paper s", "sim_fit", "paper fit", "rss MB", "sep");
-  for (const auto& m : models.at("models")) {
-    std::string name = m.at("name");
-    if (!wanted.empty() && std::find(wanted.begin(), wanted.end(), name) == wanted.end()) continue;
+  for (const BenchModel& m : models) {
+    const std::string& name = m.name;
     json r = runOne(m, a.data, a);
     out["models"].push_back(r);
-    double paperTotal = m["paper_seconds"].value("total", 0.0);
+    double paperTotal = m.paperSeconds.value("total", 0.0);
     std::printf("%-26s %4d %13s %13s %13s %8.1f %8.1f %9.0f %9.4f %9.4f %9.0f %5d\n", name.c_str(), r.value("resolution", 0),
                 stageCell(r["stage1"]).c_str(), stageCell(r["stage2"]).c_str(), stageCell(r["stage3"]).c_str(),
                 r.value("total_seconds", 0.0), r.value("cpu_seconds", 0.0), paperTotal, r.value("sim_fit", 0.0),
-                m.value("paper_sim_fit", 0.0), r.value("peak_rss_mb", 0.0),
+                m.paperSimFit, r.value("peak_rss_mb", 0.0),
                 r.value("separating_crossings", 0));
     std::fflush(stdout);
     if (!a.out.empty()) writeFileAtomically(a.out, out.dump(1) + "\n");  // partial results survive a kill
@@ -167,11 +128,9 @@ int runDesignBench(const DesignBenchArgs& a) {
 }
 
 int runTradeoffBench(const DesignBenchArgs& a) {
-  json models = loadModels(a.data);
-  const json* m = nullptr;
-  for (const auto& x : models.at("models"))
-    if (x.at("name") == a.model) m = &x;
-  if (!m) throw InputError("--model: '" + a.model + "' is not in models.json");
+  if (splitList(a.model).size() != 1) throw InputError("--model: name one model of models.json");
+  const std::vector<BenchModel> models = selectModels(readModelsJson(a.data), a.data, a.model);
+  const BenchModel* m = &models.front();
   json out;
   out["model"] = a.model;
   out["runs"] = json::array();

@@ -1,6 +1,9 @@
-// Benchmark suites of `weft bench` beyond `equilibrium` (app/bench_design.cpp).
+// Benchmark suites of `weft bench` beyond `equilibrium` (app/bench_design.cpp). DesignBenchArgs is
+// also the base of cmd_bench.cpp's BenchOptions, so every flag binds to one field.
 #pragma once
+#include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 namespace weft::app {
 
@@ -14,7 +17,7 @@ struct DesignBenchArgs {
   std::string stages = "1,2";
   double timeBudget = 0;
   double accuracy = 0;  // design: > 0 = resolution chosen per model (weft design --accuracy)
-  std::string solver = "auto";  // design: stage-I factorisation (auto, cholmod, ldlt)
+  std::string solver = "auto";  // equilibrium: the Newton factorisation; design: stage I's (weft bench --solver)
   std::string optimizer = "gauss-newton";  // stage-II optimiser (weft design --optimizer)
   std::string stage3Method;     // empty = the pipeline's default (weft design --stage3-method)
   bool singleOrder = false;     // weft design --single-order
@@ -27,6 +30,32 @@ struct DesignBenchArgs {
   double stage1SmoothingWeight = -1;
   double stage2Tolerance = 0;  // 0 = the pipeline's automatic choice (weft design --stage2-tolerance)
 };
+
+// One models.json entry, checked (app/bench_common.cpp): the paper's parameters of a model.
+struct BenchModel {
+  std::string name;
+  double width = 0, thickness = 0;      // ribbon_width, ribbon_thickness (model units, > 0)
+  bool variableWidth = false;           // variable_width with width_scale_range [lo, hi]
+  double widthScale[2] = {1, 1};
+  bool fixBoundary = false;             // fix_boundary
+  bool twoStagesOnly = false;           // two_stages_only (Table 1: stages I and II only)
+  // feature_weights "a, m, i1, i2, ..." (crossing share, feature multiplier, feature crossings);
+  // "-1" = none (hasFeatures false)
+  bool hasFeatures = false;
+  double featureJointWeight = 0.01, featureMultiplier = 1;
+  std::vector<int> featureCrossings;
+  double paperSimFit = 0;               // paper_sim_fit (0 = absent)
+  nlohmann::json paperSeconds = nlohmann::json::object();  // paper_seconds {stage1, stage2, stage3, total}
+};
+
+// DATA/models.json: an object with a "models" array (InputError naming the file otherwise).
+nlohmann::json readModelsJson(const std::string& dataDir);
+// The entries named in the comma list `names`, in that order (all of models.json when empty);
+// an unknown name or an entry with missing or invalid fields is an InputError naming models.json.
+std::vector<BenchModel> selectModels(const nlohmann::json& models, const std::string& dataDir, const std::string& names);
+std::vector<std::string> splitList(const std::string& commaList);  // trimmed, empty items dropped
+double peakRssMb();    // this process's peak resident set (MB)
+double loadAverage();  // 1-minute load average (-1 when unavailable)
 
 // Per model: report.json's fields beside the paper's figures (paper_seconds, paper_sim_fit).
 int runDesignBench(const DesignBenchArgs& args);

@@ -5,7 +5,6 @@
 //     thicknesses from models.json, E = 2000, nu = 0.3, attraction weight 100 with the crossings'
 //     share 0.01 and closest points held fixed, gradient tolerance 1e-8), as in the authors'
 //     pipeline (reference-notes §4.2, §5).
-#include <sys/resource.h>
 
 #include <tbb/global_control.h>
 
@@ -13,12 +12,10 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <functional>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "bench_suites.hpp"
 #include "commands.hpp"
@@ -35,92 +32,17 @@ namespace weft::app {
 
 namespace {
 
-struct BenchOptions {
+// The design and tradeoff suites' fields (data, models, resolution, threads, out, solver, stages,
+// ...) live in DesignBenchArgs so those suites get them without a copy; the rest is equilibrium's.
+struct BenchOptions : DesignBenchArgs {
   std::string suite;
-  std::string data;
-  std::string models;  // comma-separated; empty = all in models.json
-  int resolution = 20;
-  int threads = 0;
   int maxIterations = 400;  // bob_quad_1 (329) and the Klein bottle (305) need more than the authors' 200
-  std::string solver = "auto";
   std::string ordering = "default";
   double shiftDecrease = 2;
   int factorThreads = 1;
   double skipUnshiftedAbove = -1;  // < 0: the solver's default
   int probeEvery = -1;  // < 0: the solver's default
-  std::string out;
-  std::string model;           // tradeoff: the one model
-  std::string stages = "1,2";  // design, tradeoff: stages to run
-  double timeBudget = 0;       // design, tradeoff: stage-II budget per model (0 = none)
-  double stage2Tolerance = 0;  // design, tradeoff: 0 = automatic (tradeoff: sweep 1e-4, 1e-5, 1e-6)
-  double accuracy = 0;         // design: > 0 = resolution chosen per model from this accuracy
-  std::string optimizer = "gauss-newton";  // design, tradeoff: stage-II optimiser
-  std::string stage3Method;                // design: stage-III method (empty = default)
-  bool singleOrder = false;                // design: weft design --single-order
-  double stage3Margin = -1;                // design: < 0 = default
-  std::string stage3Optimizer;             // design: stage-III optimiser (empty = default)
-  std::string checkpointDir;               // design: per-model checkpoints and resume
-  double stage1RestLengthWeight = -1;      // design: < 0 = the pipeline's default
-  double stage1SmoothingWeight = -1;
 };
-
-DesignBenchArgs designArgs(const BenchOptions& o) {
-  DesignBenchArgs a;
-  a.data = o.data; a.models = o.models; a.model = o.model; a.resolution = o.resolution;
-  a.threads = o.threads; a.out = o.out; a.stages = o.stages; a.timeBudget = o.timeBudget;
-  a.stage2Tolerance = o.stage2Tolerance;
-  a.accuracy = o.accuracy;
-  a.solver = o.solver;
-  a.optimizer = o.optimizer;
-  a.stage3Optimizer = o.stage3Optimizer;
-  a.stage3Method = o.stage3Method;
-  a.singleOrder = o.singleOrder;
-  a.stage3Margin = o.stage3Margin;
-  a.checkpointDir = o.checkpointDir;
-  a.stage1RestLengthWeight = o.stage1RestLengthWeight;
-  a.stage1SmoothingWeight = o.stage1SmoothingWeight;
-  return a;
-}
-
-double peakRssMb() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return ru.ru_maxrss / 1024.0;  // kB on Linux
-}
-
-std::vector<std::string> splitList(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    const auto b = item.find_first_not_of(" \t"), e = item.find_last_not_of(" \t");
-    if (b != std::string::npos) out.push_back(item.substr(b, e - b + 1));
-  }
-  return out;
-}
-
-nlohmann::json readModelsJson(const std::string& dir) {
-  const std::string path = (std::filesystem::path(dir) / "models.json").string();
-  std::ifstream in(path);
-  if (!in) throw InputError(path, 0, "cannot read models.json (--data must hold it)");
-  nlohmann::json j;
-  try {
-    in >> j;
-  } catch (const std::exception& e) {
-    throw InputError(path, 0, std::string("not valid JSON: ") + e.what());
-  }
-  if (!j.contains("models") || !j["models"].is_array()) throw InputError(path, 0, "no \"models\" array");
-  return j;
-}
-
-// "a, m, i1, i2, ..." (joint weight, feature multiplier, feature crossings) or "-1".
-void parseFeatureWeights(const std::string& text, sim::AttractionSettings& att) {
-  const auto parts = splitList(text);
-  if (parts.empty() || parts[0] == "-1") return;
-  att.jointWeight = std::stod(parts[0]);
-  if (parts.size() > 1) att.featureMultiplier = std::stod(parts[1]);
-  for (size_t i = 2; i < parts.size(); ++i) att.featureCrossings.push_back(std::stoi(parts[i]));
-}
 
 // The authors' released code on this machine (issue 3: equilibrium from the straight state at
 // resolution 20, 2 threads, wall seconds, medians of 4; the Klein bottle stops at 200 iterations
@@ -137,10 +59,6 @@ double authorsEquilibriumSeconds(const std::string& name) {
 
 int runEquilibrium(const BenchOptions& o) {
   if (o.resolution < 5) throw InputError("--resolution: must be at least 5 edges per segment");
-  const nlohmann::json models = readModelsJson(o.data);
-  std::vector<std::string> names = splitList(o.models);
-  if (names.empty())
-    for (const auto& m : models["models"]) names.push_back(m.value("name", ""));
   sim::LinearSolverKind kind = sim::LinearSolverKind::Auto;
   if (o.solver == "cholmod") kind = sim::LinearSolverKind::Cholmod;
   else if (o.solver == "ldlt") kind = sim::LinearSolverKind::SimplicialLDLT;
@@ -153,11 +71,7 @@ int runEquilibrium(const BenchOptions& o) {
   else if (o.ordering == "nesdis") ordering = sim::SparseOrdering::Nesdis;
   else if (o.ordering != "default") throw InputError("--ordering: expected default, amd, metis or nesdis");
 
-  for (const auto& name : names) {
-    bool found = false;
-    for (const auto& m : models["models"]) found = found || m.value("name", "") == name;
-    if (!found) throw InputError("--models: \"" + name + "\" is not in " + o.data + "/models.json");
-  }
+  const std::vector<BenchModel> entries = selectModels(readModelsJson(o.data), o.data, o.models);
   nlohmann::json out;
   out["suite"] = "equilibrium";
   out["resolution"] = o.resolution;
@@ -168,32 +82,28 @@ int runEquilibrium(const BenchOptions& o) {
   out["models"] = nlohmann::json::array();
   std::printf("%-26s %8s %6s %9s %9s %9s %11s %13s %10s %5s %8s %9s %7s\n", "model", "sim_dofs", "iters", "seconds",
               "cpu_s", "setup_s", "fact(fail)", "energy", "|grad|", "conv", "rss_mb", "authors_s", "ratio");
-  for (const auto& name : names) {
-    const nlohmann::json* entry = nullptr;
-    for (const auto& m : models["models"])
-      if (m.value("name", "") == name) entry = &m;
-    if (!entry) throw InputError("--models: \"" + name + "\" is not in " + o.data + "/models.json");
+  for (const BenchModel& entry : entries) {
+    const std::string& name = entry.name;
     const auto dir = std::filesystem::path(o.data) / name;
     const auto t0 = std::chrono::steady_clock::now();
     const WeaveGraph graph = readGraphObj((dir / "graph.obj").string());
     const TriangleMesh surface = readSurfaceObj((dir / "surface.obj").string());
     const RibbonNetwork net = RibbonNetwork::build(graph, (dir / "graph.obj").string());
     sim::WeaveMaterial mat;
-    mat.width = entry->value("ribbon_width", 0.0);
-    mat.thickness = entry->value("ribbon_thickness", 0.0);
-    if (!(mat.width > 0) || !(mat.thickness > 0))
-      throw InputError(o.data + "/models.json", 0, name + ": ribbon_width/ribbon_thickness missing");
+    mat.width = entry.width;
+    mat.thickness = entry.thickness;
     sim::WeaveModel model(net, o.resolution, mat);
     model.setThreads(o.threads);
-    if (entry->value("variable_width", false)) {
-      const auto range = entry->value("width_scale_range", std::vector<double>{1.0, 1.0});
-      if (range.size() == 2) sim::applyDensityBasedWidths(model, range[0], range[1]);
-    }
+    if (entry.variableWidth) sim::applyDensityBasedWidths(model, entry.widthScale[0], entry.widthScale[1]);
     sim::AttractionSettings att;
     att.weight = 100;
     att.jointWeight = 0.01;
     att.holdClosestPointsFixed = true;
-    parseFeatureWeights(entry->value("feature_weights", std::string("-1")), att);
+    if (entry.hasFeatures) {
+      att.jointWeight = entry.featureJointWeight;
+      att.featureMultiplier = entry.featureMultiplier;
+      att.featureCrossings = entry.featureCrossings;
+    }
     model.setTarget(std::make_shared<SurfaceQuery>(surface), att);
     sim::EquilibriumOptions eo;
     eo.gradientTolerance = 1e-8;
@@ -204,7 +114,7 @@ int runEquilibrium(const BenchOptions& o) {
     eo.factorizationThreads = o.factorThreads;
     if (o.skipUnshiftedAbove >= 0) eo.skipUnshiftedAbove = o.skipUnshiftedAbove;
     if (o.probeEvery >= 0) eo.probeUnshiftedEvery = o.probeEvery;
-    if (entry->value("fix_boundary", false))
+    if (entry.fixBoundary)
       for (int c = 0; c < model.numCrossings(); ++c)
         if (net.crossings()[c].valence < 4)
           for (int d = 0; d < 3; ++d) eo.fixedVariables.push_back(model.crossingDofOffset(c) + d);
@@ -269,8 +179,8 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   // The suites: name -> runner. Add new suites (design, tradeoff, ...) here.
   static const std::map<std::string, std::function<int(const BenchOptions&)>> kSuites{
       {"equilibrium", runEquilibrium},
-      {"design", [](const BenchOptions& o) { return runDesignBench(designArgs(o)); }},
-      {"tradeoff", [](const BenchOptions& o) { return runTradeoffBench(designArgs(o)); }}};
+      {"design", [](const BenchOptions& o) { return runDesignBench(o); }},
+      {"tradeoff", [](const BenchOptions& o) { return runTradeoffBench(o); }}};
   auto opts = std::make_shared<BenchOptions>();
   auto* sub = app.add_subcommand("bench", "Benchmarks on the reference models (suites: equilibrium, design, tradeoff)");
   std::string names;
