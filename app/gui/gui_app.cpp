@@ -506,46 +506,32 @@ void GuiApp::flipCrossing(int id) {
 }
 
 void GuiApp::startFlip(const std::vector<int>& ids) {
-  if (!m_design || busy() || ids.empty()) return;
-  if (!designIsEditable(*m_design)) {
-    std::string msg = "flip: the design has no optimised state (run stage I first)";
-    log(2, msg);
-    m_failure = msg;
-    return;
-  }
-  auto before = m_design;
-  DesignEditInputs in;
-  in.graphPath = m_designGraphPath;
-  in.target = m_target;
-  in.threads = m_options.threads;
-  std::string dir = m_outDir + "/design";
-  std::string title = ids.size() == 1 ? "Flip crossing " + std::to_string(ids[0]) : "Flip crossings";
-  start(title, [this, before, ids, in, dir](Job& job) -> Job::Apply {
-    auto res = std::make_shared<CrossingEditResult>(flipCrossingsAndSolve(*before, ids, in, &job));
-    job.report("write", -1, "writing " + dir + "/design.json");
-    ensureOutputDir(dir);
-    saveDesign(res->design, dir + "/design.json");
-    return [this, before, res, dir] {
-      std::string was;
-      if (res->flipped.size() == 1 && res->flipped[0] < (int)before->crossings.size())
-        was = " (" + overUnderText(*before, res->flipped[0]) + " -> " + overUnderText(res->design, res->flipped[0]) + ")";
-      setDesign(std::make_shared<Design>(res->design));
-      m_designSavedPath = dir + "/design.json";
-      m_undoDesign = before;
-      m_lastFlip = FlipInfo{res->flipped, res->converged, res->status, simFitOf(*before), simFitOf(res->design),
-                            separatingCount(*before), res->separating, res->seconds};
-      m_hasLastFlip = true;
-      std::string ids;
-      for (int c : res->flipped) ids += (ids.empty() ? "" : ", ") + std::to_string(c);
-      log(res->converged ? 0 : 1, "flipped crossing " + ids + was + ": " + res->status + ", sim_fit " +
-                                      fmt("%.4f", m_lastFlip.simFitBefore) + " -> " + fmt("%.4f", m_lastFlip.simFitAfter) +
-                                      ", separating crossings " + std::to_string(m_lastFlip.separatingBefore) + " -> " +
-                                      std::to_string(res->separating));
-    };
-  });
+  if (ids.empty()) return;
+  const std::string title = ids.size() == 1 ? "Flip crossing " + std::to_string(ids[0]) : "Flip crossings";
+  startCrossingEdit(
+      title,
+      [ids](const Design& d, const DesignEditInputs& in, Job& job) { return flipCrossingsAndSolve(d, ids, in, &job); },
+      [this](const Design& before, const CrossingEditResult& res) {
+        std::string was, list;
+        if (res.flipped.size() == 1 && res.flipped[0] < (int)before.crossings.size())
+          was = " (" + overUnderText(before, res.flipped[0]) + " -> " + overUnderText(res.design, res.flipped[0]) + ")";
+        for (int c : res.flipped) list += (list.empty() ? "" : ", ") + std::to_string(c);
+        return "flipped crossing " + list + was + ": " + res.status + ", sim_fit " + fmt("%.4f", m_lastFlip.simFitBefore) +
+               " -> " + fmt("%.4f", m_lastFlip.simFitAfter) + ", separating crossings " +
+               std::to_string(m_lastFlip.separatingBefore) + " -> " + std::to_string(res.separating);
+      });
 }
 
 void GuiApp::startFlipSeparating() {
+  startCrossingEdit(
+      "Flip separating crossings",
+      [](const Design& d, const DesignEditInputs& in, Job& job) { return flipSeparatingCrossings(d, in, &job); },
+      [this](const Design&, const CrossingEditResult& res) {
+        return "flip separating crossings: " + res.status + ", sim_fit " + fmt("%.4f", m_lastFlip.simFitAfter);
+      });
+}
+
+void GuiApp::startCrossingEdit(const std::string& title, CrossingEdit edit, CrossingEditLog describe) {
   if (!m_design || busy()) return;
   if (!designIsEditable(*m_design)) {
     std::string msg = "flip: the design has no optimised state (run stage I first)";
@@ -559,18 +545,19 @@ void GuiApp::startFlipSeparating() {
   in.target = m_target;
   in.threads = m_options.threads;
   std::string dir = m_outDir + "/design";
-  start("Flip separating crossings", [this, before, in, dir](Job& job) -> Job::Apply {
-    auto res = std::make_shared<CrossingEditResult>(flipSeparatingCrossings(*before, in, &job));
+  start(title, [this, before, in, dir, edit, describe](Job& job) -> Job::Apply {
+    auto res = std::make_shared<CrossingEditResult>(edit(*before, in, job));
+    job.report("write", -1, "writing " + dir + "/design.json");
     ensureOutputDir(dir);
     saveDesign(res->design, dir + "/design.json");
-    return [this, before, res, dir] {
+    return [this, before, res, dir, describe] {
       setDesign(std::make_shared<Design>(res->design));
       m_designSavedPath = dir + "/design.json";
       if (!res->flipped.empty()) m_undoDesign = before;
       m_lastFlip = FlipInfo{res->flipped, res->converged, res->status, simFitOf(*before), simFitOf(res->design),
                             separatingCount(*before), res->separating, res->seconds};
       m_hasLastFlip = true;
-      log(0, "flip separating crossings: " + res->status + ", sim_fit " + fmt("%.4f", m_lastFlip.simFitAfter));
+      log(res->converged ? 0 : 1, describe(*before, *res));
     };
   });
 }

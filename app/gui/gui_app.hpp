@@ -11,6 +11,7 @@
 // UI; workers never touch GL (the guide runs as a child `weft guide` process).
 // gui_main.cpp drives this class from a GLFW window or headless through OSMesa, and runs scripts.
 #pragma once
+#include <functional>
 #include <memory>
 #include <set>
 #include <string>
@@ -19,6 +20,7 @@
 #include "gui/gui_jobs.hpp"
 #include "gui/gui_script.hpp"
 #include "gui/imgui_gl_renderer.hpp"
+#include "weft/design_edit.hpp"
 #include "weft/design_pipeline.hpp"
 #include "weft/fab/fab.hpp"
 #include "weft/render/design_scene.hpp"
@@ -86,6 +88,11 @@ class GuiApp {
   // over/under edits of the current design (design_edit.hpp), undo of the last one
   void startFlip(const std::vector<int>& ids);
   void startFlipSeparating();
+  // the flip jobs' shared frame: check the design is editable, run `edit` on the worker, save and
+  // adopt its result (undoable), record the last-flip summary and log describe(before, result)
+  using CrossingEdit = std::function<CrossingEditResult(const Design&, const DesignEditInputs&, Job&)>;
+  using CrossingEditLog = std::function<std::string(const Design& before, const CrossingEditResult&)>;
+  void startCrossingEdit(const std::string& title, CrossingEdit edit, CrossingEditLog describe);
   void undoFlip();
   void startSaveDesign(std::shared_ptr<const Design> design, const std::string& title);
   void setDesign(std::shared_ptr<const Design> design);
