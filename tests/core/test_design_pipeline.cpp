@@ -23,6 +23,37 @@ DesignOptions capOptions(const fs::path& dir) {
   o.stage2MaxIterationsPerPhase = 8;
   return o;
 }
+
+// A cap state that separates in stage III. The cap itself does not separate after stage II; a
+// ribbon whose rest lengths are 4% short pulls away where it passes under others. Runs stages I
+// and II into o.checkpointPath, then tries the ribbons in turn: each edit is saved as the
+// checkpoint and `o` (its own stages, resumed) runs on it until stage III finds separation.
+struct SeparatingCap {
+  Design shortened;  // the edited stage-II design (also the checkpoint's content when found)
+  DesignRun run;     // the run on it that separated
+  bool found = false;
+};
+SeparatingCap separatingCap(DesignOptions& o) {
+  const auto laterStages = o.stages;
+  o.stages = {"1", "2"};
+  o.resume = false;
+  runDesign(o, nullptr);
+  const Design cp2 = loadDesign(o.checkpointPath);
+  REQUIRE(cp2.stage == "stage2");
+  size_t S = 0;
+  for (auto& r : cp2.ribbons) S += r.segments.size();
+  o.stages = laterStages;
+  o.resume = true;
+  SeparatingCap out;
+  for (size_t rb = 0; rb < cp2.ribbons.size() && !out.found; ++rb) {
+    out.shortened = cp2;
+    for (int sgi : out.shortened.ribbons[rb].segments) out.shortened.p[(o.resolution - 1) * S + sgi] *= 0.96;
+    saveDesign(out.shortened, o.checkpointPath);
+    out.run = runDesign(o, nullptr);
+    out.found = out.run.stage3.ran && !out.run.stage3Separation.skipped;
+  }
+  return out;
+}
 }  // namespace
 
 TEST_CASE("design: stages I and II on a small cap, reload reproduces the equilibrium") {
@@ -151,30 +182,13 @@ struct CancelAt : Progress {
 TEST_CASE("design: stage III after stage II reports separation, checkpoints, resumes and cancels") {
   auto dir = weft::test::tempDir("stage3");
   DesignOptions o = capOptions(dir);
-  o.stages = {"1", "2"};
   o.checkpointPath = (dir / "checkpoint.json").string();
-  runDesign(o, nullptr);
-  const Design cp2 = loadDesign(o.checkpointPath);
-  REQUIRE(cp2.stage == "stage2");
-  // the cap does not separate after stage II; a ribbon whose rest lengths are 4% short (edited into
-  // the checkpoint) pulls away where it passes under others: try the ribbons in turn
-  size_t S = 0;
-  for (auto& r : cp2.ribbons) S += r.segments.size();
   o.stages = {"1", "2", "3"};
   o.stage3MaxIterations = 15;
-  o.resume = true;
-  DesignRun run;
-  bool separated = false;
-  Design shortened;
-  for (size_t rb = 0; rb < cp2.ribbons.size() && !separated; ++rb) {
-    shortened = cp2;
-    for (int sgi : shortened.ribbons[rb].segments) shortened.p[(o.resolution - 1) * S + sgi] *= 0.96;
-    saveDesign(shortened, o.checkpointPath);
-    run = runDesign(o, nullptr);
-    REQUIRE(run.stage3.ran);
-    separated = !run.stage3Separation.skipped;
-  }
-  REQUIRE(separated);
+  const SeparatingCap cap = separatingCap(o);
+  REQUIRE(cap.found);
+  const Design& shortened = cap.shortened;
+  const DesignRun& run = cap.run;
   CHECK(run.design.stage == "stage3");
   auto rep = designReportJson(run);
   const auto& s3 = rep["stage3"];
@@ -223,33 +237,18 @@ TEST_CASE("design: stage III after stage II reports separation, checkpoints, res
 TEST_CASE("design: both stage orders from one stage-II state, the lower sim_fit kept") {
   auto dir = weft::test::tempDir("orders");
   DesignOptions o = capOptions(dir);
-  o.stages = {"1", "2"};
   o.checkpointPath = (dir / "checkpoint.json").string();
-  runDesign(o, nullptr);
-  const Design cp2 = loadDesign(o.checkpointPath);
-  REQUIRE(cp2.stage == "stage2");
-  size_t S = 0;
-  for (auto& r : cp2.ribbons) S += r.segments.size();
-  // as above: a ribbon 4% short separates from the others; find one
   o.stages = {"1", "2", "3", "flip"};
   o.stage3MaxIterations = 15;
   o.maxFlips = 3;
-  o.resume = true;
-  DesignRun single, both;
-  Design shortened;
-  bool separated = false;
-  for (size_t rb = 0; rb < cp2.ribbons.size() && !separated; ++rb) {
-    shortened = cp2;
-    for (int sgi : shortened.ribbons[rb].segments) shortened.p[(o.resolution - 1) * S + sgi] *= 0.96;
-    saveDesign(shortened, o.checkpointPath);
-    o.bothOrders = false;
-    single = runDesign(o, nullptr);
-    separated = single.stage3.ran && !single.stage3Separation.skipped;
-  }
-  REQUIRE(separated);
+  o.bothOrders = false;
+  const SeparatingCap cap = separatingCap(o);
+  REQUIRE(cap.found);
+  const Design& shortened = cap.shortened;
+  const DesignRun& single = cap.run;
   saveDesign(shortened, o.checkpointPath);
   o.bothOrders = true;
-  both = runDesign(o, nullptr);
+  const DesignRun both = runDesign(o, nullptr);
   INFO(both.stage3.status);
   CHECK(both.stage3.status.find("stage order:") != std::string::npos);
   // the first order is the single-order run (deterministic), the second cost more time on top
@@ -260,7 +259,7 @@ TEST_CASE("design: both stage orders from one stage-II state, the lower sim_fit 
     for (auto& c : r.design.crossings) n += c.separationForce > 0;
     return n;
   };
-  const double fitSingle = single.design.metrics["sim_fit"], fitBoth = both.design.metrics["sim_fit"];
+  const double fitSingle = single.design.metrics.at("sim_fit"), fitBoth = both.design.metrics.at("sim_fit");
   CHECK(sepOf(both) <= sepOf(single));
   if (sepOf(both) == sepOf(single)) CHECK(fitBoth <= fitSingle + 1e-12);
   if (!keptFlipFirst) {
