@@ -8,9 +8,13 @@
 
 #include "commands.hpp"
 #include "weft/errors.hpp"
+#include "weft/heap_tuning.hpp"
 
 int main(int argc, char** argv) {
   using namespace weft::app;
+  // page faults are expensive on the target host: keep large blocks in a huge-page heap
+  // (docs/sim.md §8.7; WEFT_HEAP_TUNING=0 turns it off)
+  weft::tuneHeapForLargeArrays();
   CLI::App app{"weft: design woven 3D surfaces from flat curved ribbons, and everything needed to build them"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "weft 0.1.0");

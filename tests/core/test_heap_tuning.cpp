@@ -1,0 +1,51 @@
+// Heap tuning (weft/heap_tuning.hpp, docs/sim.md §8.7): the switch-off variable is honoured, and
+// once applied a freed multi-megabyte block is reused without new page faults (glibc's default
+// mmaps such a block and unmaps it on free, so every reuse faults again).
+#include <catch2/catch.hpp>
+
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#include "weft/heap_tuning.hpp"
+
+#if defined(__linux__) && defined(__GLIBC__)
+#include <sys/resource.h>
+#endif
+
+namespace {
+#if defined(__linux__) && defined(__GLIBC__)
+long minorFaults() {
+  rusage r{};
+  getrusage(RUSAGE_SELF, &r);
+  return r.ru_minflt;
+}
+#endif
+}  // namespace
+
+TEST_CASE("heap tuning: off switch, and freed large blocks are reused without page faults") {
+  ::setenv("WEFT_HEAP_TUNING", "0", 1);
+  const weft::HeapTuning off = weft::tuneHeapForLargeArrays();
+  CHECK_FALSE(off.applied);
+  CHECK_FALSE(off.hugePages);
+  ::unsetenv("WEFT_HEAP_TUNING");
+#if defined(__linux__) && defined(__GLIBC__)
+  const weft::HeapTuning on = weft::tuneHeapForLargeArrays();
+  REQUIRE(on.applied);
+  const size_t bytes = size_t(24) << 20;  // 6144 pages of 4 KB; glibc's default would mmap it
+  double sum = 0;
+  long second = 0;
+  for (int round = 0; round < 2; ++round) {
+    const long f0 = minorFaults();
+    {
+      std::vector<double> v(bytes / sizeof(double));
+      for (size_t i = 0; i < v.size(); i += 512) v[i] = double(i);
+      for (size_t i = 0; i < v.size(); i += 512) sum += v[i];
+    }
+    if (round == 1) second = minorFaults() - f0;
+  }
+  CHECK(sum > 0);
+  // the second round touches the same heap memory again: no new pages (a few for unrelated work)
+  CHECK(second < 32);
+#endif
+}
