@@ -38,6 +38,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <tuple>
 #include <sys/resource.h>
 #include <random>
@@ -46,7 +47,6 @@
 #include "weft/fab/exact.hpp"
 
 namespace weft::fab::detail {
-
 namespace {
 
 struct Orient {
@@ -65,6 +65,7 @@ constexpr double kProfileStep = 0.5;   // mm, envelope samples of a piece
 constexpr double kSkylineColumn = 2.0;  // mm, skyline columns of a sheet
 constexpr int kJostles = 6;             // jostle passes after the trial plan
 constexpr double kCompactionShare = 1.0 / 6;  // of the optional work after the first trial
+constexpr size_t kMaxCandidates = 6;      // feasible candidates kept per orientation
 
 struct Placed {
   int piece, orient;
@@ -132,20 +133,6 @@ bool boxesOverlap(const Box& a, const Box& b, double pad = 0) {
 
 Box shifted(const Box& b, const Vec2& t) { return Box{b.xmin + t.x, b.ymin + t.y, b.xmax + t.x, b.ymax + t.y}; }
 
-// Whether p is farther than tol from every edge of poly (squared distances, stops at the first
-// edge within tol: this test runs for every candidate inside an NFP).
-bool boundaryFartherThan(const Vec2& p, const Polygon& poly, double tol) {
-  const double tol2 = tol * tol;
-  for (size_t i = 0, n = poly.size(); i < n; ++i) {
-    const Vec2 &a = poly[i], ab = poly[(i + 1) % n] - a, ap = p - a;
-    const double l2 = dot(ab, ab);
-    const double t = l2 > 0 ? std::clamp(dot(ap, ab) / l2, 0.0, 1.0) : 0.0;
-    const Vec2 d = ap - ab * t;
-    if (dot(d, d) <= tol2) return false;
-  }
-  return true;
-}
-
 Vec2 centroidOf(const Polygon& p) {
   double a = 0;
   Vec2 c;
@@ -173,33 +160,25 @@ Vec2 rotStep(const Vec2& v, int k, int R) {
   return {c * v.x - s * v.y, s * v.x + c * v.y};
 }
 
-PolygonWithHoles rotStep(const PolygonWithHoles& p, int k, int R, double sign) {
-  PolygonWithHoles out;
-  auto map = [&](const Polygon& in) {
-    Polygon o;
-    o.reserve(in.size());
-    for (const Vec2& v : in) o.push_back(rotStep(v, k, R) * sign);
-    return o;
-  };
-  out.outer = map(p.outer);
-  for (const Polygon& h : p.holes) out.holes.push_back(map(h));
-  return out;
-}
-
-struct PlacedNfp {
-  PolygonWithHoles nfp;  // in the fixed piece's frame
+// v -> rotStep(v, k, R) * sign + t with the rotation's cosine and sine computed once (quarter
+// turns exact, as rotStep).
+struct RotMap {
+  double c = 1, s = 0, sign = 1;
   Vec2 t;
-  Box box;  // on the sheet
+  RotMap(int k, int R, double sign_, const Vec2& t_) : sign(sign_), t(t_) {
+    k = ((k % R) + R) % R;
+    if ((4 * k) % R == 0) {
+      static const double cs[4][2] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}};
+      c = cs[(4 * k) / R][0];
+      s = cs[(4 * k) / R][1];
+    } else {
+      const double a = 2 * M_PI * k / R;
+      c = std::cos(a);
+      s = std::sin(a);
+    }
+  }
+  Vec2 operator()(const Vec2& v) const { return Vec2(c * v.x - s * v.y, s * v.x + c * v.y) * sign + t; }
 };
-
-// Strictly inside the NFP (farther than tol from its boundary): an overlapping position.
-bool blocked(const Vec2& p, const PlacedNfp& n, double tol) {
-  Vec2 q = p - n.t;
-  if (!pointInPolygon(q, n.nfp.outer)) return false;
-  for (const Polygon& h : n.nfp.holes)
-    if (pointInPolygon(q, h)) return boundaryFartherThan(q, h, tol);
-  return boundaryFartherThan(q, n.nfp.outer, tol);
-}
 
 bool segIntersect(const Vec2& a, const Vec2& b, const Vec2& c, const Vec2& d, Vec2& x) {
   Vec2 r = b - a, s = d - c;
@@ -243,7 +222,9 @@ void envelopes(Orient& o) {
 class Nester {
  public:
   Nester(const FabOptions& o, FabResult& res, std::chrono::steady_clock::time_point start, double optionalWork)
-      : m_o(o), m_res(res), m_start(start), m_optional(optionalWork), m_R(std::max(1, o.rotations)) {}
+      : m_o(o), m_res(res), m_start(start), m_optional(optionalWork), m_R(std::max(1, o.rotations)) {
+    if (o.threads > 1) m_arena = std::make_unique<tbb::task_arena>(o.threads);
+  }
 
   void run() {
     auto& pieces = m_res.pieces;
@@ -491,6 +472,10 @@ class Nester {
     int rot = 0;       // rotate the cached polygon by this step
     double sign = 1;   // then negate (-1) when the pair was swapped
   };
+  struct CachedNfp {
+    PolygonWithHoles nfp;
+    Box box;  // of the outer loop
+  };
   NfpUse nfpUse(int a, int oa, int b, int ob) const {
     const int sa = m_orients[a][oa].step, sb = m_orients[b][ob].step;
     if (sa < 0 || sb < 0) return {{a, oa, b, ob}, 0, 1};
@@ -514,28 +499,30 @@ class Nester {
       const NfpKey& k = missing[i];
       out[i] = noFitPolygon(m_orients[k.a][k.oa].shape, m_orients[k.b][k.ob].shape);
     };
-    if (missing.size() > 1 && m_o.threads > 1) {
-      tbb::task_arena arena(m_o.threads);
-      arena.execute([&] { tbb::parallel_for(size_t(0), missing.size(), one); });
+    if (missing.size() > 1 && m_arena) {
+      m_arena->execute([&] { tbb::parallel_for(size_t(0), missing.size(), one); });
     } else {
       for (size_t i = 0; i < missing.size(); ++i) one(i);
     }
-    for (size_t i = 0; i < missing.size(); ++i) m_cache.emplace(missing[i], std::move(out[i]));
+    for (size_t i = 0; i < missing.size(); ++i) {
+      const Box b = boundingBox(out[i].outer);
+      m_cache.emplace(missing[i], CachedNfp{std::move(out[i]), b});
+    }
     m_res.nfpsComputed += (int)missing.size();
     m_res.secondsNfp += elapsed() - t0;
     m_nfpWork += work() - w0;
     m_res.workNfp = m_nfpWork;
   }
 
-  PolygonWithHoles nfp(int a, int oa, int b, int ob) {
-    NfpUse u = nfpUse(a, oa, b, ob);
+  // The cached NFP of (a, oa) fixed and (b, ob) moving and how to map it (computed if missing).
+  const CachedNfp& cachedNfp(int a, int oa, int b, int ob, NfpUse& u) {
+    u = nfpUse(a, oa, b, ob);
     auto it = m_cache.find(u.key);
     if (it == m_cache.end()) {
       ensureNfps({u.key});
       it = m_cache.find(u.key);
     }
-    if (u.rot == 0 && u.sign > 0) return it->second;
-    return rotStep(it->second, u.rot, m_R, u.sign);
+    return it->second;
   }
 
   // The container of the current trial on a sheet: the usable bed, narrowed for strip trials.
@@ -545,16 +532,45 @@ class Nester {
     return Box{m, m, m + w, m_o.bedHeight - m};
   }
 
+  struct Edge {
+    Vec2 a, b;
+    int owner;
+  };
+  // Buffers of candidates() (kept between calls to avoid reallocations).
+  struct Scratch {
+    std::vector<Edge> edges;
+    std::vector<Vec2> pts;
+    std::vector<Candidate> byBound;
+    std::vector<std::vector<int>> grid;
+    std::vector<int> bandStart, bandList, bandFill, touched;
+    std::vector<char> parity, near;
+  };
+
   // Best few feasible translations of piece pi at orientation oi on a sheet, best first.
-  std::vector<Candidate> candidates(const Sheet& sh, int pi, int oi) {
+  //
+  // The NFPs of the placed pieces are mapped (rotation step, sign, translation) straight into
+  // one edge list in sheet coordinates, without copying the cached polygons. A candidate p is
+  // blocked by NFP k when it lies inside k's region (even-odd over all of k's loops: the outer
+  // boundary minus the pockets) and farther than the tolerance from every edge of k; both are
+  // decided with horizontal bands over the inner-fit rectangle (each band lists the edges whose
+  // y range meets it), so a test costs the edges of one band instead of every vertex of every
+  // NFP whose box contains p.
+  std::vector<Candidate> candidates(const Sheet& sh, int pi, int oi, Scratch& sc) {
     const Orient& O = m_orients[pi][oi];
-    const double eps = 1e-7;
+    const double eps = 1e-7, tol = 1e-7;
     const Box c = container();
     Box ifp{c.xmin - O.outlineBox.xmin + eps, c.ymin - O.outlineBox.ymin + eps, c.xmax - O.outlineBox.xmax - eps,
             c.ymax - O.outlineBox.ymax - eps};
     if (ifp.xmin > ifp.xmax || ifp.ymin > ifp.ymax) return {};
-    std::vector<PlacedNfp> nfps;
+    std::vector<Edge>& edges = sc.edges;
+    edges.clear();
+    int owners = 0;
     Box occupied;
+    std::vector<Vec2>& pts = sc.pts;
+    pts.assign({{ifp.xmin, ifp.ymin}, {ifp.xmax, ifp.ymin}, {ifp.xmin, ifp.ymax}, {ifp.xmax, ifp.ymax}});
+    auto inIfp = [&](const Vec2& p) {
+      return p.x >= ifp.xmin && p.x <= ifp.xmax && p.y >= ifp.ymin && p.y <= ifp.ymax;
+    };
     for (const Placed& pl : sh.placed) {
       occupied.add(pl.outlineBox);
       // Cheap reject by boxes: the NFP lies within the sum of the shapes' boxes.
@@ -562,48 +578,48 @@ class Nester {
       Box b{A.xmin - O.shapeBox.xmax + pl.t.x, A.ymin - O.shapeBox.ymax + pl.t.y, A.xmax - O.shapeBox.xmin + pl.t.x,
             A.ymax - O.shapeBox.ymin + pl.t.y};
       if (!boxesOverlap(b, ifp)) continue;
-      PlacedNfp n{nfp(pl.piece, pl.orient, pi, oi), pl.t, {}};
-      n.box = shifted(boundingBox(n.nfp.outer), pl.t);
-      if (!boxesOverlap(n.box, ifp)) continue;
-      nfps.push_back(std::move(n));
-    }
-    std::vector<Vec2> pts{{ifp.xmin, ifp.ymin}, {ifp.xmax, ifp.ymin}, {ifp.xmin, ifp.ymax}, {ifp.xmax, ifp.ymax}};
-    struct Edge {
-      Vec2 a, b;
-      int owner;
-    };
-    std::vector<Edge> edges;
-    auto inIfp = [&](const Vec2& p) {
-      return p.x >= ifp.xmin && p.x <= ifp.xmax && p.y >= ifp.ymin && p.y <= ifp.ymax;
-    };
-    for (size_t k = 0; k < nfps.size(); ++k) {
+      NfpUse u;
+      const CachedNfp& cn = cachedNfp(pl.piece, pl.orient, pi, oi, u);
+      // The mapped NFP's box (exact for quarter turns, a superset otherwise).
+      Box nb;
+      for (const Vec2& q : {Vec2(cn.box.xmin, cn.box.ymin), Vec2(cn.box.xmax, cn.box.ymin),
+                            Vec2(cn.box.xmin, cn.box.ymax), Vec2(cn.box.xmax, cn.box.ymax)})
+        nb.add(rotStep(q, u.rot, m_R) * u.sign + pl.t);
+      if (!boxesOverlap(nb, ifp)) continue;
+      const int k = owners++;
+      const RotMap map(u.rot, m_R, u.sign, pl.t);
       auto addLoop = [&](const Polygon& loop) {
-        for (size_t i = 0, n = loop.size(); i < n; ++i) {
-          Vec2 a = loop[i] + nfps[k].t, b = loop[(i + 1) % n] + nfps[k].t;
+        const size_t n = loop.size();
+        if (n == 0) return;
+        const size_t e0 = edges.size();
+        for (size_t i = 0; i < n; ++i) edges.push_back({map(loop[i]), {}, k});
+        for (size_t i = 0; i < n; ++i) edges[e0 + i].b = edges[e0 + (i + 1) % n].a;
+        for (size_t i = e0; i < e0 + n; ++i) {
+          const Vec2 &a = edges[i].a, &b = edges[i].b;
           if (inIfp(a)) pts.push_back(a);
-          edges.push_back({a, b, (int)k});
           // Crossings with the inner-fit rectangle's sides.
-          const double xs[2] = {ifp.xmin, ifp.xmax}, ys[2] = {ifp.ymin, ifp.ymax};
-          for (double x : xs)
+          for (double x : {ifp.xmin, ifp.xmax})
             if ((a.x - x) * (b.x - x) < 0) {
               double y = a.y + (x - a.x) * (b.y - a.y) / (b.x - a.x);
               if (y >= ifp.ymin && y <= ifp.ymax) pts.push_back({x, y});
             }
-          for (double y : ys)
+          for (double y : {ifp.ymin, ifp.ymax})
             if ((a.y - y) * (b.y - y) < 0) {
               double x = a.x + (y - a.y) * (b.x - a.x) / (b.y - a.y);
               if (x >= ifp.xmin && x <= ifp.xmax) pts.push_back({x, y});
             }
         }
       };
-      addLoop(nfps[k].nfp.outer);
-      for (const Polygon& h : nfps[k].nfp.holes) addLoop(h);
+      addLoop(cn.nfp.outer);
+      for (const Polygon& h : cn.nfp.holes) addLoop(h);
     }
     // Intersections between edges of different NFPs (grid over the inner-fit rectangle).
-    if (nfps.size() > 1) {
+    if (owners > 1) {
       const int G = 64;
       double cw = std::max(1e-6, (ifp.xmax - ifp.xmin) / G), chh = std::max(1e-6, (ifp.ymax - ifp.ymin) / G);
-      std::vector<std::vector<int>> grid((size_t)G * G);
+      std::vector<std::vector<int>>& grid = sc.grid;
+      grid.resize((size_t)G * G);
+      for (auto& cell : grid) cell.clear();
       for (size_t e = 0; e < edges.size(); ++e) {
         Box b;
         b.add(edges[e].a);
@@ -624,36 +640,104 @@ class Nester {
             if (segIntersect(e1.a, e1.b, e2.a, e2.b, x) && inIfp(x)) pts.push_back(x);
           }
     }
-    std::vector<Candidate> out;
-    const double W = m_o.bedWidth, H = m_o.bedHeight;
-    for (const Vec2& p : pts) {
-      bool ok = true;
-      for (const PlacedNfp& n : nfps) {
-        if (p.x < n.box.xmin || p.x > n.box.xmax || p.y < n.box.ymin || p.y > n.box.ymax) continue;
-        if (blocked(p, n, 1e-7)) {
-          ok = false;
-          break;
-        }
+    // Bands: edges by the rows of the inner-fit rectangle their y range (grown by tol) meets.
+    const int rows = std::clamp((int)(edges.size() / 4), 1, 2048);
+    const double y0 = ifp.ymin, rh = std::max(1e-9, (ifp.ymax - ifp.ymin) / rows);
+    auto rowOf = [&](double y) { return std::clamp((int)std::floor((y - y0) / rh), 0, rows - 1); };
+    std::vector<int>& start = sc.bandStart;
+    std::vector<int>& list = sc.bandList;
+    start.assign((size_t)rows + 1, 0);
+    auto edgeRows = [&](const Edge& e, int& r0, int& r1) {
+      const double lo = std::min(e.a.y, e.b.y) - tol, hi = std::max(e.a.y, e.b.y) + tol;
+      if (hi < ifp.ymin || lo > ifp.ymax) return false;
+      r0 = rowOf(lo);
+      r1 = rowOf(hi);
+      return true;
+    };
+    for (const Edge& e : edges) {
+      int r0, r1;
+      if (!edgeRows(e, r0, r1)) continue;
+      for (int r = r0; r <= r1; ++r) ++start[(size_t)r + 1];
+    }
+    for (int r = 0; r < rows; ++r) start[(size_t)r + 1] += start[r];
+    list.resize((size_t)start[rows]);
+    {
+      std::vector<int>& fill = sc.bandFill;
+      fill.assign(start.begin(), start.end() - 1);
+      for (size_t i = 0; i < edges.size(); ++i) {
+        int r0, r1;
+        if (!edgeRows(edges[i], r0, r1)) continue;
+        for (int r = r0; r <= r1; ++r) list[(size_t)fill[r]++] = (int)i;
       }
-      if (!ok) continue;
-      Box nb = shifted(O.outlineBox, p);
-      double score;
-      if (m_trial.score == Score::Waste) {
-        score = wasteBelow(sh, O, p, c) + m_trial.lift * O.shapeBox.width() * (O.centroid.y + p.y - c.ymin) +
-                1e-3 * (O.centroid.x + p.x);
-      } else if (m_trial.score == Score::Gravity) {
+    }
+    std::vector<char>& parity = sc.parity;
+    std::vector<char>& near = sc.near;
+    parity.assign((size_t)owners, 0);
+    near.assign((size_t)owners, 0);
+    std::vector<int>& touched = sc.touched;
+    const double tol2 = tol * tol;
+    auto blockedAt = [&](const Vec2& p) {
+      const int r = rowOf(p.y);
+      touched.clear();
+      for (int j = start[r]; j < start[(size_t)r + 1]; ++j) {
+        const Edge& e = edges[(size_t)list[(size_t)j]];
+        const Vec2 &a = e.a, &b = e.b;
+        bool touch = false;
+        if ((a.y > p.y) != (b.y > p.y)) {
+          const double x = a.x + (p.y - a.y) * (b.x - a.x) / (b.y - a.y);
+          if (p.x < x) parity[(size_t)e.owner] ^= 1, touch = true;
+        }
+        if (p.x >= std::min(a.x, b.x) - tol && p.x <= std::max(a.x, b.x) + tol && !near[(size_t)e.owner]) {
+          const Vec2 ab = b - a, ap = p - a;
+          const double l2 = dot(ab, ab);
+          const double t = l2 > 0 ? std::clamp(dot(ap, ab) / l2, 0.0, 1.0) : 0.0;
+          const Vec2 d = ap - ab * t;
+          if (dot(d, d) <= tol2) near[(size_t)e.owner] = 1, touch = true;
+        }
+        if (touch) touched.push_back(e.owner);
+      }
+      bool blocked = false;
+      for (int k : touched) {
+        if (parity[(size_t)k] && !near[(size_t)k]) blocked = true;
+      }
+      for (int k : touched) parity[(size_t)k] = near[(size_t)k] = 0;
+      return blocked;
+    };
+    // Scores: the skyline-waste score is its lift and drift terms plus the waste below the
+    // piece (>= 0), the others are cheap. Points go in the order of that lower bound; the
+    // blocked test (the cost) runs only until the best kMaxCandidates feasible scores are
+    // known to beat every remaining bound.
+    const double W = m_o.bedWidth, H = m_o.bedHeight;
+    auto lowerBound = [&](const Vec2& p) {
+      if (m_trial.score == Score::Waste)
+        return m_trial.lift * O.shapeBox.width() * (O.centroid.y + p.y - c.ymin) + 1e-3 * (O.centroid.x + p.x);
+      if (m_trial.score == Score::Gravity) {
         // Bottom-left fill by the centroid: lowest first, then leftmost.
         const Vec2 g = O.centroid + p;
-        score = g.y + 0.05 * g.x;
-      } else {
-        Box u = occupied;
-        u.add(nb);
-        score = u.width() * u.height() + 1e-3 * W * H * ((nb.xmin + nb.xmax) / W + (nb.ymin + nb.ymax) / H);
+        return g.y + 0.05 * g.x;
       }
-      out.push_back({p, score});
+      const Box nb = shifted(O.outlineBox, p);
+      Box u = occupied;
+      u.add(nb);
+      return u.width() * u.height() + 1e-3 * W * H * ((nb.xmin + nb.xmax) / W + (nb.ymin + nb.ymax) / H);
+    };
+    std::vector<Candidate>& byBound = sc.byBound;
+    byBound.clear();
+    for (const Vec2& p : pts) byBound.push_back({p, lowerBound(p)});
+    std::sort(byBound.begin(), byBound.end(), [](const Candidate& a, const Candidate& b) {
+      return a.score < b.score || (a.score == b.score && (a.t.x < b.t.x || (a.t.x == b.t.x && a.t.y < b.t.y)));
+    });
+    std::vector<Candidate> out;
+    for (const Candidate& cb : byBound) {
+      if (out.size() >= kMaxCandidates && cb.score >= out.back().score) break;
+      if (owners > 0 && blockedAt(cb.t)) continue;
+      const double score =
+          m_trial.score == Score::Waste ? cb.score + wasteBelow(sh, O, cb.t, c) : cb.score;
+      auto at = std::upper_bound(out.begin(), out.end(), score,
+                                 [](double v, const Candidate& x) { return v < x.score; });
+      out.insert(at, Candidate{cb.t, score});
+      if (out.size() > kMaxCandidates) out.pop_back();
     }
-    std::sort(out.begin(), out.end(), [](const Candidate& a, const Candidate& b) { return a.score < b.score; });
-    if (out.size() > 6) out.resize(6);
     return out;
   }
 
@@ -715,9 +799,19 @@ class Nester {
       for (size_t oi = 0; oi < m_orients[pi].size(); ++oi)
         keys.push_back(nfpUse(pl.piece, pl.orient, pi, (int)oi).key);
     ensureNfps(std::move(keys));
+    // The orientations are independent (the NFP cache is only read here): one task each.
+    const size_t no = m_orients[pi].size();
+    if (m_scratch.size() < no) m_scratch.resize(no);
+    std::vector<std::vector<Candidate>> per(no);
+    auto one = [&](size_t oi) { per[oi] = candidates(sh, pi, (int)oi, m_scratch[oi]); };
+    if (no > 1 && m_arena) {
+      m_arena->execute([&] { tbb::parallel_for(size_t(0), no, one); });
+    } else {
+      for (size_t oi = 0; oi < no; ++oi) one(oi);
+    }
     std::vector<std::pair<Candidate, int>> all;
-    for (size_t oi = 0; oi < m_orients[pi].size(); ++oi)
-      for (const Candidate& c : candidates(sh, pi, (int)oi)) all.push_back({c, (int)oi});
+    for (size_t oi = 0; oi < no; ++oi)
+      for (const Candidate& c : per[oi]) all.push_back({c, (int)oi});
     std::sort(all.begin(), all.end(), [](auto& a, auto& b) { return a.first.score < b.first.score; });
     return all;
   }
@@ -913,7 +1007,9 @@ class Nester {
   std::vector<double> m_area;
   std::vector<int> m_order;
   std::vector<const Placement*> m_placedOutline;
-  std::map<NfpKey, PolygonWithHoles> m_cache;
+  std::map<NfpKey, CachedNfp> m_cache;
+  std::vector<Scratch> m_scratch;  // one per orientation (they are evaluated in parallel)
+  std::unique_ptr<tbb::task_arena> m_arena;
 };
 
 }  // namespace

@@ -79,7 +79,38 @@ namespace detail {
 namespace {
 
 // Best rotation at which the hull fits the usable bed; returns false if none.
+//
+// The smallest-area box of a convex polygon has a side on one of its edges (rotating calipers),
+// so when the best hull-edge box meets every limit it is the answer and the 1-degree scan is
+// skipped; when even the hull's smallest breadth or box area exceeds a limit nothing fits. Only
+// the pieces in between (long ones near the bed's size, the binary search of the splitting)
+// pay for the scan.
 bool fitAngle(const Polygon& hull, double w, double h, double maxArea, double maxBreadth, double& angle) {
+  {
+    double bestArea = INFINITY, minBreadth = INFINITY, bestAngle = 0;
+    bool bestFits = false;
+    for (size_t i = 0; i < hull.size(); ++i) {
+      Vec2 e = hull[(i + 1) % hull.size()] - hull[i];
+      const double a = -std::atan2(e.y, e.x);
+      const Box b = rotatedBox(hull, a);
+      const double bw = b.width(), bh = b.height(), area = bw * bh;
+      minBreadth = std::min(minBreadth, std::min(bw, bh));
+      if (area < bestArea) {
+        bestArea = area;
+        // The edge-aligned box either way round.
+        const bool asIs = bw <= w && bh <= h, turned = bh <= w && bw <= h;
+        bestFits = (asIs || turned) && area <= maxArea && std::min(bw, bh) <= maxBreadth;
+        bestAngle = asIs ? a : a + M_PI / 2;
+      }
+    }
+    if (hull.size() >= 3) {
+      if (minBreadth > std::min(std::min(w, h), maxBreadth) || bestArea > maxArea) return false;
+      if (bestFits) {
+        angle = bestAngle;
+        return true;
+      }
+    }
+  }
   std::vector<double> cands;
   for (int i = 0; i < 180; ++i) cands.push_back(i * M_PI / 180);
   for (size_t i = 0; i < hull.size(); ++i) {

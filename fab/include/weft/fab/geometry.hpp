@@ -33,9 +33,11 @@ using Polyline = std::vector<Vec2>;  // open chain
 
 struct Box {
   double xmin = INFINITY, ymin = INFINITY, xmax = -INFINITY, ymax = -INFINITY;
+  // (comparisons, not std::fmin/fmax: those are library calls; a NaN coordinate is ignored
+  // either way)
   void add(const Vec2& p) {
-    xmin = std::fmin(xmin, p.x); ymin = std::fmin(ymin, p.y);
-    xmax = std::fmax(xmax, p.x); ymax = std::fmax(ymax, p.y);
+    xmin = p.x < xmin ? p.x : xmin; ymin = p.y < ymin ? p.y : ymin;
+    xmax = p.x > xmax ? p.x : xmax; ymax = p.y > ymax ? p.y : ymax;
   }
   void add(const Box& b) { add(Vec2(b.xmin, b.ymin)); add(Vec2(b.xmax, b.ymax)); }
   double width() const { return xmax - xmin; }
