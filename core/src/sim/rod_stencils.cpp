@@ -464,7 +464,13 @@ double vertexEnergyClosed(const Vec14& v, const VertexFrames& fr, const VertexSt
   Eigen::Matrix<double, 9, 9> Hz = Eigen::Matrix<double, 9, 9>::Zero();
   Eigen::Matrix<double, 9, 3> Hzp = Eigen::Matrix<double, 9, 3>::Zero();
   for (int i = 0; i < 5; ++i) {
-    if (FH(i, i) != 0) Hz.noalias() += FH(i, i) * Jq.row(i).transpose() * Jq.row(i);
+    // Hz += FH_ii Jq_i^T Jq_i, entry (a, b) += (FH_ii Jq_ia) Jq_ib: the same products and sums as
+    // Eigen's outer product (which was not inlined: ~1200 instructions per stencil), by columns
+    const double fi = FH(i, i);
+    if (fi != 0) {
+      const Eigen::Matrix<double, 9, 1> w = fi * Jq.row(i).transpose();
+      for (int b = 0; b < 9; ++b) Hz.col(b) += w * Jq(i, b);
+    }
     if (kDesign) Hzp.noalias() += Jq.row(i).transpose() * FH.block<1, 3>(i, 5);
   }
   // sum_i Fg_i d2 q_i / d zeta^2
@@ -496,8 +502,10 @@ double vertexEnergyClosed(const Vec14& v, const VertexFrames& fr, const VertexSt
       for (int i = 0; i < 7; ++i)
         for (int j = 0; j < i; ++j) W(i, j) = W(j, i);
       const double cyy = 2 * X * Y * irho2 * w4, cxy = -(Y * Y - X * X) * irho2 * w4;
-      W.noalias() += cyy * (dY * dY.transpose() - dX * dX.transpose());
-      W.noalias() += cxy * (dX * dY.transpose() + dY * dX.transpose());
+      // W += cyy (dY dY^T - dX dX^T), then W += cxy (dX dY^T + dY dX^T), entry by entry with the
+      // products of Eigen's outer products (same results, without their temporaries)
+      for (int b = 0; b < 7; ++b) W.col(b) += cyy * (dY * dY[b] - dX * dX[b]);
+      for (int b = 0; b < 7; ++b) W.col(b) += cxy * (dX * dY[b] + dY * dX[b]);
     } else {
       for (int i = 0; i < 7; ++i)
         for (int j = 0; j < i; ++j) W(i, j) = W(j, i);
