@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <random>
@@ -326,4 +327,32 @@ TEST_CASE("density-based widths stay in the requested range and change the stiff
   std::mt19937 rng(1);
   perturb(model, rng, 0.01);
   CHECK(model.elasticEnergy() != Approx(E0));
+}
+
+TEST_CASE("assembly plan and results do not depend on the thread count", "[sim][model]") {
+  // buildAssembly's per-segment passes and the assembly itself run in parallel over segments:
+  // fresh models (each builds its own plan) at 1 and 2 threads give the same pattern and values
+  const auto net = weft::RibbonNetwork::build(gridGraph(5, 4), "grid");
+  Eigen::VectorXd g[2], gd[2];
+  Eigen::SparseMatrix<double> H[2], Hf[2];
+  for (int k = 0; k < 2; ++k) {
+    weft::sim::WeaveModel model(net, 6, material(0.08));
+    model.setThreads(k + 1);
+    std::mt19937 r2(11);
+    perturb(model, r2, 0.01);
+    model.derivativesXX(g[k], H[k]);
+    model.hessianFull(Hf[k]);
+    Eigen::VectorXd gp;
+    model.gradient(gd[k], &gp);
+  }
+  REQUIRE(g[0].norm() > 1e-8);
+  REQUIRE(H[0].nonZeros() > 0);
+  CHECK(H[0].nonZeros() == H[1].nonZeros());
+  CHECK(Hf[0].nonZeros() == Hf[1].nonZeros());
+  CHECK(std::equal(H[0].innerIndexPtr(), H[0].innerIndexPtr() + H[0].nonZeros(), H[1].innerIndexPtr()));
+  CHECK(std::equal(H[0].outerIndexPtr(), H[0].outerIndexPtr() + H[0].cols() + 1, H[1].outerIndexPtr()));
+  CHECK(std::equal(H[0].valuePtr(), H[0].valuePtr() + H[0].nonZeros(), H[1].valuePtr()));
+  CHECK(std::equal(Hf[0].valuePtr(), Hf[0].valuePtr() + Hf[0].nonZeros(), Hf[1].valuePtr()));
+  CHECK(g[0] == g[1]);
+  CHECK(gd[0] == gd[1]);
 }

@@ -993,7 +993,16 @@ void WeaveModel::buildAssembly(bool withDesign) const {
   std::vector<double> zeros(inner.size(), 0.0);
   as->pattern = Eigen::Map<const Eigen::SparseMatrix<double>>(as->n, as->n, int(inner.size()), outer.data(),
                                                                 inner.data(), zeros.data());
-  for (int s = 0; s < S; ++s) {
+  // The per-segment passes below write only their segment's stencils and lists (and read the
+  // pattern), so they run in parallel over segments (the result does not depend on the schedule).
+  auto forSegments = [&](auto&& f) {
+    runParallel(m_threads, [&] {
+      tbb::parallel_for(tbb::blocked_range<int>(0, S, 4), [&](const tbb::blocked_range<int>& r) {
+        for (int s = r.begin(); s < r.end(); ++s) f(s);
+      });
+    });
+  };
+  forSegments([&](int s) {
     for (auto& st : as->segStencils[s]) {
       const int M = int(st.globals.size());
       st.slots.resize(M * M);
@@ -1011,12 +1020,12 @@ void WeaveModel::buildAssembly(bool withDesign) const {
       for (int a = 0; a < 9; ++a)
         for (int b = 0; b < 9; ++b) js[a * 9 + b] = findSlot(as->pattern, o + a, o + b);
     }
-  }
+  });
   // end blocks (see Stencil::endBlock)
   as->endFree.assign(S, {});
   as->endSlots.assign(S, {});
   as->jointGidx.assign(S, {});
-  for (int s = 0; s < S; ++s) {
+  forSegments([&](int s) {
     for (auto& st : as->segStencils[s]) {
       if (st.direct) continue;
       bool eligible = true;
@@ -1051,7 +1060,7 @@ void WeaveModel::buildAssembly(bool withDesign) const {
       for (int d = 0; d < 9; ++d)
         for (size_t f = 0; f < fl.size(); ++f) sl[d * fl.size() + f] = findSlot(as->pattern, o + d, fl[f]);
     }
-  }
+  });
   // ownership: a slot (gradient index) touched by the stencils/joint blocks of one segment only is
   // written directly; the others go through the segments' private accumulators
   {
@@ -1072,7 +1081,7 @@ void WeaveModel::buildAssembly(bool withDesign) const {
     }
     as->sharedSlots.assign(S, {});
     as->sharedGrad.assign(S, {});
-    for (int s = 0; s < S; ++s) {
+    forSegments([&](int s) {
       std::map<int, int> hIndex, gIndex;
       auto privSlot = [&](int sl) {
         if (sl < 0 || ownerH[sl] != -2) return sl;
@@ -1119,7 +1128,7 @@ void WeaveModel::buildAssembly(bool withDesign) const {
           as->jointGidx[s][e][d] = -1 - it->second;
         }
       }
-    }
+    });
     as->privH.resize(S);
     as->privG.resize(S);
     for (int s = 0; s < S; ++s) {
@@ -1136,8 +1145,8 @@ void WeaveModel::buildAssembly(bool withDesign) const {
     for (int a = 0; a < 3; ++a)
       for (int b = a; b < 3; ++b) as->sampleSlots[i][k++] = findSlot(as->pattern, d + a, d + b);
   }
-  for (auto& list : as->segStencils)
-    for (auto& st : list) {
+  forSegments([&](int s) {
+    for (auto& st : as->segStencils[s]) {
       if (!st.direct && !st.endBlock) continue;
       const int M = int(st.globals.size());
       for (int a = 0; a < st.nloc; ++a) {
@@ -1153,6 +1162,7 @@ void WeaveModel::buildAssembly(bool withDesign) const {
       // do not change)
       std::stable_sort(st.hPlan.begin(), st.hPlan.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
     }
+  });
   (withDesign ? m_asmFull.p : m_asmX.p) = as;
 }
 
