@@ -347,6 +347,10 @@ bool SupernodalLlt::factorSuper(int s, const double* Ax, Work& w) {
       case 6: updateCols<6>(LK, mk, nck, p1, ncol, rk, rel, P, m, f, tmp); break;
       case 7: updateCols<7>(LK, mk, nck, p1, ncol, rk, rel, P, m, f, tmp); break;
       case 8: updateCols<8>(LK, mk, nck, p1, ncol, rk, rel, P, m, f, tmp); break;
+      case 9: updateCols<9>(LK, mk, nck, p1, ncol, rk, rel, P, m, f, tmp); break;
+      case 10: updateCols<10>(LK, mk, nck, p1, ncol, rk, rel, P, m, f, tmp); break;
+      case 11: updateCols<11>(LK, mk, nck, p1, ncol, rk, rel, P, m, f, tmp); break;
+      case 12: updateCols<12>(LK, mk, nck, p1, ncol, rk, rel, P, m, f, tmp); break;
       default: updateCols<0>(LK, mk, nck, p1, ncol, rk, rel, P, m, f, tmp); break;
     }
   }
