@@ -13,8 +13,8 @@ namespace weft::fab {
 
 namespace {
 // At most this many pieces in the first piece-size variant that is nested (NFP work grows with
-// the square of the count; 100 pieces take 10-20 CPU s).
-constexpr size_t kFirstVariantPieces = 100;
+// the square of the count; 100 pieces take 8-12 CPU s, 130 about 17).
+constexpr size_t kFirstVariantPieces = 130;
 // Default work budget (CPU seconds of the layout search) as a share of the wall budget: on an
 // idle 2-core machine the search then ends well inside the wall budget (NFPs run on 2 threads).
 constexpr double kDefaultWorkShare = 0.75;
@@ -80,7 +80,7 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     res.normalsPointOutside = sum >= 0;
   }
   constexpr double kMaxRibbonMm = 1e5, kMaxTotalMm = 1e6;
-  double totalLength = 0;
+  double totalLength = 0, widthLength = 0;  // widthLength: sum of edge length x width (mm^2)
   std::vector<detail::RibbonPlan> plans(design.ribbons.size());
   for (size_t i = 0; i < design.ribbons.size(); ++i) {
     const DesignRibbon& rib = design.ribbons[i];
@@ -88,6 +88,8 @@ FabResult runFab(const Design& design, const FabOptions& o) {
     double wmax = 0, len = 0;
     for (double w : rib.widths) wmax = std::max(wmax, w * mm);
     for (double l : rib.restLengths) len += l * mm;
+    for (size_t k = 0; k < rib.restLengths.size() && k < rib.widths.size(); ++k)
+      widthLength += rib.restLengths[k] * mm * rib.widths[k] * mm;
     // Absurd sizes (a corrupt mm_per_unit or rest length) would split into millions of pieces.
     if (!std::isfinite(len) || len > kMaxRibbonMm || !std::isfinite(wmax))
       throw InputError("design: ribbon " + rib.label + " would be " + std::to_string(len / 1000) +
@@ -143,15 +145,24 @@ FabResult runFab(const Design& design, const FabOptions& o) {
   const double narrowBand = std::max(8 * widest, shortSide / 20), wideBand = std::max(14 * widest, shortSide / 10);
   // Nearly straight bands: 3 widths (a sagitta of one width), at least 1/30 of the short side.
   const double straightBand = std::max(3 * widest, shortSide / 30);
+  // Designs whose widths vary (the paper's density-based widths) have most of their length far
+  // narrower than the widest ribbon: bands of 4 mean widths (at least 1/50 of the short side)
+  // nest those thin strips nearly straight (the Klein bottle at 250 mm: 2.7-8 mm strips, 17.5 mm
+  // bands: 32 -> 36.5 % of the used area for 95 -> 108 pieces).
+  const double meanWidth = totalLength > 0 ? widthLength / totalLength : widest;
+  const double meanBand = std::max(4 * meanWidth, shortSide / 50);
+  const bool varyingWidths = meanWidth < 0.7 * widest && meanBand < 0.8 * straightBand;
   // (push_back throughout: GCC 12 warns falsely (-Wnonnull) about assigning initializer lists)
   if (o.pieceAreaFraction > 0 || o.pieceBreadth > 0)
     fracs.push_back({o.pieceAreaFraction > 0 ? std::min(1.0, o.pieceAreaFraction) : 1.0, o.pieceBreadth});
   else if (o.preferFewestPieces)
     for (double f : {1.0, 0.5, 0.25}) fracs.push_back({f, 0});
-  else  // shorter, straighter pieces nest denser: try those first
+  else {  // shorter, straighter pieces nest denser: try those first
+    if (varyingWidths) fracs.push_back(Variant{1.0, meanBand});
     for (Variant v : {Variant{1.0, straightBand}, Variant{1.0, narrowBand}, Variant{0.25, 0}, Variant{1.0, wideBand},
                       Variant{0.0625, 0}, Variant{0.125, 0}, Variant{1.0, 0}, Variant{0.5, 0}})
       fracs.push_back(v);
+  }
   const FabResult base = res;
   bool have = false;
   // The search is planned in work (CPU seconds of the process), the wall budget is a safety stop.

@@ -292,7 +292,12 @@ class Nester {
       return work() + 1.2 * lastWork <= m_optional - kCompactionShare * (m_optional - m_firstTrialWork) &&
              elapsed() + 1.2 * lastWall <= m_o.budgetSeconds;
     };
-    auto runTrial = [&](const Trial& t, const std::vector<int>& order, bool mandatory, Layout& L) {
+    // prefix/prefixLen: the first prefixLen pieces of `order` are those of prefix->order, laid
+    // out as there (the greedy is deterministic, so replaying them gives the same state).
+    auto runTrial = [&](const Trial& t, const std::vector<int>& order, bool mandatory, Layout& L,
+                        const Layout* prefix = nullptr, size_t prefixLen = 0) {
+      m_prefix = prefix;
+      m_prefixLen = prefix ? prefixLen : 0;
       const double w0 = work(), t0 = elapsed(), nw0 = m_nfpWork, nt0 = m_res.secondsNfp;
       L = Layout{};
       L.at.resize(pieces.size());
@@ -301,6 +306,8 @@ class Nester {
       m_abortSheets = kept.empty() ? -1 : (int)kept.front().sheets.size();
       L.order = order;
       const int st = layOut(L, mandatory);
+      m_prefix = nullptr;
+      m_prefixLen = 0;
       lastWork = std::max(0.0, work() - w0 - (m_nfpWork - nw0));
       lastWall = std::max(0.0, elapsed() - t0 - (m_res.secondsNfp - nt0));
       return st;
@@ -360,8 +367,11 @@ class Nester {
       // a variant whose trials are cheap leaves the rest of the work budget to the next
       // piece-size variants). A count, not a time, so the layout stays deterministic while the
       // work budget is not reached.
-      const int moves = std::min(m_o.searchMoves, m_res.nestTrials);
-      for (int it = 0; it < moves && roomFor(); ++it) {
+      // A move re-lays only the pieces from the first changed position on (the prefix is
+      // replayed), so it costs that share of a trial; the cap counts those shares.
+      const double cap = std::min(m_o.searchMoves, m_res.nestTrials);
+      double spent = 0;
+      for (int it = 0; it < m_o.searchMoves && spent < cap && roomFor(); ++it) {
         std::vector<int> order = cur.order;
         const unsigned kind = rng() % 3;
         if (kind == 0) {  // swap near neighbours
@@ -384,8 +394,12 @@ class Nester {
           const size_t len = 2 + rng() % 5, i = rng() % (n - 1), j = std::min(n, i + len);
           std::reverse(order.begin() + i, order.begin() + j);
         }
+        size_t same = 0;
+        while (same < n && order[same] == cur.order[same]) ++same;
+        if (same == n) continue;
+        spent += double(n - same) / n;
         Layout L;
-        const int st = runTrial(base, order, false, L);
+        const int st = runTrial(base, order, false, L, &cur, same);
         if (st < 0) return;
         if (st == 0 || !better(L, cur)) continue;
         L.trial = cur.trial;
@@ -850,6 +864,12 @@ class Nester {
     const size_t n = m_order.size();
     for (size_t k = 0; k < n; ++k) {
       int pi = m_order[k];
+      if (k < m_prefixLen) {  // replay
+        const Placement& a = m_prefix->at[pi];
+        while ((int)L.sheets.size() <= a.sheet) L.sheets.emplace_back();
+        commitPlacement(L, a.sheet, pi, a.orient, a.t, a.outline);
+        continue;
+      }
       if (m_o.progress && !m_o.progress(0.3 + 0.6 * k / std::max<size_t>(1, n), "nesting")) {
         m_res.status = "cancelled";
         return -1;
@@ -1003,6 +1023,8 @@ class Nester {
   int m_R;
   Trial m_trial{Score::Gravity, 1.0};
   int m_abortSheets = -1;
+  const Layout* m_prefix = nullptr;  // layOut replays the first m_prefixLen placements of this
+  size_t m_prefixLen = 0;
   std::vector<std::vector<Orient>> m_orients;
   std::vector<double> m_area;
   std::vector<int> m_order;
