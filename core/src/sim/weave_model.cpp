@@ -1161,6 +1161,10 @@ void WeaveModel::buildAssembly(bool withDesign) const {
       // in memory order of the Hessian values (each slot appears once per stencil, so the sums
       // do not change)
       std::stable_sort(st.hPlan.begin(), st.hPlan.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
+      // the plans replace the M x M slot table of these stencils (only the expansion path of the
+      // other stencils reads it): give the memory back for the arrays allocated after this
+      // (first touches of fresh pages are expensive here, docs/sim.md §8.7)
+      std::vector<int>().swap(st.slots);
     }
   });
   (withDesign ? m_asmFull.p : m_asmX.p) = as;
