@@ -424,10 +424,60 @@ int SupernodalLlt::maxColumns() const {
   return w;
 }
 
+namespace {
+// The forward and backward steps of one supernode with nc = NC columns known at compile time: the
+// rows below the diagonal block are updated in one pass over them (the NC contributions summed in
+// registers, in the column order of the generic loop, from 0), and the NC dot products of the
+// backward step share one pass over t (each with dot()'s four partial sums): the same operations
+// per entry as the generic code, so the same result bit for bit.
+template <int NC>
+void forwardSuper(const double* P, int m, double* xs, const int* below, int nb, double* x) {
+  double xc[NC];
+  for (int c = 0; c < NC; ++c) {
+    const double* col = P + size_t(c) * m;
+    xc[c] = xs[c] / col[c];
+    xs[c] = xc[c];
+    for (int i = c + 1; i < NC; ++i) xs[i] -= col[i] * xc[c];
+  }
+  const double* cb[NC];
+  for (int c = 0; c < NC; ++c) cb[c] = P + size_t(c) * m + NC;
+  for (int i = 0; i < nb; ++i) {
+    double v = 0.0;
+    for (int c = 0; c < NC; ++c) v += cb[c][i] * xc[c];
+    x[below[i]] -= v;
+  }
+}
+template <int NC>
+void backwardSuper(const double* P, int m, double* xs, const double* t, int nb) {
+  double s[NC][4];
+  const double* cb[NC];
+  for (int c = 0; c < NC; ++c) {
+    cb[c] = P + size_t(c) * m + NC;
+    s[c][0] = s[c][1] = s[c][2] = s[c][3] = 0;
+  }
+  int j = 0;
+  for (; j + 4 <= nb; j += 4)
+    for (int c = 0; c < NC; ++c) {
+      s[c][0] += cb[c][j] * t[j];
+      s[c][1] += cb[c][j + 1] * t[j + 1];
+      s[c][2] += cb[c][j + 2] * t[j + 2];
+      s[c][3] += cb[c][j + 3] * t[j + 3];
+    }
+  for (; j < nb; ++j)
+    for (int c = 0; c < NC; ++c) s[c][0] += cb[c][j] * t[j];
+  for (int c = NC - 1; c >= 0; --c) {
+    const double* col = P + size_t(c) * m;
+    double v = xs[c];
+    for (int i = c + 1; i < NC; ++i) v -= col[i] * xs[i];
+    xs[c] = (v - ((s[c][0] + s[c][1]) + (s[c][2] + s[c][3]))) / col[c];
+  }
+}
+}  // namespace
+
 void SupernodalLlt::solveInPlace(double* x) const {
   const int ns = int(m_super.size()) - 1;
   // per supernode: the diagonal block by columns, the rows below as one dense block (accumulated
-  // in tmp, scattered / gathered once)
+  // in tmp, scattered / gathered once); supernodes of <= 8 columns (almost all) in the kernels above
   std::vector<double> tmp(size_t(m_sched->maxRows), 0.0);
   double* t = tmp.data();
   for (int s = 0; s < ns; ++s) {
@@ -436,6 +486,17 @@ void SupernodalLlt::solveInPlace(double* x) const {
     const int* below = m_rows.data() + r0 + nc;
     const double* P = m_Lx.data() + m_off[s];
     double* xs = x + f;
+    switch (nc) {
+      case 1: forwardSuper<1>(P, m, xs, below, nb, x); continue;
+      case 2: forwardSuper<2>(P, m, xs, below, nb, x); continue;
+      case 3: forwardSuper<3>(P, m, xs, below, nb, x); continue;
+      case 4: forwardSuper<4>(P, m, xs, below, nb, x); continue;
+      case 5: forwardSuper<5>(P, m, xs, below, nb, x); continue;
+      case 6: forwardSuper<6>(P, m, xs, below, nb, x); continue;
+      case 7: forwardSuper<7>(P, m, xs, below, nb, x); continue;
+      case 8: forwardSuper<8>(P, m, xs, below, nb, x); continue;
+      default: break;
+    }
     std::fill(t, t + nb, 0.0);
     for (int c = 0; c < nc; ++c) {
       const double* col = P + size_t(c) * m;
@@ -454,6 +515,17 @@ void SupernodalLlt::solveInPlace(double* x) const {
     const double* P = m_Lx.data() + m_off[s];
     double* xs = x + f;
     for (int i = 0; i < nb; ++i) t[i] = x[below[i]];
+    switch (nc) {
+      case 1: backwardSuper<1>(P, m, xs, t, nb); continue;
+      case 2: backwardSuper<2>(P, m, xs, t, nb); continue;
+      case 3: backwardSuper<3>(P, m, xs, t, nb); continue;
+      case 4: backwardSuper<4>(P, m, xs, t, nb); continue;
+      case 5: backwardSuper<5>(P, m, xs, t, nb); continue;
+      case 6: backwardSuper<6>(P, m, xs, t, nb); continue;
+      case 7: backwardSuper<7>(P, m, xs, t, nb); continue;
+      case 8: backwardSuper<8>(P, m, xs, t, nb); continue;
+      default: break;
+    }
     for (int c = nc - 1; c >= 0; --c) {
       const double* col = P + size_t(c) * m;
       double v = xs[c];
