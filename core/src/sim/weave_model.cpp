@@ -175,6 +175,7 @@ struct WeaveModel::Stencil {
   // Direct and end-block stencils: (local a, gradient index) of the type-0 locals and (a + nloc b,
   // slot) of their type-0 pairs that have an upper-triangle slot (the scatter without branches).
   std::vector<std::pair<int, int>> gPlan, hPlan;
+  int hOwned = 0;  // hPlan's first hOwned entries go straight into H (slot >= 0), the rest are shared
 };
 
 struct WeaveModel::Assembly {
@@ -1161,6 +1162,11 @@ void WeaveModel::buildAssembly(bool withDesign) const {
       // in memory order of the Hessian values (each slot appears once per stencil, so the sums
       // do not change)
       std::stable_sort(st.hPlan.begin(), st.hPlan.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
+      // the owned slots first (in slot order), then the shared ones: the scatter loop over the
+      // owned ones needs no branch (each slot appears once per stencil, so the sums are unchanged)
+      st.hOwned = int(std::stable_partition(st.hPlan.begin(), st.hPlan.end(),
+                                            [](const auto& x) { return x.second >= 0; }) -
+                      st.hPlan.begin());
       // the plans replace the M x M slot table of these stencils (only the expansion path of the
       // other stencils reads it): give the memory back for the arrays allocated after this
       // (first touches of fresh pages are expensive here, docs/sim.md §8.7)
@@ -1249,8 +1255,13 @@ void WeaveModel::assemble(bool withDesign, Eigen::VectorXd* gOut, Eigen::SparseM
           if (st.direct || st.endBlock) {
             // the type-0 locals (one global each, coefficient 1): scatter directly
             for (const auto& [a, gi] : st.gPlan) addG(gi, gl[a]);
-            if (wantH)
-              for (const auto& [f, sl] : st.hPlan) addH(sl, Hd[f]);
+            if (wantH) {
+              const std::pair<int, int>* hp = st.hPlan.data();
+              const int no = st.hOwned, nt = int(st.hPlan.size());
+              double* const hv = h;
+              for (int q = 0; q < no; ++q) hv[hp[q].second] += Hd[hp[q].first];
+              for (int q = no; q < nt; ++q) addH(hp[q].second, Hd[hp[q].first]);
+            }
             if (st.direct) continue;
           }
           if (st.endBlock) {
