@@ -63,6 +63,8 @@ DesignOptions optionsFor(const BenchModel& m, const std::string& data, const Des
   if (a.stage1RestLengthWeight >= 0) o.stage1RestLengthWeight = a.stage1RestLengthWeight;
   if (a.stage1SmoothingWeight >= 0) o.stage1SmoothingWeight = a.stage1SmoothingWeight;
   o.stage2Tolerance = a.stage2Tolerance;
+  if (a.refineRounds >= 0) o.refineRounds = a.refineRounds;
+  if (a.refineExponent >= 0) o.refineExponent = a.refineExponent;
   if (!a.checkpointDir.empty()) {
     const std::filesystem::path dir = std::filesystem::path(a.checkpointDir) / name;
     std::filesystem::create_directories(dir);
@@ -127,7 +129,11 @@ int runDesignBench(const DesignBenchArgs& a) {
   return 0;
 }
 
-int runTradeoffBench(const DesignBenchArgs& a) {
+int runTradeoffBench(const DesignBenchArgs& args) {
+  // the resolution x tolerance trade-off of stages I-II: without the fit refinement unless
+  // --refine-rounds asks for it (its figures in README / docs/inverse.md were measured so)
+  DesignBenchArgs a = args;
+  if (a.refineRounds < 0) a.refineRounds = 0;
   if (splitList(a.model).size() != 1) throw InputError("--model: name one model of models.json");
   const std::vector<BenchModel> models = selectModels(readModelsJson(a.data), a.data, a.model);
   const BenchModel* m = &models.front();

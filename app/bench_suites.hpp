@@ -29,6 +29,8 @@ struct DesignBenchArgs {
   double stage1RestLengthWeight = -1;  // < 0 = the pipeline's default (weft design's)
   double stage1SmoothingWeight = -1;
   double stage2Tolerance = 0;  // 0 = the pipeline's automatic choice (weft design --stage2-tolerance)
+  int refineRounds = -1;       // < 0 = the pipeline's default (weft design --refine-rounds)
+  double refineExponent = -1;  // < 0 = the pipeline's default (weft design --refine-exponent)
 };
 
 // One models.json entry, checked (app/bench_common.cpp): the paper's parameters of a model.

@@ -213,6 +213,8 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--stage3-method", opts->stage3Method, "design: stage-III method (as weft design --stage3-method)");
   sub->add_flag("--single-order", opts->singleOrder, "design: stage III then flipping only (as weft design --single-order)");
   sub->add_option("--stage3-margin", opts->stage3Margin, "design: as weft design --stage3-margin");
+  sub->add_option("--refine-rounds", opts->refineRounds, "design, tradeoff: fit-refinement rounds (as weft design --refine-rounds; 0 = off; tradeoff: 0 unless given)");
+  sub->add_option("--refine-exponent", opts->refineExponent, "design: as weft design --refine-exponent");
   sub->add_option("--stage3-optimizer", opts->stage3Optimizer, "design: stage-III optimiser (as weft design --stage3-optimizer)");
   sub->add_option("--stage1-rest-length-weight", opts->stage1RestLengthWeight,
                   "design: stage-I rest-length regularisation weight (as weft design; default 0.001)");

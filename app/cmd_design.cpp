@@ -195,6 +195,15 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--initial-design", c->opts.initialDesign, "Stage-I start: surface (projected, geodesic curvature) or straight")->capture_default_str();
   sub->add_option("--time-budget", c->opts.timeBudgetSeconds, "Time budget in seconds of stage II and, separately, of stage III (0 = none)");
   sub->add_option("--max-flips", c->opts.maxFlips, "Flipping: accepted over/under flips at most")->capture_default_str();
+  sub->add_option("--refine-rounds", c->opts.refineRounds,
+                  "Fit refinement after the last stage (with stage 2): rounds of the stage-II objective with its centreline samples "
+                  "reweighted towards the worst ribbon corners, each kept only if sim_fit drops and no crossing separates anew; 0 = off")
+      ->capture_default_str();
+  sub->add_option("--refine-evaluations", c->opts.refineEvaluations, "Fit refinement: design evaluations per round")
+      ->capture_default_str();
+  sub->add_option("--refine-exponent", c->opts.refineExponent,
+                  "Fit refinement: sample weights ~ (corner distance / largest)^exponent, mean 1")
+      ->capture_default_str();
   sub->add_flag("--single-order", c->singleOrder,
                 "Run stage III then flipping only (default: when stage III has crossings to close, also flipping "
                 "then stage III from the same stage-II state, keeping the lower sim_fit)");

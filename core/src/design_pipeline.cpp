@@ -104,7 +104,7 @@ nlohmann::json stage3Json(const DesignRun& run) {
 }
 nlohmann::json stageReportsJson(const DesignRun& run) {
   return {{"stage1", stageJson(run.stage1)}, {"stage2", stageJson(run.stage2)}, {"flip", stageJson(run.flip)},
-          {"stage3", stage3Json(run)}};
+          {"stage3", stage3Json(run)}, {"refine", stageJson(run.refine)}};
 }
 
 // Restores a saved state exactly: the reference frames first, then x (angles are relative to them).
@@ -191,6 +191,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     if (reports.contains("stage1")) run.stage1 = stageFromJson(reports["stage1"]);
     if (reports.contains("stage2")) run.stage2 = stageFromJson(reports["stage2"]);
     if (reports.contains("flip")) run.flip = stageFromJson(reports["flip"]);
+    if (reports.contains("refine")) run.refine = stageFromJson(reports["refine"]);
     if (reports.contains("stage3")) {
       run.stage3 = stageFromJson(reports["stage3"]);
       run.stage3Separation = separationFromJson(reports["stage3"]);
@@ -258,10 +259,12 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
   };
   sim::EquilibriumOptions eo;
   eo.fixedVariables = fixedDofs;
-  // stage sequence 1, 2, 3, flip (or 1, 2, flip, 3 without stage3BeforeFlip); a checkpoint names the
-  // last finished one, and --resume skips it and everything before it
-  const std::vector<std::string> order = o.stage3BeforeFlip ? std::vector<std::string>{"stage1", "stage2", "stage3", "flip"}
-                                                            : std::vector<std::string>{"stage1", "stage2", "flip", "stage3"};
+  // stage sequence 1, 2, 3, flip (or 1, 2, flip, 3 without stage3BeforeFlip), then the fit
+  // refinement; a checkpoint names the last finished one, and --resume skips it and everything
+  // before it
+  const std::vector<std::string> order =
+      o.stage3BeforeFlip ? std::vector<std::string>{"stage1", "stage2", "stage3", "flip", "refine"}
+                         : std::vector<std::string>{"stage1", "stage2", "flip", "stage3", "refine"};
   auto orderIndex = [&](const std::string& st) {
     for (size_t k = 0; k < order.size(); ++k)
       if (order[k] == st) return (int)k;
@@ -509,6 +512,34 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     captureModel(run, model, "flip");
     checkpoint("flip");
   }
+  if (o.refineRounds > 0 && o.stages.count("2") && !done("refine")) {
+    const double cpu0 = processCpuSeconds();
+    inverse::FitRefinementOptions fo;
+    fo.design = stage2Options();
+    fo.rounds = o.refineRounds;
+    fo.evaluationsPerRound = o.refineEvaluations;
+    fo.exponent = o.refineExponent;
+    const double diagonal = run.design.bboxDiagonal > 0 ? run.design.bboxDiagonal : 1;
+    const double thick = run.design.thickness;
+    fo.simFit = [&](const sim::WeaveModel& m) {
+      Design live;
+      live.thickness = thick;
+      live.ribbons = m.extractRibbons();
+      return surface->maxDistance(ribbonSurfaceCorners(live)) / diagonal;
+    };
+    inverse::FitRefinementResult r = inverse::runFitRefinement(model, surface, targets, fo, record, progress);
+    run.refine.ran = true;
+    run.refine.seconds = r.stage.seconds;
+    run.refine.cpuSeconds = processCpuSeconds() - cpu0;
+    run.refine.iterations = r.stage.iterations;
+    run.refine.objective = r.stage.objective;
+    run.refine.converged = r.stage.converged;
+    run.refine.status = r.stage.status;
+    captureModel(run, model, "refine");
+    recordFit(run, *surface, run.refine);
+    lastStage = "refine";
+    checkpoint("refine");
+  }
   run.network->recheckAlternation();
   captureModel(run, model, lastStage.empty() ? "equilibrium" : lastStage);
   inverse::SeparationSummary sep = inverse::separationForces(model);
@@ -555,7 +586,8 @@ nlohmann::json designOptionsJson(const DesignOptions& o) {
           {"stage3_max_iterations", o.stage3MaxIterations}, {"stage3_before_flip", o.stage3BeforeFlip},
           {"both_orders", o.bothOrders},
           {"optimizer", o.optimizer}, {"stage3_optimizer", o.stage3Optimizer}, {"stage3_method", o.stage3Method}, {"stage3_margin", o.stage3Margin},
-          {"stage3_initial_penalty", o.stage3InitialPenalty}, {"max_flips", o.maxFlips}};
+          {"stage3_initial_penalty", o.stage3InitialPenalty}, {"max_flips", o.maxFlips},
+          {"refine_rounds", o.refineRounds}, {"refine_evaluations", o.refineEvaluations}, {"refine_exponent", o.refineExponent}};
 }
 
 std::vector<Eigen::Vector3d> ribbonSurfaceCorners(const Design& d) {
@@ -592,6 +624,8 @@ DesignRun runDesign(const DesignOptions& options, Progress* progress) {
   if (o.stage3Method != "constrained" && o.stage3Method != "penalty")
     throw InputError("--stage3-method: expected constrained or penalty, got '" + o.stage3Method + "'");
   if (o.maxFlips < 0) throw InputError("--max-flips: must be >= 0");
+  if (o.refineRounds < 0 || o.refineEvaluations < 1) throw InputError("--refine-rounds / --refine-evaluations: must be >= 0 / >= 1");
+  if (!(o.refineExponent >= 0) || !std::isfinite(o.refineExponent)) throw InputError("--refine-exponent: must be a number >= 0");
   if (!(o.stage3InitialPenalty > 0) || !std::isfinite(o.stage3InitialPenalty))
     throw InputError("--stage3-initial-penalty: must be a positive number (a multiple of J)");
   if (!(o.stage3Margin >= 0) || !(o.stage3Margin <= 1))
@@ -702,6 +736,7 @@ nlohmann::json designReportJson(const DesignRun& run) {
   j["stage2"] = stageJson(run.stage2);
   j["stage3"] = stage3Json(run);
   j["flip"] = stageJson(run.flip);
+  j["refine"] = stageJson(run.refine);
   j["total_seconds"] = run.totalSeconds;
   j["cpu_seconds"] = run.totalCpuSeconds;
   j["last_stage"] = run.design.stage;

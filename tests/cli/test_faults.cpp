@@ -75,7 +75,7 @@ std::vector<std::string> withFlags(std::vector<std::string> a, const std::vector
   return a;
 }
 
-// Rows of convergence.csv whose first column (the stage: 1, 2, 3 or flip) is `stage`.
+// Rows of convergence.csv whose first column (the stage: 1, 2, 3, flip or refine) is `stage`.
 int stageRows(const fs::path& csv, const std::string& stage) {
   std::ifstream in(csv);
   std::string line;
@@ -104,7 +104,7 @@ void checkResumed(const Inputs& in, const fs::path& out, const nlohmann::json& r
   INFO("resume stderr: " << r.err);
   REQUIRE(r.exitCode == 0);
   auto rep = readJson(out / "report.json");
-  for (const char* s : {"stage1", "stage2", "stage3", "flip"}) CHECK(rep[s]["ran"] == reference[s]["ran"]);
+  for (const char* s : {"stage1", "stage2", "stage3", "flip", "refine"}) CHECK(rep[s]["ran"] == reference[s]["ran"]);
   CHECK(rep["last_stage"] == reference["last_stage"]);
   if (saved == "stage1") CHECK(stageRows(out / "convergence.csv", "2") > 0);  // stage II ran here
   CHECK(stageRows(out / "convergence.csv", "1") == 0);  // stage I came from the checkpoint
@@ -152,7 +152,7 @@ TEST_CASE("weft design: after SIGKILL, --resume restarts from the last stage che
   CHECK(cp["schema"] == "weft.design/1");
   CHECK(!fs::exists(out / "design.json"));
   nlohmann::json reference = {{"stage1", {{"ran", true}}}, {"stage2", {{"ran", true}}}, {"stage3", {{"ran", false}}},
-                              {"flip", {{"ran", true}}}, {"last_stage", "flip"}};
+                              {"flip", {{"ran", true}}}, {"refine", {{"ran", true}}}, {"last_stage", "refine"}};
   checkResumed(in, out, reference);
 }
 

@@ -21,6 +21,7 @@ DesignOptions capOptions(const fs::path& dir) {
   o.graphPath = (dir / "graph.obj").string();
   o.resolution = 6;
   o.stage2MaxIterationsPerPhase = 8;
+  o.refineRounds = 0;  // the stages' own checkpoints and reports; the refinement: its own test below
   return o;
 }
 
@@ -55,6 +56,49 @@ SeparatingCap separatingCap(DesignOptions& o) {
   return out;
 }
 }  // namespace
+
+TEST_CASE("design: the fit refinement runs last, never raises sim_fit, checkpoints and resumes") {
+  auto dir = weft::test::tempDir("refine");
+  DesignOptions o = capOptions(dir);
+  o.stages = {"1", "2"};
+  o.refineRounds = 2;
+  o.refineEvaluations = 8;
+  o.checkpointPath = (dir / "checkpoint.json").string();
+  DesignRun run = runDesign(o, nullptr);
+  REQUIRE(run.refine.ran);
+  INFO(run.refine.status);
+  CHECK(run.refine.converged);
+  CHECK(run.design.stage == "refine");
+  CHECK(run.refine.simFit <= run.stage2.simFit);
+  CHECK(run.design.metrics["sim_fit"] == Approx(run.refine.simFit).epsilon(1e-9));
+  CHECK(run.refine.cpuSeconds > 0);
+  int rows = 0;
+  for (auto& r : run.convergence) rows += r.stage == "refine";
+  CHECK(rows == run.refine.iterations);
+  CHECK(rows > 0);
+  auto rep = designReportJson(run);
+  CHECK(rep["refine"]["ran"].get<bool>());
+  CHECK(rep["last_stage"] == "refine");
+  REQUIRE(fs::exists(o.checkpointPath));
+  CHECK(loadDesign(o.checkpointPath).stage == "refine");
+  writeDesignOutputs(run, (dir / "out").string());
+  ReloadCheck rc = checkDesignReload(loadDesign((dir / "out" / "design.json").string()));
+  CHECK(rc.converged);
+  CHECK(rc.maxPointDeviation < 1e-5);
+  // a resume re-runs nothing: the reports come from the checkpoint, the design is the same
+  o.resume = true;
+  DesignRun again = runDesign(o, nullptr);
+  CHECK(again.refine.ran);
+  CHECK(again.refine.iterations == run.refine.iterations);
+  for (auto& r : again.convergence) CHECK(r.stage != "refine");
+  CHECK(again.design.metrics["sim_fit"] == Approx(run.design.metrics["sim_fit"]).epsilon(1e-9));
+  // off: no refinement, the stage-II design is the result
+  DesignOptions off = capOptions(weft::test::tempDir("refine-off"));
+  off.stages = {"1", "2"};
+  DesignRun plain = runDesign(off, nullptr);
+  CHECK(!plain.refine.ran);
+  CHECK(plain.design.stage == "stage2");
+}
 
 TEST_CASE("design: stages I and II on a small cap, reload reproduces the equilibrium") {
   auto dir = weft::test::tempDir("pipeline");

@@ -79,6 +79,13 @@ struct DesignOptions {
   // first 0.0077; costs the second order's time where stage III runs.
   bool bothOrders = true;
   int maxFlips = 10;  // flipping: accepted flips at most (trials at most 2.5x this)
+  // Fit refinement after the last stage (with stage II requested; inverse::runFitRefinement,
+  // docs/inverse.md "Fit refinement"): rounds of the stage-II objective with its centreline
+  // samples reweighted ~ (corner distance / max)^exponent, each kept only if sim_fit drops and no
+  // crossing separates that did not. 0 rounds = off.
+  int refineRounds = 3;
+  int refineEvaluations = 20;  // per round
+  double refineExponent = 4;
   double timeBudgetSeconds = 0;  // budget of stage II and, separately, of stage III (0 = none)
   // Checkpointing: after every stage the current design is written here (atomically); with
   // `resume`, a checkpoint found here is loaded and the stages it already finished are skipped.
@@ -141,7 +148,7 @@ struct DesignRun {
   Design design;
   std::shared_ptr<RibbonNetwork> network;
   std::shared_ptr<TriangleMesh> target;
-  StageReport stage1, stage2, stage3, flip;
+  StageReport stage1, stage2, stage3, flip, refine;
   ResolutionChoice resolutionChoice;  // accuracy = 0 when the resolution was given
   double discretisationError = 0;     // measured sag of the final centrelines / bbox diagonal
   std::vector<ConvergenceRow> convergence;

@@ -2,6 +2,7 @@
 #include <nlopt.h>
 
 #include <Eigen/Geometry>
+#include <Eigen/QR>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -83,6 +84,14 @@ DesignObjective::DesignObjective(const sim::WeaveModel& model, std::shared_ptr<c
   m_smoothHess.setFromTriplets(st.begin(), st.end());
 }
 
+void DesignObjective::setSampleWeights(std::vector<double> weights) {
+  if (!weights.empty() && weights.size() != m_samples.size())
+    throw std::invalid_argument("DesignObjective::setSampleWeights: one weight per centreline sample");
+  for (double w : weights)
+    if (!(w >= 0) || !std::isfinite(w)) throw std::invalid_argument("DesignObjective::setSampleWeights: weights must be finite and >= 0");
+  m_sampleScale = std::move(weights);
+}
+
 DesignObjectiveParts DesignObjective::evaluate(const sim::WeaveModel& model, Eigen::VectorXd* gx,
                                                Eigen::VectorXd* gp) const {
   DesignObjectiveParts parts;
@@ -93,7 +102,7 @@ DesignObjectiveParts DesignObjective::evaluate(const sim::WeaveModel& model, Eig
   std::vector<Eigen::Vector3d> pts(m_samples.size());
   for (size_t i = 0; i < m_samples.size(); ++i) pts[i] = model.segmentPoints(m_samples[i].first)[m_samples[i].second];
   std::vector<ClosestPoint> cp = m_surface ? m_surface->closest(pts) : std::vector<ClosestPoint>();
-  for (size_t i = 0; i < pts.size() && m_surface; ++i) T += 0.5 * m_sampleWeight * (pts[i] - cp[i].point).squaredNorm();
+  for (size_t i = 0; i < pts.size() && m_surface; ++i) T += 0.5 * sampleWeight(i) * (pts[i] - cp[i].point).squaredNorm();
   for (int c = 0; c < model.numCrossings(); ++c)
     T += 0.5 * m_crossingWeight[c] * (model.crossingPosition(c) - m_targets[c]).squaredNorm();
   parts.target = bt * T;
@@ -112,7 +121,7 @@ DesignObjectiveParts DesignObjective::evaluate(const sim::WeaveModel& model, Eig
       // envelope theorem: d/dx 1/2 |x - P(x)|^2 = x - P(x)
       for (size_t i = 0; i < pts.size() && m_surface; ++i) {
         int d = model.vertexDof(m_samples[i].first, m_samples[i].second);
-        gx->segment<3>(d) += bt * m_sampleWeight * (pts[i] - cp[i].point);
+        gx->segment<3>(d) += bt * sampleWeight(i) * (pts[i] - cp[i].point);
       }
       for (int c = 0; c < model.numCrossings(); ++c)
         gx->segment<3>(model.crossingDofOffset(c)) += bt * m_crossingWeight[c] * (model.crossingPosition(c) - m_targets[c]);
@@ -144,7 +153,7 @@ Eigen::VectorXd DesignObjective::adjointGradient(sim::WeaveModel& model, DesignO
       Eigen::Matrix3d Hs = Eigen::Matrix3d::Identity();
       if (cp[i].featureDim == 2) Hs = u * u.transpose();
       else if (cp[i].featureDim == 1) Hs -= u * u.transpose();
-      m_sampleHess[i] = m_sampleWeight * Hs;
+      m_sampleHess[i] = sampleWeight(i) * Hs;
     }
   }
   sim::HessianBlocks& blocks = m_blocks;
@@ -189,9 +198,12 @@ Eigen::VectorXd DesignObjective::adjointGradient(sim::WeaveModel& model, DesignO
   m_factorised = true;
   Eigen::VectorXd w = solver.solve(gx);
   for (int i : fixedDofs) w[i] = 0;
-  if (m_contact && m_contactWeight != 0 && m_contactGaussNewton) {
+  const bool weightedRows = m_contact && m_contactWeight != 0 && m_contactGaussNewton;
+  const ContactObjective* rowSource = weightedRows ? m_contact.get() : m_constraintRows.get();
+  const double rowWeight = weightedRows ? m_contactWeight : 0.0;
+  if (rowSource) {
     // Gauss-Newton rows of the active normal contact terms: a_k = d_p f_n - E_px H^-1 d_x f_n
-    const std::vector<ActiveNormalTerm> act = m_contact->activeNormalTerms(model);
+    const std::vector<ActiveNormalTerm> act = rowSource->activeNormalTerms(model);
     std::vector<int> cs;
     for (const auto& t : act) cs.push_back(t.crossing);
     const std::vector<Eigen::VectorXd> q = normalForcePartials(model, cs);
@@ -204,7 +216,7 @@ Eigen::VectorXd DesignObjective::adjointGradient(sim::WeaveModel& model, DesignO
       Eigen::VectorXd a = q[k].tail(model.numDesignDofs()) - blocks.xp.transpose() * y;
       if (!a.allFinite()) continue;
       m_contactRows.push_back(std::move(a));
-      m_contactRowWeight.push_back(m_contactWeight * act[k].weight);
+      m_contactRowWeight.push_back(rowWeight * act[k].weight);
       m_contactRowCrossing.push_back(act[k].crossing);
     }
   }
@@ -250,7 +262,8 @@ Eigen::VectorXd DesignObjective::gaussNewtonProduct(const Eigen::VectorXd& v) co
   out += m_blocks.xp.transpose() * ax;
   Eigen::VectorXd sv = m_smoothHess.selfadjointView<Eigen::Upper>() * v;
   out += m_smoothingWeight * sv;
-  for (size_t k = 0; k < m_contactRows.size(); ++k) out += (m_contactRowWeight[k] * m_contactRows[k].dot(v)) * m_contactRows[k];
+  for (size_t k = 0; k < m_contactRows.size(); ++k)
+    if (m_contactRowWeight[k] != 0) out += (m_contactRowWeight[k] * m_contactRows[k].dot(v)) * m_contactRows[k];
   if (!out.allFinite()) return {};
   return out;
 }
@@ -529,7 +542,15 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
   bool stable = !objective.lastHessianIndefinite();
   double radius = o.initialRadius > 0 ? o.initialRadius : 0.1 * std::sqrt((double)np), g0 = -1;
   int stalls = 0;
-  auto hessU = [&](const Eigen::VectorXd& v, const std::vector<char>& freeVar) {
+  // projectContactRows: an orthonormal basis Q of the scaled, free contact rows d * a_k at the
+  // current iterate; the CG works with P = I - Q Q^T (gradient and products projected)
+  Eigen::MatrixXd Q;
+  auto project = [&](Eigen::VectorXd v) {
+    if (Q.cols() > 0) v -= Q * (Q.transpose() * v);
+    return v;
+  };
+  auto hessU = [&](const Eigen::VectorXd& v0, const std::vector<char>& freeVar) {
+    const Eigen::VectorXd v = project(v0);
     Eigen::VectorXd pv = d.cwiseProduct(v);
     Eigen::VectorXd hv = objective.gaussNewtonProduct(pv);
     ++pr.hessianProducts;
@@ -537,7 +558,7 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
     hv = d.cwiseProduct(hv);
     for (int i = 0; i < np; ++i)
       if (!freeVar[i]) hv[i] = 0;
-    return hv;
+    return project(hv);
   };
   while (haveState && c.evaluations < maxEvaluations && !c.cancelled && !c.outOfTime && !c.goalReached) {
     std::vector<char> freeVar(np, 1);
@@ -546,7 +567,25 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
     Eigen::VectorXd gu = d.cwiseProduct(g);
     for (int i = 0; i < np; ++i)
       if (!freeVar[i]) gu[i] = 0;
+    Q.resize(np, 0);
+    if (o.projectContactRows && !objective.contactJacobianRows().empty()) {
+      const auto& rows = objective.contactJacobianRows();
+      Eigen::MatrixXd At(np, (Eigen::Index)rows.size());
+      for (size_t k = 0; k < rows.size(); ++k) {
+        At.col((Eigen::Index)k) = d.cwiseProduct(rows[k]);
+        for (int i = 0; i < np; ++i)
+          if (!freeVar[i]) At((Eigen::Index)i, (Eigen::Index)k) = 0;
+      }
+      Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(At);
+      qr.setThreshold(1e-10);
+      const Eigen::Index rank = qr.rank();
+      Q = qr.householderQ() * Eigen::MatrixXd::Identity(np, rank);
+      gu = project(gu);
+    }
     const double gn = gu.norm();
+    Eigen::VectorXd guFull = d.cwiseProduct(g);  // the model's linear term (unprojected)
+    for (int i = 0; i < np; ++i)
+      if (!freeVar[i]) guFull[i] = 0;
     if (g0 < 0) g0 = gn;
     if (!(gn > o.phaseGradientReduction * std::max(g0, 1e-300))) { pr.success = true; break; }
     // Steihaug CG on min g.s + 1/2 s.H.s, |s| <= radius, with Eisenstat-Walker forcing
@@ -583,7 +622,7 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
     for (int i = 0; i < np; ++i) pTrial[i] = std::min(std::max(pTrial[i], lb[i]), ub[i]);
     Eigen::VectorXd su = (pTrial - p).cwiseQuotient(d);
     Eigen::VectorXd hsu = hessU(su, std::vector<char>(np, 1));
-    double predicted = -gu.dot(su);
+    double predicted = -guFull.dot(su);
     if (hsu.size() == np) predicted -= 0.5 * su.dot(hsu);
     // the model promises less than the equilibria's precision: converged
     if (predicted > 0 && predicted < 1e-9 * std::abs(J)) { pr.success = true; break; }

@@ -14,6 +14,9 @@
 //           the authors' J(p) + w_c C(x*(p), p) (C the contact objective of
 //           weft/inverse/contact.hpp, contact-weight levelling of reference-notes §8.3) is
 //           Stage3Method::Penalty.
+// Fit refinement (a weft extension, runFitRefinement): stage II's objective with its centreline
+//           samples reweighted towards the worst ribbon corners, contact rows held to first order,
+//           a round kept only if sim_fit drops.
 // Units: model units; objectives are dimensionless after the normalisations.
 #pragma once
 #include <Eigen/Core>
@@ -122,6 +125,11 @@ struct Stage2Options {
   // the equilibrium jumped to another branch (a crossing snapping round), where the Gauss-Newton
   // model, built on the linearised state, says nothing and J(p) depends on the path. 0 = off.
   double maxStateDeviation = 0.5;
+  // Gauss-Newton: keep the objective's contact Jacobian rows a_k (DesignObjective::
+  // setConstraintRows) fixed to first order: the CG runs in the null space of those rows (a_k . dp
+  // = 0), so a step cannot open a near-active contact constraint (the fit refinement). Not a user
+  // option.
+  bool projectContactRows = false;
 };
 
 StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
@@ -189,18 +197,33 @@ class DesignObjective {
     m_contactWeight = weight;
   }
   double& contactWeight() { return m_contactWeight; }
+  // The fit refinement's per-sample weights (runFitRefinement): the target term's centreline
+  // samples (samples(), in this order) are weighted w_i x the uniform sample weight; empty =
+  // uniform (every w_i = 1). Constants of the objective, so the adjoint gradient stays exact.
+  void setSampleWeights(std::vector<double> weights);
+  // Constraint rows without a contact term in J: adjointGradient() then also forms the rows a_k
+  // (contactJacobianRows()) of the normal terms `rows` finds active (f_n,k > eps_k), with weight 0
+  // in the Gauss-Newton product (the fit refinement keeps them fixed to first order,
+  // Stage2Options::projectContactRows). Ignored while a weighted contact term is set.
+  void setConstraintRows(std::shared_ptr<const ContactObjective> rows) { m_constraintRows = std::move(rows); }
+  const std::vector<double>& sampleWeights() const { return m_sampleScale; }
+  // (segment, rod vertex) of the centreline samples of the target term
+  const std::vector<std::pair<int, int>>& samples() const { return m_samples; }
 
  private:
+  double sampleWeight(size_t i) const { return m_sampleScale.empty() ? m_sampleWeight : m_sampleWeight * m_sampleScale[i]; }
   std::shared_ptr<const SurfaceQuery> m_surface;
   std::vector<Eigen::Vector3d> m_targets;
   std::vector<std::pair<int, int>> m_samples;  // (segment, rod vertex) of free centreline vertices
   std::vector<int> m_sampleDof;                // their first x index
   std::vector<double> m_crossingWeight;
   double m_sampleWeight = 0;
+  std::vector<double> m_sampleScale;  // per-sample multipliers (setSampleWeights); empty = 1
   double m_E0 = 1, m_l0 = 1, m_rl0 = 1;
   double m_targetWeight = 5e5, m_restLengthWeight = 0.1, m_smoothingWeight = 10;
   double m_elasticWeight = 1;
   std::shared_ptr<const ContactObjective> m_contact;
+  std::shared_ptr<const ContactObjective> m_constraintRows;
   double m_contactWeight = 0;
   bool m_contactGaussNewton = true;
   mutable std::vector<Eigen::VectorXd> m_contactRows;  // a_k (design space)
@@ -289,5 +312,58 @@ struct Stage3Result {
 Stage3Result runStage3(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
                        const std::vector<Eigen::Vector3d>& crossingTargets, const Stage3Options& options,
                        const IterationCallback& callback, Progress* progress);
+
+// Fit refinement (a weft extension, docs/inverse.md "Fit refinement"): stage II's J is a sum of
+// squares over centreline samples, while sim_fit is the largest distance of a ribbon corner, so the
+// last stages can end with a few regions off the surface that J hardly sees. A few rounds of
+// iteratively reweighted least squares towards the max norm: each round sets the target term's
+// sample weights w_i proportional to (e_i / e_max)^exponent (e_i the largest distance of the
+// ribbon corners at sample i, weights normalised to mean 1 so the total target weight is
+// unchanged; blended with uniform weights by `blend`), then runs the Gauss-Newton trust region on
+// that objective at the final attraction weight, refusing every trial after which an interior
+// crossing separates that did not (or separates more than it did). A round is kept only if the
+// fit measure (`simFit`) drops; otherwise the design goes back to the round's start and it stops.
+struct FitRefinementOptions {
+  Stage2Options design;  // weights, equilibrium settings, fixed DoFs, features, time budget
+  double attractionWeight = 1e-5;
+  int rounds = 3;                // 0 = off
+  int evaluationsPerRound = 20;
+  double exponent = 4;
+  double blend = 1;              // w = (1 - blend) + blend x normalised (e_i / e_max)^exponent
+  // the fit measure a round must lower (the pipeline passes sim_fit); empty = the largest
+  // ribbon-corner distance at the centreline samples (model units)
+  std::function<double(const sim::WeaveModel&)> simFit;
+};
+
+struct FitRefinementRound {
+  double objective = 0;          // the unweighted stage-II J (fresh at the refinement's start)
+  double weightedObjective = 0;  // the round's weighted J at its end
+  double simFit = 0;
+  int evaluations = 0;
+  bool accepted = false;
+};
+
+struct FitRefinementResult {
+  StageResult stage;
+  double simFitBefore = 0, simFitAfter = 0;
+  double objectiveBefore = 0, objectiveAfter = 0;  // unweighted stage-II J
+  std::vector<FitRefinementRound> rounds;
+  int acceptedRounds = 0;
+};
+
+FitRefinementResult runFitRefinement(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
+                                     const std::vector<Eigen::Vector3d>& crossingTargets,
+                                     const FitRefinementOptions& options, const IterationCallback& callback,
+                                     Progress* progress);
+
+// Per centreline sample of `objective` (DesignObjective::samples()): the largest distance (model
+// units) from the target of the ribbon's surface corners (x +- w/2 d1 +- t/2 d2) at that rod
+// vertex, over its one or two rod edges.
+std::vector<double> sampleCornerDistances(const sim::WeaveModel& model, const SurfaceQuery& surface,
+                                          const DesignObjective& objective);
+
+// The refinement's sample weights from those distances: (1 - blend) + blend x N r_i^exponent /
+// sum_j r_j^exponent, r_i = e_i / max e (mean 1; all 1 when every e_i is 0).
+std::vector<double> refinementSampleWeights(const std::vector<double>& cornerDistances, double exponent, double blend);
 
 }  // namespace weft::inverse
