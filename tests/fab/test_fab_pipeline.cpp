@@ -638,3 +638,37 @@ TEST_CASE("local search over the order improves on the trial plan", "[fab][nest]
   CHECK(searched.nestSearched > 0);
   CHECK(searched.utilisationUsed > plain.utilisationUsed);
 }
+
+// Free space enclosed by a concave piece is usable: a 270-degree arc (radius ~64 mm, 10 mm wide,
+// a 137 x 117 mm box) fills the 145 x 120 mm work area (bed 165 x 140, margin 10) so tightly that a
+// 60 mm straight strip fits nowhere on the sheet except inside the arc's bay, where the no-fit
+// polygon of the pair has a pocket. Both must go on one sheet, verified exactly.
+TEST_CASE("a short strip nests inside the bay of a C-shaped strip", "[fab][nest]") {
+  Design d;
+  d.mmPerUnit = 1;
+  d.ribbons.push_back(test::arcRibbon(1, 60, 5.0, 1.5 * M_PI / 60, 10, false));
+  d.ribbons.push_back(test::arcRibbon(2, 12, 5.0, 0.0, 10, false));
+  FabOptions o;
+  o.bedWidth = 165;
+  o.bedHeight = 140;
+  o.pieceAreaFraction = 1;  // one piece per ribbon: this tests the nester, not the splitting
+  FabResult r = runFab(d, o);
+  checkLayout(d, o, r);
+  REQUIRE(r.pieces.size() == 2);
+  CHECK(r.sheets.size() == 1);
+  // the straight strip lies within the arc's bounding box (there is no room beside the arc)
+  const Piece* arc = nullptr;
+  const Piece* strip = nullptr;
+  for (const Piece& p : r.pieces) (p.ribbon == 0 ? arc : strip) = &p;
+  REQUIRE(arc);
+  REQUIRE(strip);
+  const Box a = boundingBox(arc->placedOutline), s = boundingBox(strip->placedOutline);
+  INFO("arc box " << a.width() << " x " << a.height() << ", strip box " << s.width() << " x " << s.height());
+  CHECK(std::max(a.width(), a.height()) > 135);
+  CHECK(std::min(a.width(), a.height()) > 115);
+  CHECK(s.width() * s.height() < 0.1 * a.width() * a.height());
+  CHECK(s.xmin >= a.xmin);
+  CHECK(s.xmax <= a.xmax);
+  CHECK(s.ymin >= a.ymin);
+  CHECK(s.ymax <= a.ymax);
+}
