@@ -201,6 +201,8 @@ void addDesignCommand(CLI::App& app, CommandRunner& run) {
       ->capture_default_str();
   sub->add_option("--refine-evaluations", c->opts.refineEvaluations, "Fit refinement: design evaluations per round")
       ->capture_default_str();
+  sub->add_flag("--refine-accumulate", c->opts.refineAccumulate,
+                "Fit refinement: each round's weights times the last kept round's (renormalised; Lawson's algorithm)");
   sub->add_option("--refine-exponent", c->opts.refineExponent,
                   "Fit refinement: sample weights ~ (corner distance / largest)^exponent, mean 1")
       ->capture_default_str();

@@ -519,6 +519,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     fo.rounds = o.refineRounds;
     fo.evaluationsPerRound = o.refineEvaluations;
     fo.exponent = o.refineExponent;
+    fo.accumulate = o.refineAccumulate;
     const double diagonal = run.design.bboxDiagonal > 0 ? run.design.bboxDiagonal : 1;
     const double thick = run.design.thickness;
     fo.simFit = [&](const sim::WeaveModel& m) {
@@ -587,7 +588,8 @@ nlohmann::json designOptionsJson(const DesignOptions& o) {
           {"both_orders", o.bothOrders},
           {"optimizer", o.optimizer}, {"stage3_optimizer", o.stage3Optimizer}, {"stage3_method", o.stage3Method}, {"stage3_margin", o.stage3Margin},
           {"stage3_initial_penalty", o.stage3InitialPenalty}, {"max_flips", o.maxFlips},
-          {"refine_rounds", o.refineRounds}, {"refine_evaluations", o.refineEvaluations}, {"refine_exponent", o.refineExponent}};
+          {"refine_rounds", o.refineRounds}, {"refine_evaluations", o.refineEvaluations}, {"refine_exponent", o.refineExponent},
+          {"refine_accumulate", o.refineAccumulate}};
 }
 
 std::vector<Eigen::Vector3d> ribbonSurfaceCorners(const Design& d) {

@@ -105,6 +105,7 @@ TEST_CASE("fit refinement on the cap: the fit never ends worse, kept rounds lowe
   s2.attractionSchedule = {0.0316, 1e-5};
   s2.maxIterationsPerPhase = 40;
   inverse::runStage2(m, sc.surface, sc.targets, s2, {}, nullptr);
+  const sim::WeaveModel start = m;
   const inverse::SeparationSummary before = inverse::separationForces(m);
   inverse::FitRefinementOptions fo;
   fo.design = s2;
@@ -136,4 +137,13 @@ TEST_CASE("fit refinement on the cap: the fit never ends worse, kept rounds lowe
   const inverse::SeparationSummary after = inverse::separationForces(m);
   for (size_t c = 0; c < after.normalForce.size(); ++c)
     if (before.normalForce[c] <= 0) CHECK(after.normalForce[c] <= 0);
+  // accumulated weights (Lawson): from the same start, the same guarantee
+  m = start;
+  fo.accumulate = true;
+  const inverse::FitRefinementResult ra = inverse::runFitRefinement(m, sc.surface, sc.targets, fo, {}, nullptr);
+  INFO(ra.stage.status);
+  CHECK(ra.stage.status.find("accumulated") != std::string::npos);
+  CHECK(ra.simFitBefore == Approx(r.simFitBefore).epsilon(1e-9));
+  CHECK(ra.simFitAfter <= ra.simFitBefore);
+  CHECK(m.getDoFs().allFinite());
 }

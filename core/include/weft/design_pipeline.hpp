@@ -86,6 +86,7 @@ struct DesignOptions {
   int refineRounds = 3;
   int refineEvaluations = 20;  // per round
   double refineExponent = 4;
+  bool refineAccumulate = false;  // each round's weights x the last kept round's (Lawson)
   double timeBudgetSeconds = 0;  // budget of stage II and, separately, of stage III (0 = none)
   // Checkpointing: after every stage the current design is written here (atomically); with
   // `resume`, a checkpoint found here is loaded and the stages it already finished are skipped.

@@ -153,6 +153,7 @@ FitRefinementResult runFitRefinement(sim::WeaveModel& model, std::shared_ptr<con
   State best;
   best.take(model);
   std::string log;
+  std::vector<double> keptWeights;  // the last kept round's sample weights (accumulate)
   Stage2Options po = o.design;
   po.optimizer = DesignOptimizer::GaussNewton;
   // the near-active contact constraints (f_n > -band) are kept fixed to first order: the trust
@@ -171,8 +172,14 @@ FitRefinementResult runFitRefinement(sim::WeaveModel& model, std::shared_ptr<con
       break;
     }
     DesignObjective weighted(model, surface, targets, o.design);
-    weighted.setSampleWeights(
-        refinementSampleWeights(sampleCornerDistances(model, *surface, weighted), o.exponent, o.blend));
+    std::vector<double> w = refinementSampleWeights(sampleCornerDistances(model, *surface, weighted), o.exponent, o.blend);
+    if (o.accumulate && keptWeights.size() == w.size()) {
+      double sum = 0;
+      for (size_t i = 0; i < w.size(); ++i) sum += (w[i] *= keptWeights[i]);
+      if (sum > 0)
+        for (double& v : w) v *= (double)w.size() / sum;
+    }
+    weighted.setSampleWeights(w);
     if (o.design.levelWeights) detail::levelTargetWeight(weighted, model, *surface);
     weighted.setConstraintRows(std::make_shared<ContactObjective>(model, rowWeights));
     detail::PhaseResult pr = detail::optimiseDesignPhaseGaussNewton(
@@ -196,6 +203,7 @@ FitRefinementResult runFitRefinement(sim::WeaveModel& model, std::shared_ptr<con
     }
     best.take(model);
     bestFit = r.simFit;
+    keptWeights = weighted.sampleWeights();
     ++res.acceptedRounds;
     if (pr.outOfTime) break;
   }
@@ -205,7 +213,7 @@ FitRefinementResult runFitRefinement(sim::WeaveModel& model, std::shared_ptr<con
   res.stage.converged = true;
   res.stage.objective = res.objectiveAfter;
   res.stage.status = std::to_string(res.acceptedRounds) + " of " + std::to_string(res.rounds.size()) +
-                     " rounds kept (exponent " + fmt(o.exponent) + "), sim_fit " + fmt(res.simFitBefore, "%.5g") +
+                     " rounds kept (exponent " + fmt(o.exponent) + (o.accumulate ? ", accumulated" : "") + "), sim_fit " + fmt(res.simFitBefore, "%.5g") +
                      " -> " + fmt(res.simFitAfter, "%.5g") + ", J " + fmt(res.objectiveBefore, "%.5g") + " -> " +
                      fmt(res.objectiveAfter, "%.5g") + log;
   res.stage.seconds = since();

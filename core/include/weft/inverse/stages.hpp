@@ -330,6 +330,9 @@ struct FitRefinementOptions {
   int evaluationsPerRound = 20;
   double exponent = 4;
   double blend = 1;              // w = (1 - blend) + blend x normalised (e_i / e_max)^exponent
+  // false: each round's weights from its start's distances alone; true: the product with the last
+  // kept round's weights, renormalised to mean 1 (Lawson's algorithm for the max norm)
+  bool accumulate = false;
   // the fit measure a round must lower (the pipeline passes sim_fit); empty = the largest
   // ribbon-corner distance at the centreline samples (model units)
   std::function<double(const sim::WeaveModel&)> simFit;
