@@ -356,3 +356,42 @@ TEST_CASE("assembly plan and results do not depend on the thread count", "[sim][
   CHECK(g[0] == g[1]);
   CHECK(gd[0] == gd[1]);
 }
+
+TEST_CASE("Newton reuses the previous solve's analysis for the same pattern, same results", "[sim][equilibrium]") {
+  // EquilibriumOptions::reuseAnalysis: a second solve on the same topology takes the analysed
+  // solver of the first (thread-local); its Newton history must equal a fresh analysis bit for bit,
+  // and a solve on another pattern in between must not pick it up
+  const auto net = weft::RibbonNetwork::build(gridGraph(4, 4), "grid");
+  const auto other = weft::RibbonNetwork::build(gridGraph(3, 5), "grid2");
+  weft::sim::AttractionSettings att;
+  att.weight = 100;
+  auto solveFresh = [&](const weft::RibbonNetwork& nw, bool reuse) {
+    weft::sim::WeaveModel model(nw, 8, material(0.08));
+    model.setAttraction(att);
+    weft::sim::EquilibriumOptions opt;
+    opt.reuseAnalysis = reuse;
+    return weft::sim::solveEquilibrium(model, opt);
+  };
+  const auto ref = solveFresh(net, false);
+  REQUIRE(ref.converged);
+  CHECK_FALSE(ref.analysisReused);
+  const auto first = solveFresh(net, true);  // nothing cached by the reuse = false solve
+  CHECK_FALSE(first.analysisReused);
+  const auto second = solveFresh(net, true);  // same pattern: reused
+  CHECK(second.analysisReused);
+  const auto third = solveFresh(other, true);  // other pattern: analysed afresh
+  CHECK_FALSE(third.analysisReused);
+  CHECK(third.converged);
+  const auto fourth = solveFresh(other, true);
+  CHECK(fourth.analysisReused);
+  CHECK(fourth.energy == third.energy);
+  for (const auto* r : {&first, &second}) {
+    REQUIRE(r->history.size() == ref.history.size());
+    for (size_t i = 0; i < ref.history.size(); ++i) {
+      CHECK(r->history[i].energy == ref.history[i].energy);
+      CHECK(r->history[i].gradientNorm == ref.history[i].gradientNorm);
+      CHECK(r->history[i].shift == ref.history[i].shift);
+    }
+    CHECK(r->factorizations == ref.factorizations);
+  }
+}

@@ -250,6 +250,46 @@ double spectralNormEstimate(const Eigen::SparseMatrix<double>& H) {
   }
   return lambda;
 }
+// The analysed solver of the last solve on this thread, reused by the next solve when its Hessian
+// pattern and solver settings are the same (stage II, the flip and edit loops and the design
+// pipeline solve one topology many times; the ordering and the symbolic analysis then run once).
+// The analysis depends only on the pattern, so a reused solver gives the same factors bit for bit.
+struct SolverCache {
+  LinearSolverKind kind = LinearSolverKind::Auto;
+  SparseOrdering ordering = SparseOrdering::Default;
+  int threads = 0;
+  std::vector<int> outer, inner;
+  std::unique_ptr<SymmetricSolver> solver;
+};
+thread_local SolverCache t_solverCache;
+
+std::unique_ptr<SymmetricSolver> acquireSolver(LinearSolverKind kind, SparseOrdering ordering, int threads,
+                                               const Eigen::SparseMatrix<double>& H, bool reuse, bool& reused) {
+  SolverCache& c = t_solverCache;
+  const int n = int(H.cols()), nnz = int(H.nonZeros());
+  reused = reuse && c.solver && c.kind == kind && c.ordering == ordering && c.threads == threads &&
+           int(c.outer.size()) == n + 1 && int(c.inner.size()) == nnz &&
+           std::equal(c.outer.begin(), c.outer.end(), H.outerIndexPtr()) &&
+           std::equal(c.inner.begin(), c.inner.end(), H.innerIndexPtr());
+  if (reused) return std::move(c.solver);
+  c.solver.reset();
+  auto s = std::make_unique<SymmetricSolver>(kind, ordering);
+  s->setThreads(threads);
+  return s;
+}
+
+void keepSolver(std::unique_ptr<SymmetricSolver> s, LinearSolverKind kind, SparseOrdering ordering, int threads,
+                const Eigen::SparseMatrix<double>& H, bool reused) {
+  SolverCache& c = t_solverCache;
+  if (!reused) {
+    c.kind = kind;
+    c.ordering = ordering;
+    c.threads = threads;
+    c.outer.assign(H.outerIndexPtr(), H.outerIndexPtr() + H.cols() + 1);
+    c.inner.assign(H.innerIndexPtr(), H.innerIndexPtr() + H.nonZeros());
+  }
+  c.solver = std::move(s);
+}
 }  // namespace
 
 EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& opt) {
@@ -263,8 +303,10 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
                : kind == LinearSolverKind::CholmodSimplicial ? "cholmod_simplicial"
                : kind == LinearSolverKind::Supernodal        ? "supernodal_llt"
                                                              : "simplicial_ldlt";
-  SymmetricSolver solver(kind, opt.ordering);
-  solver.setThreads(opt.factorizationThreads);
+  // the sparse solver, taken from this thread's cache at the first factorisation (same pattern)
+  std::unique_ptr<SymmetricSolver> solverPtr;
+  bool solverReused = false;
+  if (t_solverCache.solver && int(t_solverCache.outer.size()) != N + 1) t_solverCache.solver.reset();
 
   // bounds and fixed variables
   Eigen::VectorXd lower = Eigen::VectorXd::Constant(N, -std::numeric_limits<double>::infinity());
@@ -376,6 +418,9 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
       tau = betaShift;
       for (int c = 0; c < N; ++c) H.valuePtr()[diagSlot[c]] = base[c] + (frozen[c] ? 0.0 : tau * scale * M[c]);
     }
+    if (!solverPtr)
+      solverPtr = acquireSolver(kind, opt.ordering, opt.factorizationThreads, H, opt.reuseAnalysis, solverReused);
+    SymmetricSolver& solver = *solverPtr;
     ok = solver.factorize(H);
     ++rep.factorizations;
     while (!ok) {
@@ -451,6 +496,9 @@ EquilibriumResult solveEquilibrium(WeaveModel& model, const EquilibriumOptions& 
     res.history.push_back(rep);
     if (opt.callback) opt.callback(rep);
   }
+  if (solverPtr && opt.reuseAnalysis)
+    keepSolver(std::move(solverPtr), kind, opt.ordering, opt.factorizationThreads, H, solverReused);
+  res.analysisReused = solverReused;
   res.seconds = since(t0);
   return res;
 }

@@ -79,6 +79,11 @@ struct EquilibriumOptions {
   // regular_torus_1 (factorisation wall 1.7-4.1 s vs 1.8-3.2 s serial; a preempted partner thread
   // stalls every join), and they add CPU time. Worth trying on an idle machine (docs/sim.md §6).
   int factorizationThreads = 1;
+  // Reuse the ordering and symbolic analysis of the previous solve on this thread when the Hessian
+  // pattern and the solver settings are the same (the factors are the same bit for bit; the
+  // analysed solver of the last solve stays alive per thread, its memory included, until a solve
+  // with another pattern replaces it). false: analyse afresh and keep nothing.
+  bool reuseAnalysis = true;
   std::function<void(const EquilibriumIteration&)> callback;  // optional, per iteration
 };
 
@@ -94,6 +99,7 @@ struct EquilibriumResult {
   double frameSeconds = 0, normSeconds = 0;
   int factorizations = 0, failedFactorizations = 0, energyEvaluations = 0;
   size_t factorNonZeros = 0;  // entries of the Cholesky factor (fill of the ordering)
+  bool analysisReused = false;  // the previous solve's ordering and symbolic analysis were reused
   std::vector<EquilibriumIteration> history;
 };
 
