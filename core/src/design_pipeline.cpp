@@ -36,6 +36,18 @@ nlohmann::json stageJson(const StageReport& s) {
           {"status", s.status}};
 }
 
+// A finished stage's outcome into its report (its simFit comes from recordFit); cpu0 = the
+// process CPU seconds when the stage started.
+void reportStage(StageReport& rep, const inverse::StageResult& r, double cpu0) {
+  rep.ran = true;
+  rep.seconds = r.seconds;
+  rep.cpuSeconds = processCpuSeconds() - cpu0;
+  rep.iterations = r.iterations;
+  rep.objective = r.objective;
+  rep.converged = r.converged;
+  rep.status = r.status;
+}
+
 void recordFit(DesignRun& run, const SurfaceQuery& surface, StageReport& st) {
   auto corners = ribbonSurfaceCorners(run.design);
   double m = surface.maxDistance(corners);
@@ -339,13 +351,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
                             {"seconds", pg.seconds}, {"converged", pg.converged}}}});
     };
     inverse::StageResult r = inverse::runStage2(model, surface, targets, s2, record, progress);
-    run.stage2.ran = true;
-    run.stage2.seconds = r.seconds;
-    run.stage2.cpuSeconds = processCpuSeconds() - cpu0;
-    run.stage2.iterations = r.iterations;
-    run.stage2.objective = r.objective;
-    run.stage2.converged = r.converged;
-    run.stage2.status = r.status;
+    reportStage(run.stage2, r, cpu0);
     captureModel(run, model, "stage2");
     recordFit(run, *surface, run.stage2);
     checkpoint("stage2");
@@ -373,13 +379,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
                          " evaluations): separating crossings " + std::to_string(after.separating);
       fr.stage.objective = after.total;
     }
-    run.flip.ran = true;
-    run.flip.seconds = fr.stage.seconds;
-    run.flip.cpuSeconds = processCpuSeconds() - cpu0;
-    run.flip.iterations = fr.stage.iterations;
-    run.flip.objective = fr.stage.objective;
-    run.flip.converged = fr.stage.converged;
-    run.flip.status = fr.stage.status;
+    reportStage(run.flip, fr.stage, cpu0);
     run.flippedCrossings = fr.flipped;
     run.separatingBefore = fr.before.separating;
     for (int c : fr.flipped) run.network->crossings()[c].type = model.network().crossings()[c].type;
@@ -398,13 +398,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
     s3.marginFraction = o.stage3Margin;
     s3.initialPenaltyRatio = o.stage3InitialPenalty;
     inverse::Stage3Result r = inverse::runStage3(model, surface, targets, s3, record, progress);
-    run.stage3.ran = true;
-    run.stage3.seconds = r.stage.seconds;
-    run.stage3.cpuSeconds = processCpuSeconds() - cpu0;
-    run.stage3.iterations = r.stage.iterations;
-    run.stage3.objective = r.stage.objective;
-    run.stage3.converged = r.stage.converged;
-    run.stage3.status = r.stage.status;
+    reportStage(run.stage3, r.stage, cpu0);
     StageSeparation& sp = run.stage3Separation;
     sp.skipped = r.skipped;
     sp.separatingBefore = r.before.separating;
@@ -529,13 +523,7 @@ void runOptimisation(DesignRun& run, const DesignOptions& o, double width, doubl
       return surface->maxDistance(ribbonSurfaceCorners(live)) / diagonal;
     };
     inverse::FitRefinementResult r = inverse::runFitRefinement(model, surface, targets, fo, record, progress);
-    run.refine.ran = true;
-    run.refine.seconds = r.stage.seconds;
-    run.refine.cpuSeconds = processCpuSeconds() - cpu0;
-    run.refine.iterations = r.stage.iterations;
-    run.refine.objective = r.stage.objective;
-    run.refine.converged = r.stage.converged;
-    run.refine.status = r.stage.status;
+    reportStage(run.refine, r.stage, cpu0);
     captureModel(run, model, "refine");
     recordFit(run, *surface, run.refine);
     lastStage = "refine";
