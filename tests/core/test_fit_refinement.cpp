@@ -4,9 +4,9 @@
 // on the woven cap: the refinement never ends with a worse fit, and makes no crossing separate.
 #include <catch2/catch.hpp>
 #include <algorithm>
-#include <sstream>
 
 #include "cap_scene.hpp"
+#include "test_sim_fd.hpp"
 #include "test_support.hpp"
 #include "weft/inverse/stages.hpp"
 #include "weft/sim/equilibrium.hpp"
@@ -64,13 +64,8 @@ TEST_CASE("fit refinement: adjoint gradient of the reweighted J matches central 
     tightEquilibrium(m);
     return J.evaluate(m, nullptr, nullptr).total();
   };
-  std::vector<double> hs;
-  for (double h = 1e-2; h > 1e-6; h /= 2) hs.push_back(h);
-  std::vector<double> err;
-  for (double h : hs) err.push_back(std::abs((Jat(h) - Jat(-h)) / (2 * h) - exact) / std::abs(exact));
-  std::ostringstream errs;
-  for (double v : err) errs << v << " ";
-  INFO("relative errors: " << errs.str());
+  const std::vector<double> err = weft::test::centralDifferenceErrors(Jat, exact, 1e-2, 14);
+  INFO("relative errors: " << weft::test::joined(err));
   CHECK(*std::min_element(err.begin(), err.end()) <= 1e-6);
   CHECK(err[1] < 0.35 * err[0]);
   CHECK(err[2] < 0.35 * err[1]);

@@ -3,7 +3,6 @@
 #include <catch2/catch.hpp>
 #include <algorithm>
 #include <random>
-#include <sstream>
 
 #include "cap_scene.hpp"
 #include "fixtures.hpp"
@@ -99,13 +98,9 @@ TEST_CASE("stage II adjoint gradient matches central differences of J(x*(p)), er
     tightEquilibrium(m);
     return J.evaluate(m, nullptr, nullptr).total();
   };
-  std::vector<double> hs = {1e-2, 5e-3, 2.5e-3, 1.25e-3, 6.25e-4, 3.125e-4, 1.5625e-4, 7.8125e-5, 3.90625e-5};
-  std::vector<double> err;
-  for (double h : hs) err.push_back(std::abs((Jat(h) - Jat(-h)) / (2 * h) - exact) / std::abs(exact));
-  double best = *std::min_element(err.begin(), err.end());
-  std::ostringstream errs;
-  for (double e : err) errs << e << " ";
-  INFO("relative errors: " << errs.str());
+  const std::vector<double> err = weft::test::centralDifferenceErrors(Jat, exact);
+  const double best = *std::min_element(err.begin(), err.end());
+  INFO("relative errors: " << weft::test::joined(err));
   CHECK(best <= 1e-6);
   // second order: halving h divides the truncation error by about 4 (first pair, well above noise)
   CHECK(err[1] < 0.35 * err[0]);

@@ -88,6 +88,25 @@ inline FdResult fdCheck(const std::function<Eigen::VectorXd(double)>& f, const E
   return r;
 }
 
+// Relative errors |(J(h) - J(-h)) / 2h - exact| / |exact| for h = h0, h0/2, ... (`levels` of
+// them): the scalar checks of adjoint gradients along one direction (J(h) = the objective at the
+// equilibrium of p + h d, exact = g . d).
+inline std::vector<double> centralDifferenceErrors(const std::function<double(double)>& J, double exact,
+                                                   double h0 = 1e-2, int levels = 9) {
+  std::vector<double> err;
+  for (int k = 0; k < levels; ++k) {
+    const double h = h0 * std::pow(0.5, k);
+    err.push_back(std::abs((J(h) - J(-h)) / (2 * h) - exact) / std::abs(exact));
+  }
+  return err;
+}
+
+inline std::string joined(const std::vector<double>& v) {
+  std::string s;
+  for (double x : v) s += std::to_string(x) + " ";
+  return s;
+}
+
 inline Eigen::VectorXd scalarVec(double v) {
   Eigen::VectorXd r(1);
   r[0] = v;

@@ -17,7 +17,6 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
-#include <sstream>
 
 #include "cap_scene.hpp"
 #include "test_sim_fd.hpp"
@@ -117,13 +116,9 @@ TEST_CASE("stage III adjoint gradient of J + w_c C matches central differences, 
     m.updateSourceFrames();
     return J.evaluate(m, nullptr, nullptr).total();
   };
-  std::vector<double> hs = {1e-2, 5e-3, 2.5e-3, 1.25e-3, 6.25e-4, 3.125e-4, 1.5625e-4, 7.8125e-5, 3.90625e-5};
-  std::vector<double> err;
-  for (double h : hs) err.push_back(std::abs((Jat(h) - Jat(-h)) / (2 * h) - exact) / std::abs(exact));
+  const std::vector<double> err = weft::test::centralDifferenceErrors(Jat, exact);
   const double best = *std::min_element(err.begin(), err.end());
-  std::ostringstream errs;
-  for (double e : err) errs << e << " ";
-  INFO("relative errors: " << errs.str());
+  INFO("relative errors: " << weft::test::joined(err));
   CHECK(best <= 1e-6);
   bool secondOrder = false;
   for (size_t k = 0; k + 1 < err.size(); ++k)
