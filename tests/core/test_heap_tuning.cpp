@@ -13,6 +13,16 @@
 #include <sys/resource.h>
 #endif
 
+// Sanitizer builds (the CI's ASan + UBSan job) replace malloc: glibc's mallopt is not the
+// allocator's, tuning reports not applied, and the fault count measures the sanitizer's heap.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define WEFT_TEST_MALLOC_REPLACED 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+#define WEFT_TEST_MALLOC_REPLACED 1
+#endif
+#endif
+
 namespace {
 #if defined(__linux__) && defined(__GLIBC__)
 long minorFaults() {
@@ -29,7 +39,11 @@ TEST_CASE("heap tuning: off switch, and freed large blocks are reused without pa
   CHECK_FALSE(off.applied);
   CHECK_FALSE(off.hugePages);
   ::unsetenv("WEFT_HEAP_TUNING");
-#if defined(__linux__) && defined(__GLIBC__)
+#if defined(WEFT_TEST_MALLOC_REPLACED)
+  const weft::HeapTuning on = weft::tuneHeapForLargeArrays();
+  CHECK((on.applied || !on.hugePages));  // consistent, whatever the sanitizer's allocator allows
+  WARN("sanitizer build: malloc is replaced, the page-fault check runs in the Release build only");
+#elif defined(__linux__) && defined(__GLIBC__)
   const weft::HeapTuning on = weft::tuneHeapForLargeArrays();
   REQUIRE(on.applied);
   const size_t bytes = size_t(24) << 20;  // 6144 pages of 4 KB; glibc's default would mmap it
