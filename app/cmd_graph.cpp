@@ -1,5 +1,7 @@
 // `weft graph`: automatic weaving topology graph on a target surface (weft/auto_graph.hpp).
 //   weft graph --target S.obj --pattern triaxial|biaxial --spacing L --out G.obj [--size 250mm]
+//              [--method isotropic|field] [--align none|curvature|boundary|direction
+//              [--align-weight W] [--direction X,Y,Z]] [--singularities FILE]
 // L is the remeshed triangle edge length in model units (graph edges come out at ~L/2), or a
 // physical length ("30mm", "3cm", "0.03m") when --size gives the physical size of the target's
 // largest bounding-box extent. Bad flags and inputs: one line, exit 2, nothing written.
@@ -12,6 +14,7 @@
 #include "commands.hpp"
 #include "weft/auto_graph.hpp"
 #include "weft/errors.hpp"
+#include "weft/graph/direction_field.hpp"
 #include "weft/mesh_io.hpp"
 #include "weft/ribbon_network.hpp"
 
@@ -20,6 +23,8 @@ namespace {
 
 struct GraphCommandOptions {
   std::string target, pattern = "triaxial", spacing, size, out;
+  std::string method = "isotropic", align = "none", direction, singularities, json;
+  double alignWeight = 1.0;
   int iterations = 6;
   int relax = 40;
 };
@@ -45,6 +50,28 @@ double parseLength(const std::string& flag, const std::string& text, double& uni
   return value;
 }
 
+// Parses "X,Y,Z" (a non-zero direction).
+Eigen::Vector3d parseDirection(const std::string& text) {
+  Eigen::Vector3d d;
+  std::string rest = text;
+  for (int c = 0; c < 3; ++c) {
+    const size_t comma = rest.find(',');
+    if ((c < 2) != (comma != std::string::npos))
+      throw InputError("--direction: expected X,Y,Z, got '" + text + "'");
+    const std::string item = c < 2 ? rest.substr(0, comma) : rest;
+    size_t used = 0;
+    try {
+      d[c] = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = std::string::npos;
+    }
+    if (used != item.size() || !std::isfinite(d[c])) throw InputError("--direction: expected X,Y,Z, got '" + text + "'");
+    if (c < 2) rest = rest.substr(comma + 1);
+  }
+  if (!(d.norm() > 0)) throw InputError("--direction: must not be zero");
+  return d.normalized();
+}
+
 int runGraph(const GraphCommandOptions& o) {
   AutoGraphOptions opt;
   opt.pattern = parseWeavePattern(o.pattern, "--pattern");
@@ -53,6 +80,27 @@ int runGraph(const GraphCommandOptions& o) {
   if (o.relax < 0 || o.relax > 1000)
     throw InputError("--relax: must be between 0 and 1000, got " + std::to_string(o.relax));
   opt.remeshIterations = o.iterations;
+  opt.method = parseGraphMethod(o.method, "--method");
+  opt.field.N = opt.pattern == WeavePattern::Biaxial ? 4 : 6;
+  opt.field.align = parseFieldAlign(o.align, "--align");
+  if (!std::isfinite(o.alignWeight) || o.alignWeight < 0)
+    throw InputError("--align-weight: must be a finite number >= 0, got " + std::to_string(o.alignWeight));
+  opt.field.alignWeight = o.alignWeight;
+  if (!o.direction.empty()) {
+    if (opt.field.align != DirectionFieldOptions::Align::Direction)
+      throw InputError("--direction: needs --align direction");
+    opt.field.direction = parseDirection(o.direction);
+  } else if (opt.field.align == DirectionFieldOptions::Align::Direction) {
+    throw InputError("--align direction: needs --direction X,Y,Z");
+  }
+  if (!o.singularities.empty()) {
+    requireInputFile(o.singularities);
+    opt.field.placed = readPlacedSingularities(o.singularities, opt.field.N);
+  }
+  if (opt.method == GraphMethod::Isotropic &&
+      (opt.field.align != DirectionFieldOptions::Align::None || !opt.field.placed.empty()))
+    throw InputError(std::string(opt.field.placed.empty() ? "--align" : "--singularities") +
+                     ": applies to --method field only");
   opt.quadRelaxIterations = o.relax;
   double spacingUnit = 0, sizeUnit = 0;
   double spacing = parseLength("--spacing", o.spacing, spacingUnit);
@@ -119,6 +167,16 @@ void addGraphCommand(CLI::App& app, CommandRunner& run) {
       ->required();
   sub->add_option("--size", o->size, "Physical size of the target's largest bounding-box extent (e.g. 250mm)");
   sub->add_option("--out", o->out, "Output graph (OBJ v/l lines, written atomically)")->required();
+  sub->add_option("--method", o->method, "Base mesh: isotropic (CGAL remeshing) or field (aligned to a smooth direction field)")
+      ->capture_default_str();
+  sub->add_option("--align", o->align, "--method field: align the field to none, curvature, boundary or direction")
+      ->capture_default_str();
+  sub->add_option("--align-weight", o->alignWeight, "--method field: alignment strength (0 = smoothest field)")
+      ->capture_default_str();
+  sub->add_option("--direction", o->direction, "--align direction: the direction X,Y,Z (projected on the surface)");
+  sub->add_option("--singularities", o->singularities,
+                  "--method field: file of placed singularities, one 'x y z valence' per line "
+                  "(triaxial 5/7, biaxial 3/5)");
   sub->add_option("--iterations", o->iterations, "Isotropic remeshing iterations (1-100)")->capture_default_str();
   sub->add_option("--relax", o->relax, "Biaxial: square-relaxation sweeps of the quad mesh (0-1000)")
       ->capture_default_str();

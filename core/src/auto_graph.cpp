@@ -566,6 +566,8 @@ AutoGraphResult generateWeaveGraph(const TriangleMesh& target, const AutoGraphOp
   if (L > 0.5 * diag)
     throw InputError("--spacing: " + fmt(L) + " is more than half the target's bounding-box diagonal (" +
                      fmt(diag) + "); use a smaller spacing");
+  if (options.method == GraphMethod::FieldAligned)  // placeholder until the field-aligned mesher lands
+    throw InputError("--method field: the field-aligned graph is not implemented yet; use --method isotropic");
   const bool biaxial = options.pattern == WeavePattern::Biaxial;
   const double remeshLength = biaxial ? std::sqrt(2.0) * L : L;
   // Estimated crossings: an equilateral mesh of edge l has ~ 4A/(sqrt3 l^2) triangles and 1.5 edges

@@ -13,6 +13,8 @@
 #include <functional>
 #include <map>
 #include <random>
+#include <sstream>
+#include <sys/wait.h>
 
 #include "test_support.hpp"
 #include "weft/builtin_targets.hpp"
@@ -282,4 +284,35 @@ TEST_CASE("direction field: reference targets, index sum and time", "[field][ref
       CHECK(f.seconds < 5.0);
     }
   }
+}
+
+TEST_CASE("weft graph --singularities: a bad file is one line with file:line, exit 2, nothing written",
+          "[field][cli]") {
+  const auto dir = weft::test::tempDir("field-cli");
+  const std::string target = (dir / "sphere.obj").string(), out = (dir / "g.obj").string();
+  weft::writeSurfaceObj(weft::makeIcosphere(2), target);
+  const auto run = [&](const std::string& text, const std::string& extra) {
+    std::ofstream(dir / "s.txt") << text;
+    const std::string cmd = "\"" + weft::test::weftBinary() + "\" graph --target \"" + target +
+                            "\" --spacing 0.3 --method field --out \"" + out + "\" --singularities \"" +
+                            (dir / "s.txt").string() + "\" " + extra + " > /dev/null 2> \"" + (dir / "err.txt").string() + "\"";
+    const int status = std::system(cmd.c_str());
+    std::ifstream in(dir / "err.txt");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return std::make_pair(WIFEXITED(status) ? WEXITSTATUS(status) : -1, ss.str());
+  };
+  for (const auto& c : {std::make_pair(std::string("0 0 1 5\n0 0 -1 5 extra\n"), std::string(":2: ")),
+                        std::make_pair(std::string("0 0 1 6\n"), std::string(":1: ")),
+                        std::make_pair(std::string("0 0 1 3\n"), std::string(":1: "))}) {
+    const auto r = run(c.first, "");
+    INFO(r.second);
+    CHECK(r.first == 2);
+    CHECK(r.second.find("s.txt" + c.second) != std::string::npos);
+    CHECK(std::count(r.second.begin(), r.second.end(), '\n') == 1);
+    CHECK(!std::filesystem::exists(out));
+  }
+  // biaxial: 3 is a valid valence, 7 is not
+  CHECK(run("0 0 1 7\n", "--pattern biaxial").second.find("s.txt:1: ") != std::string::npos);
+  std::filesystem::remove_all(dir);
 }

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "weft/graph/direction_field.hpp"
 #include "weft/mesh_io.hpp"
 
 namespace weft {
@@ -30,8 +31,19 @@ enum class WeavePattern { Triaxial, Biaxial };
 WeavePattern parseWeavePattern(const std::string& text, const std::string& flag = "--pattern");
 const char* weavePatternName(WeavePattern pattern);
 
+// How the base mesh is made: Isotropic = CGAL isotropic remeshing (above); FieldAligned = a mesh
+// aligned to a smooth N-direction field (weft/graph/direction_field.hpp) with few singularities.
+enum class GraphMethod { Isotropic, FieldAligned };
+// Parses "isotropic" / "field" (throws InputError naming `flag` otherwise).
+GraphMethod parseGraphMethod(const std::string& text, const std::string& flag = "--method");
+const char* graphMethodName(GraphMethod method);
+
 struct AutoGraphOptions {
   WeavePattern pattern = WeavePattern::Triaxial;
+  GraphMethod method = GraphMethod::Isotropic;
+  // FieldAligned: the direction field's options (alignment, placed singularities); its N is set
+  // from the pattern (6 triaxial, 4 biaxial).
+  DirectionFieldOptions field;
   // Target edge length L of the remeshed triangle mesh, model units (> 0). Graph edges come out
   // at about L/2 (medial edges join edge midpoints). For biaxial the triangles are remeshed at
   // sqrt(2) L so that the final quads (side ~ L/sqrt(2)) also give graph edges ~ L/2.
