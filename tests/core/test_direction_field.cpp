@@ -129,6 +129,7 @@ TEST_CASE("direction field: torus and flat patches need no singularity", "[field
     const TriangleMesh t = torus(60, 24);
     const DirectionField ft = weft::computeDirectionField(t, opt);
     CHECK(indexSum(ft) == 0);
+    CHECK(ft.singularities.empty());
     for (const TriangleMesh& m : {square(20), disc(20)}) {
       const DirectionField f = weft::computeDirectionField(m, opt);
       CHECK(interiorSingularities(m, f, 0.06) == 0);
@@ -281,6 +282,8 @@ TEST_CASE("direction field: reference targets, index sum and time", "[field][ref
         for (int s = 0; s < 3; ++s) ++edges[std::minmax(m.F(r, s), m.F(r, (s + 1) % 3))];
       for (const auto& e : edges) closed = closed && e.second == 2;
       if (closed) CHECK(indexSum(f) == N * (int(m.V.rows()) - int(edges.size()) + int(m.F.rows())));
+      if (std::string(name) == "regular_torus_1") CHECK(f.singularities.empty());
+      if (std::string(name) == "sphere_1") CHECK(f.singularities.size() == size_t(2 * N));
       CHECK(f.seconds < 5.0);
     }
   }

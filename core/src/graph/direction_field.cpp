@@ -1,7 +1,7 @@
 // Globally optimal N-direction fields (Knöppel et al. 2013), vertex-based; see the header for the
 // model and docs/graph_field.md for the derivation of the index and of the singularity placement.
 // Complex numbers are stored as real pairs so the systems go through sim::SymmetricSolver
-// (CHOLMOD): the Hermitian energy u^H A u becomes x^T H x with 2x2 blocks, -w R(N rho) off the
+// (supernodal LL^T, AMD): the Hermitian energy u^H A u becomes x^T H x with 2x2 blocks, -w R(N rho) off the
 // diagonal, R a rotation.
 #include "weft/graph/direction_field.hpp"
 
@@ -268,7 +268,7 @@ std::vector<double> placedCorrection(const FieldGeometry& g, const TriangleMesh&
   }
   Eigen::SparseMatrix<double> L(g.nF, g.nF);
   L.setFromTriplets(t.begin(), t.end());
-  sim::SymmetricSolver solver(sim::LinearSolverKind::Cholmod, sim::SparseOrdering::Amd);
+  sim::SymmetricSolver solver(sim::LinearSolverKind::Supernodal, sim::SparseOrdering::Amd);
   if (!solver.factorize(L)) throw std::logic_error("direction field: face Laplacian not positive definite");
   const Eigen::VectorXd x = solver.solve(Eigen::Map<const Eigen::VectorXd>(b.data(), g.nF));
   std::vector<double> phi(g.edges.size(), 0.0);
@@ -350,6 +350,103 @@ Eigen::VectorXd massTimes(const FieldGeometry& g, const Eigen::VectorXd& x) {
   return y;
 }
 
+// The solves of one field: the energy matrix for the (possibly corrected) connection rho, factored
+// at the shifts it is needed at; every factorisation shares one symbolic analysis.
+struct FieldSolver {
+  const FieldGeometry& g;
+  int N;
+  const std::vector<double>& rho;
+  double regularization;
+  sim::SymmetricSolver solver{sim::LinearSolverKind::Supernodal, sim::SparseOrdering::Amd};
+  double factoredShift = -1;
+  int solves = 0, factorizations = 0;
+
+  FieldSolver(const FieldGeometry& geometry, int n, const std::vector<double>& r) : g(geometry), N(n), rho(r) {
+    double diagSum = 0, areaSum = 0;
+    for (const auto& e : g.edges) diagSum += 2 * e.w;
+    for (double a : g.area) areaSum += a;
+    regularization = 1e-9 * diagSum / areaSum;  // A is singular for flat connections
+  }
+  // x = (A + shift M)^-1 M y
+  Eigen::VectorXd solve(double shift, const Eigen::VectorXd& y) {
+    if (shift != factoredShift) {
+      // AMD: on surface meshes it orders about as well as METIS at a fraction of the analysis time
+      if (!solver.factorize(energyMatrix(g, N, rho, shift + regularization)))
+        throw std::logic_error("direction field: energy matrix not positive definite");
+      factoredShift = shift;
+      ++factorizations;
+    }
+    ++solves;
+    return solver.solve(massTimes(g, y));
+  }
+  // Energy of the unit field y (normalised per vertex), plus the alignment term
+  // shift * sum_v area_v |y_v - q_v|^2 for unit y when q is given.
+  double unitEnergy(const Eigen::VectorXd& y, double shift = 0, const Eigen::VectorXd* q = nullptr) const {
+    std::vector<double> ang(g.nV);
+    for (int v = 0; v < g.nV; ++v) ang[v] = std::atan2(y[2 * v + 1], y[2 * v]);
+    double E = 0;
+    for (size_t k = 0; k < g.edges.size(); ++k) {
+      const auto& e = g.edges[k];
+      E += e.w * 2.0 * (1.0 - std::cos(ang[e.j] - ang[e.i] - N * rho[k]));
+    }
+    if (q)
+      for (int v = 0; v < g.nV; ++v) {
+        const double qx = (*q)[2 * v], qy = (*q)[2 * v + 1];
+        E += shift * g.area[v] * (1.0 + qx * qx + qy * qy - 2.0 * (qx * std::cos(ang[v]) + qy * std::sin(ang[v])));
+      }
+    return E;
+  }
+};
+
+Eigen::VectorXd normalisedPerVertex(Eigen::VectorXd y) {
+  for (Eigen::Index v = 0; v < y.size() / 2; ++v) {
+    const double n = std::hypot(y[2 * v], y[2 * v + 1]);
+    if (n > 0) y.segment<2>(2 * v) /= n;
+  }
+  return y;
+}
+
+// Smallest eigenvector of (A, M) by inverse power iteration from a fixed pseudo-random start;
+// stops when the Rayleigh quotient 1 / |y|_M settles (relative 1e-8) or after `iterations`.
+Eigen::VectorXd smoothestField(FieldSolver& fs, int iterations) {
+  std::mt19937 rng(12345);
+  std::normal_distribution<double> nd;
+  Eigen::VectorXd x(2 * fs.g.nV);
+  for (Eigen::Index k = 0; k < x.size(); ++k) x[k] = nd(rng);
+  double previous = 0;
+  for (int it = 0; it < std::max(1, iterations); ++it) {
+    x = fs.solve(0.0, x);
+    const double norm = massNorm(fs.g, x);
+    x /= norm;
+    if (it > 0 && std::abs(norm - previous) <= 1e-8 * norm) break;
+    previous = norm;
+  }
+  return x;
+}
+
+// Unit refinement: the linear solves let |u| vary, and on surfaces of mixed curvature (a torus)
+// they buy smoothness with pairs of singularities that a unit field does not need. A proximal
+// descent on the unit field's energy: solve (A + (s + s_a) M) x = M (s x^ + s_a q), x^ the
+// normalised current field, while the unit energy falls. Returns the unit field.
+Eigen::VectorXd refineUnit(FieldSolver& fs, Eigen::VectorXd x, double s, int iterations, double sa,
+                           const Eigen::VectorXd* q, double* energy) {
+  Eigen::VectorXd xh = normalisedPerVertex(std::move(x));
+  double E = fs.unitEnergy(xh, sa, q);
+  for (int it = 0; it < iterations; ++it) {
+    Eigen::VectorXd rhs = s * xh;
+    if (q) rhs += sa * *q;
+    Eigen::VectorXd xn = normalisedPerVertex(fs.solve(s + sa, rhs));
+    const double En = fs.unitEnergy(xn, sa, q);
+    if (!(En < E)) break;
+    const bool settled = E - En <= 1e-6 * E;
+    xh = std::move(xn);
+    E = En;
+    if (settled) break;
+  }
+  if (energy) *energy = E;
+  return xh;
+}
+
 }  // namespace
 
 DirectionField computeDirectionField(const TriangleMesh& mesh, const DirectionFieldOptions& opt) {
@@ -368,18 +465,16 @@ DirectionField computeDirectionField(const TriangleMesh& mesh, const DirectionFi
     const std::vector<double> phi = placedCorrection(g, mesh, N, opt.placed);
     for (size_t k = 0; k < rho.size(); ++k) rho[k] += phi[k];
   }
-
-  // Scale of the energy matrix relative to the mass: shifts are set in those units.
-  double diagSum = 0, areaSum = 0;
-  for (const auto& e : g.edges) diagSum += 2 * e.w;
-  for (double a : g.area) areaSum += a;
-  const double regularization = 1e-9 * diagSum / areaSum;
+  FieldSolver fs(g, N, rho);
+  double h = 0;
+  for (const auto& e : g.edges) h += (mesh.V.row(e.j) - mesh.V.row(e.i)).norm();
+  h /= std::max<size_t>(1, g.edges.size());
+  const double sRefine = opt.unitStiffness / (h * h);
+  // alignment shift: the target is smoothed over ~ 0.1 diagonal / sqrt(weight)
+  const double perWeight = 100.0 / (g.diagonal * g.diagonal);
 
   Eigen::VectorXd x;
   using Align = DirectionFieldOptions::Align;
-  // The eigen / aligned solve and the unit refinement share one pattern: one symbolic analysis.
-  // AMD: on surface meshes it orders as well as METIS at a fraction of the analysis time.
-  sim::SymmetricSolver energySolver(sim::LinearSolverKind::Cholmod, sim::SparseOrdering::Amd);
   bool hasBoundary = false;
   for (bool b : g.boundaryVertex) hasBoundary = hasBoundary || b;
   const bool aligned = (opt.align == Align::Curvature || opt.align == Align::Direction) && opt.alignWeight > 0;
@@ -399,7 +494,7 @@ DirectionField computeDirectionField(const TriangleMesh& mesh, const DirectionFi
     }
     x = xb;
     if (nI > 0) {
-      const Eigen::SparseMatrix<double> H = energyMatrix(g, N, rho, regularization);
+      const Eigen::SparseMatrix<double> H = energyMatrix(g, N, rho, fs.regularization);
       const Eigen::SparseMatrix<double> Hs = H.selfadjointView<Eigen::Upper>();
       std::vector<Eigen::Triplet<double>> t;
       Eigen::VectorXd rhs = Eigen::VectorXd::Zero(2 * nI);
@@ -417,83 +512,38 @@ DirectionField computeDirectionField(const TriangleMesh& mesh, const DirectionFi
         }
       Eigen::SparseMatrix<double> HI(2 * nI, 2 * nI);
       HI.setFromTriplets(t.begin(), t.end());
-      sim::SymmetricSolver solver(sim::LinearSolverKind::Cholmod, sim::SparseOrdering::Amd);
+      sim::SymmetricSolver solver(sim::LinearSolverKind::Supernodal, sim::SparseOrdering::Amd);
       if (!solver.factorize(HI)) throw std::logic_error("direction field: interior system not positive definite");
       const Eigen::VectorXd xi = solver.solve(rhs);
       for (int v = 0; v < g.nV; ++v)
         if (interior[v] >= 0) x.segment<2>(2 * v) = xi.segment<2>(2 * interior[v]);
     }
+  } else if (aligned) {
+    const double sa = opt.alignWeight * perWeight;
+    const Eigen::VectorXd q = alignmentTarget(g, mesh, opt);
+    x = fs.solve(sa, q);
+    if (opt.unitIterations > 0) x = refineUnit(fs, x, sRefine, opt.unitIterations, sa, &q, nullptr);
   } else {
-    const double s = aligned ? opt.alignWeight * 100.0 / (g.diagonal * g.diagonal) : 0.0;
-    const Eigen::SparseMatrix<double> H = energyMatrix(g, N, rho, s + regularization);
-    if (!energySolver.factorize(H)) throw std::logic_error("direction field: energy matrix not positive definite");
-    if (aligned) {
-      x = energySolver.solve(massTimes(g, alignmentTarget(g, mesh, opt)));
-    } else {
-      // Smallest eigenvector by inverse power iteration from a fixed pseudo-random start.
-      std::mt19937 rng(12345);
-      std::normal_distribution<double> nd;
-      x.resize(2 * g.nV);
-      for (int k = 0; k < x.size(); ++k) x[k] = nd(rng);
-      // Stops when the Rayleigh quotient 1 / |y|_M settles (relative 1e-8) or after
-      // opt.powerIterations steps.
-      double previous = 0;
-      for (int it = 0; it < std::max(1, opt.powerIterations); ++it) {
-        x = energySolver.solve(massTimes(g, x));
-        const double norm = massNorm(g, x);
-        x /= norm;
-        if (it > 0 && std::abs(norm - previous) <= 1e-8 * norm) break;
-        previous = norm;
+    // Two starts, the smoothest (relaxed) field and the field aligned to the curvature lines,
+    // each refined as a unit field; the smoother one wins. The first is right on a sphere, the
+    // second on a torus of revolution, where the relaxed optimum has pairs of singularities
+    // that the unit optimum does not.
+    // (placed singularities: the corrected connection decides, the curvature start does not)
+    x = smoothestField(fs, opt.powerIterations);
+    Eigen::VectorXd y;
+    if (opt.unitIterations > 0 && opt.placed.empty()) {
+      DirectionFieldOptions curv = opt;
+      curv.align = Align::Curvature;
+      y = fs.solve(perWeight, alignmentTarget(g, mesh, curv));
+    }
+    if (opt.unitIterations > 0) {
+      double E0 = 0, E1 = 0;
+      x = refineUnit(fs, x, sRefine, opt.unitIterations, 0.0, nullptr, &E0);
+      if (y.size() > 0) {
+        y = refineUnit(fs, y, sRefine, opt.unitIterations, 0.0, nullptr, &E1);
+        if (E1 < E0) x = y;
       }
     }
-  }
-
-  // Unit refinement: the eigenvector (or the aligned solve) lets |u| vary, and on surfaces with
-  // mixed curvature (a torus) it buys smoothness with pairs of singularities that a unit field
-  // would not have. A proximal descent on the unit field's energy removes them: solve
-  // (A + s M) x = M (s x^ + s_a q) with x^ the normalised current field, until E stops falling.
-  if (!(opt.align == Align::Boundary && hasBoundary) && opt.unitIterations > 0) {
-    double h = 0;
-    for (const auto& e : g.edges) h += (mesh.V.row(e.j) - mesh.V.row(e.i)).norm();
-    h /= std::max<size_t>(1, g.edges.size());
-    const double s = opt.unitStiffness / (h * h);
-    const double sa = aligned ? opt.alignWeight * 100.0 / (g.diagonal * g.diagonal) : 0.0;
-    const Eigen::VectorXd q = aligned ? alignmentTarget(g, mesh, opt) : Eigen::VectorXd();
-    const Eigen::SparseMatrix<double> H = energyMatrix(g, N, rho, s + sa + regularization);
-    if (!energySolver.factorize(H)) throw std::logic_error("direction field: refinement matrix not positive definite");
-    const auto unitEnergy = [&](const Eigen::VectorXd& y) {
-      std::vector<double> ang(g.nV);
-      for (int v = 0; v < g.nV; ++v) ang[v] = std::atan2(y[2 * v + 1], y[2 * v]);
-      double E = 0;
-      for (size_t k = 0; k < g.edges.size(); ++k) {
-        const auto& e = g.edges[k];
-        E += e.w * 2.0 * (1.0 - std::cos(ang[e.j] - ang[e.i] - N * rho[k]));
-      }
-      if (aligned)
-        for (int v = 0; v < g.nV; ++v) E += sa * g.area[v] * 2.0 * (std::hypot(q[2 * v], q[2 * v + 1]) - (q[2 * v] * std::cos(ang[v]) + q[2 * v + 1] * std::sin(ang[v])));
-      return E;
-    };
-    const auto normalised = [&](Eigen::VectorXd y) {
-      for (int v = 0; v < g.nV; ++v) {
-        const double n = std::hypot(y[2 * v], y[2 * v + 1]);
-        if (n > 0) y.segment<2>(2 * v) /= n;
-      }
-      return y;
-    };
-    Eigen::VectorXd xh = normalised(x);
-    double E = unitEnergy(xh);
-    for (int it = 0; it < opt.unitIterations; ++it) {
-      Eigen::VectorXd rhs = s * xh;
-      if (aligned) rhs += sa * q;
-      const Eigen::VectorXd xn = normalised(energySolver.solve(massTimes(g, rhs)));
-      const double En = unitEnergy(xn);
-      if (!(En < E)) break;
-      const bool settled = E - En <= 1e-7 * E;
-      xh = xn;
-      E = En;
-      if (settled) break;
-    }
-    x = xh;
   }
 
   DirectionField out;
@@ -507,6 +557,8 @@ DirectionField computeDirectionField(const TriangleMesh& mesh, const DirectionFi
     out.dir[v] = std::cos(a) * g.e1[v] + std::sin(a) * g.e2[v];
   }
   out.smoothnessEnergy = energyOf(g, N, psi);
+  out.linearSolves = fs.solves;
+  out.factorizations = fs.factorizations;
   out.singularities = singularitiesOf(g, mesh, N, psi);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;

@@ -65,6 +65,7 @@ struct DirectionField {
   // E of the unit field (dimensionless: cotangent weights times squared unit-complex jumps).
   double smoothnessEnergy = 0.0;
   double seconds = 0.0;
+  int linearSolves = 0, factorizations = 0;  // of the energy matrix (diagnostics)
 };
 
 // Computes the field. Throws InputError when the mesh cannot carry one (no faces) or a placed
