@@ -1,7 +1,7 @@
 // `weft graph`: automatic weaving topology graph on a target surface (weft/auto_graph.hpp).
 //   weft graph --target S.obj --pattern triaxial|biaxial --spacing L --out G.obj [--size 250mm]
 //              [--method isotropic|field] [--align none|curvature|boundary|direction
-//              [--align-weight W] [--direction X,Y,Z]] [--singularities FILE]
+//              [--align-weight W] [--direction X,Y,Z]] [--singularities FILE] [--json STATS.json]
 // L is the remeshed triangle edge length in model units (graph edges come out at ~L/2), or a
 // physical length ("30mm", "3cm", "0.03m") when --size gives the physical size of the target's
 // largest bounding-box extent. Bad flags and inputs: one line, exit 2, nothing written.
@@ -14,7 +14,9 @@
 #include "commands.hpp"
 #include "weft/auto_graph.hpp"
 #include "weft/errors.hpp"
+#include "weft/file_util.hpp"
 #include "weft/graph/direction_field.hpp"
+#include "weft/graph/graph_stats.hpp"
 #include "weft/mesh_io.hpp"
 #include "weft/ribbon_network.hpp"
 
@@ -121,6 +123,12 @@ int runGraph(const GraphCommandOptions& o) {
     if (fs::is_directory(out, ec)) throw InputError(o.out, 0, "is a directory, expected an output file name");
     if (!parent.empty() && !fs::is_directory(parent, ec))
       throw InputError(o.out, 0, "the output folder " + parent.string() + " does not exist");
+    if (!o.json.empty()) {
+      const fs::path jparent = fs::path(o.json).parent_path();
+      if (fs::is_directory(fs::path(o.json), ec)) throw InputError(o.json, 0, "is a directory, expected a JSON file name");
+      if (!jparent.empty() && !fs::is_directory(jparent, ec))
+        throw InputError(o.json, 0, "the output folder " + jparent.string() + " does not exist");
+    }
   }
   TriangleMesh target = readSurfaceObj(o.target);
   if (spacingUnit != 0) {
@@ -151,6 +159,26 @@ int runGraph(const GraphCommandOptions& o) {
     std::printf("\nwarning: %d crossing(s) have their edges far from the surface plane; a smaller --spacing resolves the surface better",
                 s.distortedCrossings);
   std::printf("\ntime %.2f s (remeshing %.2f s)\n", s.seconds, s.remeshSeconds);
+  GraphStatsOptions so;
+  so.patternGiven = true;
+  so.pattern = opt.pattern;
+  so.spacing = opt.spacing;
+  const WeaveGraphStats ws = computeWeaveGraphStats(net, so);
+  std::printf("%s", weaveGraphStatsSummary(ws).c_str());
+  if (!o.json.empty()) {
+    nlohmann::json j;
+    j["schema"] = "weft.graph/1";
+    j["target"] = o.target;
+    j["graph"] = o.out;
+    j["method"] = graphMethodName(opt.method);
+    j["spacing"] = opt.spacing;
+    j["seconds"] = s.seconds;
+    j["base_vertices"] = s.baseVertices;
+    j["base_faces"] = s.baseFaces;
+    j["base_singular_vertices"] = s.singularities;
+    j["stats"] = weaveGraphStatsJson(ws);
+    writeFileAtomically(o.json, j.dump(1) + "\n");
+  }
   return 0;
 }
 
@@ -177,6 +205,7 @@ void addGraphCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--singularities", o->singularities,
                   "--method field: file of placed singularities, one 'x y z valence' per line "
                   "(triaxial 5/7, biaxial 3/5)");
+  sub->add_option("--json", o->json, "Also write the graph's statistics (weft/graph/graph_stats.hpp) as JSON");
   sub->add_option("--iterations", o->iterations, "Isotropic remeshing iterations (1-100)")->capture_default_str();
   sub->add_option("--relax", o->relax, "Biaxial: square-relaxation sweeps of the quad mesh (0-1000)")
       ->capture_default_str();

@@ -6,6 +6,7 @@
 #include "commands.hpp"
 #include "weft/errors.hpp"
 #include "weft/file_util.hpp"
+#include "weft/graph/graph_stats.hpp"
 #include "weft/mesh_io.hpp"
 #include "weft/resolution.hpp"
 #include "weft/ribbon_network.hpp"
@@ -56,6 +57,10 @@ int runInspect(const InspectOptions& o) {
   j["discretisation_sag"] = pe.sag;
   j["discretisation_twist"] = pe.twist;
 
+  // the weaver's statistics (pattern detected from the faces), as `weft graph` prints them
+  const WeaveGraphStats ws = computeWeaveGraphStats(net);
+  j["weave_stats"] = weaveGraphStatsJson(ws);
+
   std::printf("target    %s: %lld vertices, %lld triangles, bbox diagonal %.6g\n", o.target.c_str(),
               (long long)surface.V.rows(), (long long)surface.F.rows(), diag);
   std::printf("graph     %s: %zu nodes, %zu edges\n", o.graph.c_str(), graph.nodes.size(), graph.edges.size());
@@ -75,6 +80,7 @@ int runInspect(const InspectOptions& o) {
       std::printf(" %d-%d", net.conflicts()[k].crossing0, net.conflicts()[k].crossing1);
     std::printf("%s\n", net.conflicts().size() > 20 ? " ..." : "");
   }
+  std::printf("weave     %s", weaveGraphStatsSummary(ws).c_str());
   if (!o.json.empty()) writeFileAtomically(o.json, j.dump(1) + "\n");
   return 0;
 }
