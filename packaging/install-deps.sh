@@ -11,6 +11,7 @@ PKGS=(
   libcgal-dev libgmp-dev libmpfr-dev libboost-dev
   libnlopt-dev libnlopt-cxx-dev
   libtbb-dev nlohmann-json3-dev libcli11-dev catch2
+  libspectra-dev libnanoflann-dev
   libcairo2-dev
   libosmesa6-dev libgl-dev libglfw3-dev libimgui-dev python3-glad
   poppler-utils xvfb xauth
