@@ -8,6 +8,8 @@
 #include <memory>
 
 #include "commands.hpp"
+#include "weft/analysis/design_model.hpp"
+#include "weft/analysis/stability.hpp"
 #include "weft/design.hpp"
 #include "weft/errors.hpp"
 #include "weft/mesh_io.hpp"
@@ -24,6 +26,7 @@ namespace fs = std::filesystem;
 struct RenderArgs {
   std::string design, out, image = "1920x1080", color = "ribbon", view = "iso", target;
   int turntable = 0, samples = 4;
+  int vibrationMode = 0;  // --mode K: draw the weave moved along its K-th softest mode (weft check)
   double zoom = 1;
   bool showTarget = false, labels = false, noLegend = false;
 };
@@ -68,7 +71,19 @@ int runRender(const RenderArgs& a) {
   std::string targetPath = resolveTarget(a.target, design, a.design);
   TriangleMesh target;
   bool haveTarget = false;
-  if ((mode == render::ColorMode::Distance || a.showTarget)) {
+  std::string modeTitle;
+  if (a.vibrationMode > 0) {
+    // the mode shape, coloured by the distance from the weave at rest (drawn translucent)
+    analysis::DesignModeShape ms = analysis::designModeShape(design, a.design, "", a.vibrationMode);
+    target = analysis::ribbonSurfaceMesh(ms.reference);
+    haveTarget = true;
+    design = ms.deformed;
+    mode = render::ColorMode::Distance;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "mode %d: lambda = %.4g (%s)", a.vibrationMode,
+                  ms.stability.eigenvalues[a.vibrationMode - 1], ms.stability.verdict.c_str());
+    modeTitle = buf;
+  } else if ((mode == render::ColorMode::Distance || a.showTarget)) {
     if (targetPath.empty())
       throw InputError(a.design, 0,
                        "target surface '" + design.inputs.target + "' not found (give it with --target S.obj)");
@@ -90,7 +105,8 @@ int runRender(const RenderArgs& a) {
   opt.color = mode;
   opt.view = view;
   opt.target = haveTarget ? &target : nullptr;
-  opt.showTarget = a.showTarget;
+  opt.showTarget = a.showTarget || a.vibrationMode > 0;
+  if (!modeTitle.empty()) opt.title = modeTitle;
   opt.ribbonLabels = a.labels;
   opt.legend = !a.noLegend;
   if (!(a.zoom >= 0.1 && a.zoom <= 100)) throw InputError("--zoom: expected a factor between 0.1 and 100");
@@ -190,6 +206,8 @@ void addRenderCommands(CLI::App& app, CommandRunner& run) {
       ->capture_default_str();
   r->add_option("--turntable", ra->turntable, "Render N frames turning around the vertical (+Y) axis");
   r->add_option("--target", ra->target, "Target surface OBJ (default: the design's inputs.target)");
+  r->add_option("--mode", ra->vibrationMode,
+                 "Draw the weave moved along its K-th softest mode (1 = softest; see weft check), coloured by the move");
   r->add_option("--zoom", ra->zoom, "Move the camera closer by this factor (> 1 crops into the model)");
   r->add_flag("--show-target", ra->showTarget, "Draw the target surface translucent");
   r->add_flag("--labels", ra->labels, "Label the ribbons (R1, R2, ...)");

@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   addRenderCommands(app, run);
   addBenchCommand(app, run);
   addGuiCommand(app, run);
+  addCheckCommand(app, run);
   // -- end subcommands --
   try {
     app.parse(argc, argv);

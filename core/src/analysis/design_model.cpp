@@ -3,6 +3,7 @@
 // except that no attraction is set: the checks study the weave on its own.
 #include "weft/analysis/design_model.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <sstream>
 
@@ -123,6 +124,64 @@ std::string ribbonSurfaceObj(const Design& design, const std::string& header) {
     base += 2 * np;
   }
   return os.str();
+}
+
+TriangleMesh ribbonSurfaceMesh(const Design& design) {
+  std::vector<Eigen::Vector3d> V;
+  std::vector<Eigen::Vector3i> F;
+  for (const auto& r : design.ribbons) {
+    const size_t np = r.points.size(), ne = r.normals.size();
+    if (np < 2 || ne == 0) continue;
+    const int base = (int)V.size();
+    std::vector<Eigen::Vector3d> d1(np, Eigen::Vector3d::Zero());
+    std::vector<double> hw(np, 0);
+    std::vector<int> cnt(np, 0);
+    for (size_t e = 0; e < ne; ++e) {
+      size_t a = e, b = (e + 1) % np;
+      Eigen::Vector3d w = r.normals[e].cross((r.points[b] - r.points[a]).normalized()).normalized();
+      for (size_t v : {a, b}) {
+        d1[v] += w;
+        hw[v] += 0.5 * (e < r.widths.size() ? r.widths[e] : 0);
+        ++cnt[v];
+      }
+    }
+    for (size_t v = 0; v < np; ++v) {
+      Eigen::Vector3d w = d1[v].normalized() * (hw[v] / std::max(1, cnt[v]));
+      V.push_back(r.points[v] - w);
+      V.push_back(r.points[v] + w);
+    }
+    for (size_t e = 0; e < ne; ++e) {
+      const int a = base + 2 * (int)e, b = base + 2 * (int)((e + 1) % np);
+      F.emplace_back(a, a + 1, b + 1);
+      F.emplace_back(a, b + 1, b);
+    }
+  }
+  TriangleMesh mesh;
+  mesh.V.resize((Eigen::Index)V.size(), 3);
+  mesh.F.resize((Eigen::Index)F.size(), 3);
+  for (size_t i = 0; i < V.size(); ++i) mesh.V.row((Eigen::Index)i) = V[i].transpose();
+  for (size_t i = 0; i < F.size(); ++i) mesh.F.row((Eigen::Index)i) = F[i].transpose();
+  return mesh;
+}
+
+Relaxation relaxWithoutAttraction(sim::WeaveModel& m) {
+  Relaxation r;
+  if (m.numCrossings() == 0) return r;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (int c = 0; c < m.numCrossings(); ++c) centre += m.crossingPosition(c);
+  centre /= m.numCrossings();
+  int pin = 0;
+  for (int c = 1; c < m.numCrossings(); ++c)
+    if ((m.crossingPosition(c) - centre).norm() < (m.crossingPosition(pin) - centre).norm()) pin = c;
+  std::vector<std::vector<Eigen::Vector3d>> before;
+  for (int s = 0; s < m.numSegments(); ++s) before.push_back(m.segmentPoints(s));
+  sim::EquilibriumOptions eo;
+  for (int k = 0; k < 6; ++k) eo.fixedVariables.push_back(m.crossingDofOffset(pin) + k);
+  r.solve = sim::solveEquilibrium(m, eo);
+  r.pinnedCrossing = pin;
+  for (int s = 0; s < m.numSegments(); ++s)
+    for (size_t v = 0; v < before[s].size(); ++v) r.maxMove = std::max(r.maxMove, (m.segmentPoints(s)[v] - before[s][v]).norm());
+  return r;
 }
 
 std::vector<Eigen::Vector3d> designCentrelinePoints(const Design& design) {

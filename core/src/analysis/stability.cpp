@@ -10,6 +10,8 @@
 #include <chrono>
 #include <cmath>
 
+#include "weft/analysis/design_model.hpp"
+#include "weft/errors.hpp"
 #include "weft/sim/equilibrium.hpp"
 
 namespace weft::analysis {
@@ -228,6 +230,24 @@ sim::WeaveModel displacedAlong(const sim::WeaveModel& model, const Eigen::Vector
   const double size = maxPositionChange(m, mode);
   if (size > 0) m.setDoFs(m.getDoFs() + (amplitude / size) * mode);
   return m;
+}
+
+DesignModeShape designModeShape(const Design& design, const std::string& designPath, const std::string& graphFlag,
+                                int mode, double amplitude) {
+  if (mode < 1 || mode > 50) throw InputError("--mode: expected 1..50");
+  const std::string graph = resolveDesignGraph(design, designPath, graphFlag);
+  auto model = rebuildDesignModel(design, graph, designPath);
+  relaxWithoutAttraction(*model);
+  StabilityOptions so;
+  so.modes = std::max(mode, 4);
+  DesignModeShape out;
+  out.stability = analyzeStability(*model, so);
+  if ((int)out.stability.modes.size() < mode)
+    throw InputError(designPath, 0, "mode " + std::to_string(mode) + " not computed (" + out.stability.status + ")");
+  const double diag = design.bboxDiagonal > 0 ? design.bboxDiagonal : 1;
+  out.reference = designAtModelState(design, *model);
+  out.deformed = designAtModelState(design, displacedAlong(*model, out.stability.modes[mode - 1], amplitude * diag));
+  return out;
 }
 
 }  // namespace weft::analysis

@@ -11,6 +11,8 @@
 #include <vector>
 
 #include "weft/design.hpp"
+#include "weft/mesh_io.hpp"
+#include "weft/sim/equilibrium.hpp"
 #include "weft/sim/weave_model.hpp"
 
 namespace weft::analysis {
@@ -31,6 +33,19 @@ Design designAtModelState(const Design& design, const sim::WeaveModel& model);
 // Ribbon mid-surfaces (centreline +- w/2 d1) as OBJ text: two vertices per centreline vertex, two
 // triangles per edge; `header` is written first as "# " comment lines.
 std::string ribbonSurfaceObj(const Design& design, const std::string& header = "");
+
+// The same surfaces as a triangle mesh (e.g. a reference to colour a deformed weave against).
+TriangleMesh ribbonSurfaceMesh(const Design& design);
+
+// The equilibrium of the weave on its own, from its current state: Newton without attraction,
+// the 6 rigid-motion DoFs (position, rotation) of the crossing nearest the crossings' centroid
+// pinned against drift (at an equilibrium of a free weave its reaction is zero).
+struct Relaxation {
+  sim::EquilibriumResult solve;
+  int pinnedCrossing = -1;
+  double maxMove = 0;  // largest rod-vertex move (model units)
+};
+Relaxation relaxWithoutAttraction(sim::WeaveModel& model);
 
 // Per-ribbon centreline vertex positions of a design, concatenated ribbon by ribbon.
 std::vector<Eigen::Vector3d> designCentrelinePoints(const Design& design);

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "weft/design.hpp"
 #include "weft/sim/weave_model.hpp"
 
 namespace weft::analysis {
@@ -70,5 +71,16 @@ double maxPositionChange(const sim::WeaveModel& model, const Eigen::VectorXd& dx
 // The model copied and moved along `mode` so that its largest position change is `amplitude`
 // (model units): the weave deformed along a mode shape, for display.
 sim::WeaveModel displacedAlong(const sim::WeaveModel& model, const Eigen::VectorXd& mode, double amplitude);
+
+// A saved design's K-th softest mode (1-based) for display: the design rebuilt from its graph,
+// relaxed without attraction (relaxWithoutAttraction), analysed, and moved along the mode so that
+// its largest move is amplitude x bbox diagonal. Throws InputError if fewer modes converged.
+struct DesignModeShape {
+  Design reference;  // the relaxed weave
+  Design deformed;   // the weave moved along the mode
+  StabilityResult stability;
+};
+DesignModeShape designModeShape(const Design& design, const std::string& designPath, const std::string& graphFlag,
+                                int mode, double amplitude = 0.05);
 
 }  // namespace weft::analysis
