@@ -76,17 +76,24 @@ std::vector<int> supportCrossings(const sim::WeaveModel& m, const std::string& s
     double lo = 1e300, hi = -1e300;
     for (int s = 0; s < m.numSegments(); ++s)
       for (const auto& p : m.segmentPoints(s)) lo = std::min(lo, p.dot(u)), hi = std::max(hi, p.dot(u));
+    if (nc == 0) return out;
     double clo = 1e300, chi = -1e300;
     for (int c = 0; c < nc; ++c) {
       const double h = m.crossingPosition(c).dot(u);
       clo = std::min(clo, h);
       chi = std::max(chi, h);
     }
-    const double tol = band * (hi - lo);
+    // the band, widened to hold at least 3 crossings (one or two pins leave the weave free to turn)
+    std::vector<double> depth(nc);
     for (int c = 0; c < nc; ++c) {
       const double h = m.crossingPosition(c).dot(u);
-      if (spec == "bottom" ? h <= clo + tol : h >= chi - tol) out.push_back(c);
+      depth[c] = spec == "bottom" ? h - clo : chi - h;
     }
+    std::vector<double> sorted = depth;
+    std::sort(sorted.begin(), sorted.end());
+    const double tol = std::max(band * (hi - lo), sorted[std::min(nc, 3) - 1]) * (1 + 1e-12);
+    for (int c = 0; c < nc; ++c)
+      if (depth[c] <= tol) out.push_back(c);
     return out;
   }
   if (spec.rfind("ids:", 0) == 0) {

@@ -30,7 +30,8 @@ Eigen::VectorXd gravityForce(const sim::WeaveModel& model, double c, const Eigen
 double gravityLoadPerVolume(double densityKgM3, double mmPerUnit, double youngPa, double modelYoung);
 
 // Crossings supporting the weave: "bottom" / "top" = the crossings whose height along up lies
-// within band x (height extent) of the lowest / highest one; "ids:1,2,3" = those crossings.
+// within band x (height extent) of the lowest / highest one, the band widened to hold at least 3
+// crossings; "ids:1,2,3" = those crossings.
 // Throws InputError on an unknown spec or id.
 std::vector<int> supportCrossings(const sim::WeaveModel& model, const std::string& spec, const Eigen::Vector3d& up,
                                   double band = 0.02);
