@@ -1,7 +1,9 @@
 // `weft fab DESIGN.json --out DIR`: ribbons -> pieces -> sheets (DESIGN.md §5). Writes
-// DIR/sheet-NN.svg, DIR/cutplan.pdf, DIR/templates-<paper>.pdf and DIR/fab_report.json.
+// DIR/sheet-NN.svg + .dxf, DIR/pieces.svg + .dxf (un-nested), DIR/cutplan.pdf,
+// DIR/templates-<paper>.pdf and DIR/fab_report.json.
 // Lengths on this command are millimetres when bare (fab works in mm) or carry a unit.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 
 #include "commands.hpp"
@@ -14,7 +16,7 @@ namespace {
 
 struct FabCli {
   std::string design, out, bed = "1000x610", margin = "10mm", spacing = "3mm", size, tab, paper = "a4",
-                          marks = "holes", prefer = "utilisation", breadth;
+                          marks = "holes", prefer = "utilisation", breadth, kerf, labels = "filled";
   weft::fab::FabOptions opts;
 };
 
@@ -50,6 +52,14 @@ int runFabCommand(FabCli& c) {
   if (c.prefer == "utilisation") c.opts.preferFewestPieces = false;
   else if (c.prefer == "pieces") c.opts.preferFewestPieces = true;
   else throw InputError("--prefer: use utilisation or pieces, got '" + c.prefer + "'");
+  if (!c.kerf.empty()) {
+    c.opts.kerf = mmOption("--kerf", c.kerf);
+    if (c.opts.kerf > 2) throw InputError("--kerf: at most 2 mm (a laser's kerf is 0.1-0.3 mm)");
+  }
+  if (!(c.opts.cutSpeed > 0) || !std::isfinite(c.opts.cutSpeed)) throw InputError("--cut-speed: must be positive (mm/s)");
+  if (c.labels == "filled") c.opts.labels = weft::fab::LabelStyle::Filled;
+  else if (c.labels == "stroke") c.opts.labels = weft::fab::LabelStyle::Stroke;
+  else throw InputError("--labels: use filled or stroke, got '" + c.labels + "'");
   if (c.opts.threads < 1 || c.opts.threads > 64) throw InputError("--threads: between 1 and 64");
   if (c.opts.searchMoves < 0) throw InputError("--search: must be >= 0");
 
@@ -75,8 +85,13 @@ int runFabCommand(FabCli& c) {
               d.ribbons.size(), r.pieces.size(), splitBed, splitSelf, r.sheets.size(), r.bedWidth, r.bedHeight);
   std::printf("fab: utilisation %.1f%% of all sheets, %.1f%% of the used area; %.1f s%s\n", 100 * r.utilisation,
               100 * r.utilisationUsed, secs, r.budgetExceeded ? " (budget exceeded: rest shelf packed)" : "");
+  const auto& j = r.job;
+  std::printf("fab: job: cut %.2f m, %d pierces, score %.2f m, %d sheets (%.3f m^2 of material), about %.1f min "
+              "cutting at %g mm/s, kerf %g mm\n",
+              j.cutLength / 1000, j.pierces, j.scoreLength / 1000, j.sheets, j.materialArea * 1e-6,
+              j.cutSeconds / 60, j.cutSpeed, r.kerf);
   for (const auto& w : r.warnings) std::fprintf(stderr, "fab: warning: %s\n", w.c_str());
-  std::printf("fab: wrote %zu files to %s (cutplan.pdf, %s, fab_report.json)\n", files.size(), c.out.c_str(),
+  std::printf("fab: wrote %zu files to %s (sheet-NN.svg/.dxf, pieces.svg/.dxf, cutplan.pdf, %s, fab_report.json)\n", files.size(), c.out.c_str(),
               (std::string("templates-") + c.opts.paper + ".pdf").c_str());
   if (r.status != "ok") {
     std::fprintf(stderr, "fab: %s: %s\n", r.status.c_str(), r.message.c_str());
@@ -91,7 +106,7 @@ void addFabCommand(CLI::App& app, CommandRunner& run) {
   auto c = std::make_shared<FabCli>();
   auto* sub = app.add_subcommand("fab", "Laser-cutter sheets and paper templates from a design (split, mark, nest)");
   sub->add_option("design", c->design, "design.json from `weft design`")->required();
-  sub->add_option("--out", c->out, "Output folder (sheet-NN.svg, cutplan.pdf, templates-*.pdf, fab_report.json)")
+  sub->add_option("--out", c->out, "Output folder (sheet-NN.svg/.dxf, pieces.svg/.dxf, cutplan.pdf, templates-*.pdf, fab_report.json)")
       ->required();
   sub->add_option("--bed", c->bed, "Cutter bed WIDTHxHEIGHT in mm (Trotec Speedy 400: 1000x610)")->capture_default_str();
   sub->add_option("--margin", c->margin, "Free band along the sheet edges (mm, or with a unit)")->capture_default_str();
@@ -125,6 +140,17 @@ void addFabCommand(CLI::App& app, CommandRunner& run) {
                   "(while the work budget allows; 0 = off)")
       ->capture_default_str();
   sub->add_option("--threads", c->opts.threads, "Threads computing no-fit polygons")->capture_default_str();
+  sub->add_option("--kerf", c->kerf,
+                  "Laser kerf (mm, e.g. 0.15mm): outer cuts are offset outward and holes inward by half of it, "
+                  "so parts come out at their design size; --spacing is kept between the offset cut lines");
+  sub->add_option("--cut-speed", c->opts.cutSpeed, "Cutting speed (mm/s) for the job summary's time estimate")
+      ->capture_default_str();
+  sub->add_flag("--dxf-single-layer", c->opts.dxfSingleLayer,
+                "DXF: everything on layer 0 in colour 7 (default: layers CUT red, SCORE blue, ENGRAVE black)");
+  sub->add_option("--labels", c->labels,
+                  "Labels in the SVG/PDF sheets: filled (glyph outlines, raster engraving) or stroke (single-stroke "
+                  "lines a laser can score); the DXF always has single strokes")
+      ->capture_default_str();
   sub->callback([c, &run] { run = [c] { return runFabCommand(*c); }; });
 }
 

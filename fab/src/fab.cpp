@@ -8,6 +8,7 @@
 
 #include "fab_internal.hpp"
 #include "weft/errors.hpp"
+#include "weft/fab/stroke_font.hpp"
 
 namespace weft::fab {
 
@@ -57,6 +58,11 @@ FabResult runFab(const Design& design, const FabOptions& o) {
   if (!(o.margin >= 0) || 2 * o.margin >= std::min(o.bedWidth, o.bedHeight))
     throw InputError("--margin: must be >= 0 and leave room on the bed");
   if (!(o.spacing >= 0) || !std::isfinite(o.spacing)) throw InputError("--spacing: must be >= 0");
+  if (!(o.kerf >= 0) || !std::isfinite(o.kerf)) throw InputError("--kerf: must be >= 0");
+  // The spacing is kept between the kerf-compensated cut lines (the beam centres): below the
+  // kerf the beams of two neighbours would overlap.
+  if (o.kerf > o.spacing) throw InputError("--kerf: must not exceed --spacing (the gap between cut lines)");
+  if (!(o.cutSpeed > 0) || !std::isfinite(o.cutSpeed)) throw InputError("--cut-speed: must be positive (mm/s)");
   if (!(o.budgetSeconds > 0)) throw InputError("--budget: must be positive");
   if (!(o.workSeconds >= 0) || !std::isfinite(o.workSeconds)) throw InputError("--work: must be >= 0 CPU seconds");
   if (design.ribbons.empty()) throw InputError("design: no ribbons to fabricate");
@@ -66,6 +72,7 @@ FabResult runFab(const Design& design, const FabOptions& o) {
   res.bedHeight = o.bedHeight;
   res.margin = o.margin;
   res.spacing = o.spacing;
+  res.kerf = o.kerf;
   res.mmPerUnit = physicalScale(design, o);
   const double mm = res.mmPerUnit;
 
@@ -269,10 +276,49 @@ FabResult runFab(const Design& design, const FabOptions& o) {
                   std::to_string(res.offSheetFound) + " pieces off the sheet, " +
                   std::to_string(res.nonSimpleFound) + " non-simple outlines";
   }
+  res.job = summariseJob(res, o.cutSpeed);
   res.secondsTotal = secondsSince(start);
   res.workTotal = workSince(cpu0);
   if (o.progress) o.progress(1.0, "done");
   return res;
+}
+
+JobSummary summariseJob(const FabResult& r, double cutSpeed) {
+  JobSummary j;
+  j.cutSpeed = cutSpeed;
+  j.sheets = (int)r.sheets.size();
+  j.materialArea = j.sheets * r.bedWidth * r.bedHeight;
+  auto pathLength = [](const Mark& m) {
+    double l = polylineLength(m.points);
+    if (m.closed && m.points.size() > 2) l += (m.points.front() - m.points.back()).norm();
+    return l;
+  };
+  for (const SheetInfo& s : r.sheets) {
+    Box b;
+    for (int pi : s.pieces) b.add(boundingBox(r.pieces[pi].placedOutline));
+    if (!b.empty()) j.usedBoxArea += b.width() * b.height();
+  }
+  for (const Piece& p : r.pieces) {
+    j.partArea += p.area;
+    j.cutLength += polylineLength(p.placedOutline) +
+                   (p.placedOutline.empty() ? 0.0 : (p.placedOutline.front() - p.placedOutline.back()).norm());
+    ++j.pierces;
+    for (const Mark& m : p.marks) {
+      const double len = m.shape == Mark::Shape::Circle ? 2 * M_PI * m.radius
+                         : m.shape == Mark::Shape::Path ? pathLength(m) : 0.0;
+      if (m.kind == MarkKind::Cut) {
+        j.cutLength += len;
+        if (m.shape == Mark::Shape::Circle || m.closed) ++j.pierces;
+      } else if (m.kind == MarkKind::Score) {
+        j.scoreLength += len;
+      }
+      if (m.shape == Mark::Shape::Text)
+        for (const Polyline& s : textMarkStrokes(m, p.place)) j.engraveLength += polylineLength(s);
+    }
+  }
+  j.cutSeconds = j.cutLength / cutSpeed;
+  j.scoreSeconds = j.scoreLength / cutSpeed;
+  return j;
 }
 
 std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions& o) {
@@ -285,6 +331,22 @@ std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions&
   j["bed"] = {{"width_mm", r.bedWidth}, {"height_mm", r.bedHeight}};
   j["margin_mm"] = r.margin;
   j["spacing_mm"] = r.spacing;
+  // kerf compensation: cut lines = part outlines grown by kerf/2, holes shrunk by kerf/2; the
+  // spacing is measured between the compensated cut lines
+  j["kerf_mm"] = r.kerf;
+  j["labels"] = o.labels == LabelStyle::Stroke ? "stroke" : "filled";
+  j["dxf_layers"] = o.dxfSingleLayer ? "single (layer 0, colour 7)" : "CUT (red, 1), SCORE (blue, 5), ENGRAVE (black, 7)";
+  j["job"] = {{"cut_length_m", r.job.cutLength / 1000},
+              {"score_length_m", r.job.scoreLength / 1000},
+              {"engrave_stroke_length_m", r.job.engraveLength / 1000},
+              {"pierces", r.job.pierces},
+              {"sheets", r.job.sheets},
+              {"material_area_m2", r.job.materialArea * 1e-6},
+              {"used_box_area_m2", r.job.usedBoxArea * 1e-6},
+              {"part_area_m2", r.job.partArea * 1e-6},
+              {"cut_speed_mm_s", r.job.cutSpeed},
+              {"estimated_cut_seconds", r.job.cutSeconds},
+              {"estimated_score_seconds", r.job.scoreSeconds}};
   j["marks"] = o.marks == MarkStyle::Holes ? "holes" : "dots";
   j["paper"] = o.paper;
   j["rotations"] = o.rotations;
@@ -302,6 +364,7 @@ std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions&
                       {"length_mm", p.length},
                       {"tab_mm", p.tab},
                       {"area_mm2", p.area},
+                      {"cut_area_mm2", p.cutArea},
                       {"start_mm", p.s0},
                       {"end_mm", p.s1},
                       {"crossings", p.crossings},

@@ -17,9 +17,11 @@ struct PieceCheck {
 };
 
 // Builds centerline, outline and nesting shape of the interval; fills `check`. The piece frame is
-// the planar ribbon frame (no rotation yet).
+// the planar ribbon frame (no rotation yet). With a kerf, the exact grown cut line is built only
+// when `finalPiece` (the splitting's trial intervals test the design outline against a bed and
+// nesting shape that leave room for it, so the verdict is the same).
 void buildPieceGeometry(const PlanarRibbon& r, double s0, double s1, const FabOptions& o, Piece& piece,
-                        PieceCheck& check);
+                        PieceCheck& check, bool finalPiece = true);
 
 // Splits every ribbon into pieces (and records the splits). Crossing arclengths in mm per ribbon.
 struct RibbonPlan {

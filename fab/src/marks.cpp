@@ -123,7 +123,8 @@ void addMarks(const Design& d, const std::vector<RibbonPlan>& plans, const FabOp
         m.center = f.at(u);
         if (o.marks == MarkStyle::Holes) {
           m.kind = MarkKind::Cut;
-          m.radius = 0.5 * o.holeDiameter;
+          // kerf compensation: the beam runs inside the hole, half the kerf in from its edge
+          m.radius = std::max(0.05, 0.5 * o.holeDiameter - 0.5 * o.kerf);
         } else {
           m.kind = MarkKind::Engrave;
           m.radius = std::max(0.4, 0.5 * o.holeDiameter);

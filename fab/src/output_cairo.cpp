@@ -18,6 +18,8 @@
 #include <fstream>
 
 #include "fab_internal.hpp"
+#include "output_internal.hpp"
+#include "weft/fab/stroke_font.hpp"
 #include "weft/errors.hpp"
 
 namespace weft::fab {
@@ -88,8 +90,9 @@ struct Painter {
       cairo_stroke(cr);
     }
   }
-  // Text centred at c (sheet frame), baseline along `angle`, kept upright for reading.
-  void text(const std::string& s, const Vec2& c, double angle, double size) {
+  // Text centred at c (sheet frame), baseline along `angle`, kept upright for reading: adds the
+  // glyph outlines to the current path.
+  void textPath(const std::string& s, const Vec2& c, double angle, double size) {
     double a = -angle;  // y flip
     while (a > M_PI) a -= 2 * M_PI;
     while (a < -M_PI) a += 2 * M_PI;
@@ -102,20 +105,16 @@ struct Painter {
     cairo_set_font_size(cr, size);
     cairo_text_extents_t e;
     cairo_text_extents(cr, s.c_str(), &e);
-    cairo_new_path(cr);
     cairo_move_to(cr, -0.5 * e.width - e.x_bearing, -0.5 * e.height - e.y_bearing);
     cairo_text_path(cr, s.c_str());
-    if (medium == Medium::Laser) cairo_set_source_rgb(cr, 0, 0, 0);
-    else cairo_set_source_rgb(cr, 0.25, 0.25, 0.25);
-    cairo_fill(cr);
     cairo_restore(cr);
   }
 
   // Text along the centreline: one glyph per cell (sheet-frame centres and baseline angles),
   // read left to right: if the baseline runs leftward on the page, the characters go into the
-  // cells in reverse order, turned over.
-  void curvedText(const std::string& s, const std::vector<Vec2>& centers, const std::vector<double>& angles,
-                  double size) {
+  // cells in reverse order, turned over. Adds the glyph outlines to the current path.
+  void curvedTextPath(const std::string& s, const std::vector<Vec2>& centers, const std::vector<double>& angles,
+                      double size) {
     if (s.empty() || centers.size() != s.size() || angles.size() != s.size()) return;
     Vec2 a0 = toC(centers.front()), a1 = toC(centers.back());
     double mean = 0;
@@ -126,7 +125,6 @@ struct Painter {
     cairo_set_font_size(cr, size);
     cairo_text_extents_t all;
     cairo_text_extents(cr, s.c_str(), &all);
-    cairo_new_path(cr);
     for (size_t k = 0; k < s.size(); ++k) {
       const size_t cell = flip ? s.size() - 1 - k : k;
       const char ch[2] = {s[k], 0};
@@ -141,11 +139,59 @@ struct Painter {
       cairo_text_path(cr, ch);
       cairo_restore(cr);
     }
+    cairo_restore(cr);
+  }
+
+  // The glyph outlines of a text mark of a placed piece added to the current path.
+  void markTextPath(const Mark& m, const Rigid2& place) {
+    if (!m.glyphCenters.empty()) {
+      std::vector<Vec2> cs;
+      std::vector<double> as;
+      for (size_t k = 0; k < m.glyphCenters.size(); ++k) {
+        cs.push_back(place.apply(m.glyphCenters[k]));
+        as.push_back(place.applyAngle(m.glyphAngles[k]));
+      }
+      curvedTextPath(m.text, cs, as, m.height);
+    } else {
+      textPath(m.text, place.apply(m.center), place.applyAngle(m.angle), m.height);
+    }
+  }
+
+  void fillText() {
     if (medium == Medium::Laser) cairo_set_source_rgb(cr, 0, 0, 0);
     else cairo_set_source_rgb(cr, 0.25, 0.25, 0.25);
     cairo_fill(cr);
-    cairo_restore(cr);
   }
+  void text(const std::string& s, const Vec2& c, double angle, double size) {
+    cairo_new_path(cr);
+    textPath(s, c, angle, size);
+    fillText();
+  }
+  // Single-stroke text (sheet-frame polylines), stroked as engraving lines.
+  void strokes(const std::vector<Polyline>& lines) {
+    cairo_new_path(cr);
+    for (const Polyline& l : lines) {
+      if (l.empty()) continue;
+      Vec2 p = toC(l[0]);
+      cairo_move_to(cr, p.x, p.y);
+      for (size_t i = 1; i < l.size(); ++i) {
+        p = toC(l[i]);
+        cairo_line_to(cr, p.x, p.y);
+      }
+    }
+    cairo_set_dash(cr, nullptr, 0, 0);
+    cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
+    if (medium == Medium::Laser) {
+      cairo_set_line_width(cr, kHairline);
+      cairo_set_source_rgb(cr, 0, 0, 0);
+    } else {
+      cairo_set_line_width(cr, 0.2);
+      cairo_set_source_rgb(cr, 0.25, 0.25, 0.25);
+    }
+    cairo_stroke(cr);
+    cairo_set_line_cap(cr, CAIRO_LINE_CAP_BUTT);
+  }
+  bool strokeLabels = false;
 };
 
 void drawPiece(Painter& P, const Piece& p) {
@@ -154,16 +200,14 @@ void drawPiece(Painter& P, const Piece& p) {
     for (const Mark& m : p.marks) {
       MarkKind want = pass == 0 ? MarkKind::Engrave : pass == 1 ? MarkKind::Score : MarkKind::Cut;
       if (m.kind != want) continue;
-      if (m.shape == Mark::Shape::Text && !m.glyphCenters.empty()) {
-        std::vector<Vec2> cs;
-        std::vector<double> as;
-        for (size_t k = 0; k < m.glyphCenters.size(); ++k) {
-          cs.push_back(p.place.apply(m.glyphCenters[k]));
-          as.push_back(p.place.applyAngle(m.glyphAngles[k]));
+      if (m.shape == Mark::Shape::Text) {
+        if (P.strokeLabels) {
+          P.strokes(textMarkStrokes(m, p.place));
+        } else {
+          cairo_new_path(P.cr);
+          P.markTextPath(m, p.place);
+          P.fillText();
         }
-        P.curvedText(m.text, cs, as, m.height);
-      } else if (m.shape == Mark::Shape::Text) {
-        P.text(m.text, p.place.apply(m.center), p.place.applyAngle(m.angle), m.height);
       } else if (m.shape == Mark::Shape::Circle) {
         P.circle(p.place.apply(m.center), m.radius, m.kind, m.filled);
       } else {
@@ -175,23 +219,16 @@ void drawPiece(Painter& P, const Piece& p) {
   P.polyline(p.placedOutline, true, MarkKind::Cut);
 }
 
-std::string sheetTitle(const FabResult& r, int s) {
-  char buf[256];
-  std::snprintf(buf, sizeof buf, "weft  sheet %d/%zu  %gx%g mm  %zu pieces", s + 1, r.sheets.size(), r.bedWidth,
-                r.bedHeight, r.sheets[s].pieces.size());
-  return buf;
+void drawDrawing(Painter& P, const detail::Drawing& d) {
+  for (const Piece* p : d.pieces) drawPiece(P, *p);
+  if (d.title.empty()) return;
+  if (P.strokeLabels) P.strokes(centredTextStrokes(d.title, d.titleCenter, 0, d.titleSize));
+  else P.text(d.title, d.titleCenter, 0, d.titleSize);
 }
 
-void drawSheet(Painter& P, const FabResult& r, int s) {
-  for (int pi : r.sheets[s].pieces) drawPiece(P, r.pieces[pi]);
-  // Sheet label, engraved in the margin band along the bottom edge.
-  double size = std::clamp(0.5 * r.margin, 1.5, 4.0);
-  std::string t = sheetTitle(r, s);
-  // legend of the over/under symbols, when it fits the band
-  const std::string legend = "   at crossings: filled triangle = over (outside), hollow = under";
-  if (detail::textWidth(t + legend, size) < r.bedWidth - 2 * r.margin) t += legend;
-  double w = detail::textWidth(t, size);
-  P.text(t, {r.margin + 0.5 * w, std::max(0.5 * r.margin, 0.6 * size)}, 0, size);
+void checkSurface(cairo_surface_t* s, const std::filesystem::path& f) {
+  if (cairo_surface_status(s) != CAIRO_STATUS_SUCCESS)
+    throw InputError(f.string(), 0, std::string("cannot write: ") + cairo_status_to_string(cairo_surface_status(s)));
 }
 
 // All of one writeFabOutputs call's files are staged: each is written to a temporary, and only
@@ -206,6 +243,56 @@ struct Staging {
   }
 };
 thread_local Staging* t_staging = nullptr;
+
+// A cairo context that only builds paths (for the glyph outlines of the SVG writer): unhinted
+// metrics, as on the SVG and PDF surfaces.
+struct Scratch {
+  cairo_surface_t* surf = cairo_recording_surface_create(CAIRO_CONTENT_COLOR_ALPHA, nullptr);
+  cairo_t* cr = cairo_create(surf);
+  Scratch() {
+    cairo_font_options_t* fo = cairo_font_options_create();
+    cairo_font_options_set_hint_metrics(fo, CAIRO_HINT_METRICS_OFF);
+    cairo_font_options_set_hint_style(fo, CAIRO_HINT_STYLE_NONE);
+    cairo_set_font_options(cr, fo);
+    cairo_font_options_destroy(fo);
+  }
+  ~Scratch() {
+    cairo_destroy(cr);
+    cairo_surface_destroy(surf);
+  }
+  // The current path as SVG path data (y already flipped by the painter), then cleared.
+  std::string takePath() {
+    cairo_path_t* path = cairo_copy_path(cr);
+    std::string d;
+    char buf[160];
+    for (int i = 0; i < path->num_data; i += path->data[i].header.length) {
+      const cairo_path_data_t* e = &path->data[i];
+      switch (e->header.type) {
+        case CAIRO_PATH_MOVE_TO:
+          std::snprintf(buf, sizeof buf, "M%.4f %.4f", e[1].point.x, e[1].point.y);
+          break;
+        case CAIRO_PATH_LINE_TO:
+          std::snprintf(buf, sizeof buf, "L%.4f %.4f", e[1].point.x, e[1].point.y);
+          break;
+        case CAIRO_PATH_CURVE_TO:
+          std::snprintf(buf, sizeof buf, "C%.4f %.4f %.4f %.4f %.4f %.4f", e[1].point.x, e[1].point.y, e[2].point.x,
+                        e[2].point.y, e[3].point.x, e[3].point.y);
+          break;
+        case CAIRO_PATH_CLOSE_PATH:
+          std::snprintf(buf, sizeof buf, "Z");
+          break;
+      }
+      d += buf;
+    }
+    cairo_path_destroy(path);
+    cairo_new_path(cr);
+    return d;
+  }
+};
+
+}  // namespace
+
+namespace detail {
 
 std::filesystem::path tmpPath(const std::filesystem::path& final) {
   auto tmp = final.parent_path() / ("." + final.filename().string() + ".tmp");
@@ -223,28 +310,51 @@ void commit(const std::filesystem::path& tmp, const std::filesystem::path& final
   if (ec) throw InputError(final.string(), 0, "cannot write: " + ec.message());
 }
 
-void checkSurface(cairo_surface_t* s, const std::filesystem::path& f) {
-  if (cairo_surface_status(s) != CAIRO_STATUS_SUCCESS)
-    throw InputError(f.string(), 0, std::string("cannot write: ") + cairo_status_to_string(cairo_surface_status(s)));
+std::string filledTextPath(const Mark& m, const Rigid2& place, double pageHeight) {
+  thread_local Scratch scratch;
+  Painter P{scratch.cr, pageHeight, Medium::Laser};
+  cairo_new_path(scratch.cr);
+  P.markTextPath(m, place);
+  return scratch.takePath();
 }
 
-void writeSheetSvg(const FabResult& r, int s, const std::filesystem::path& file) {
-  auto tmp = tmpPath(file);
-  cairo_surface_t* surf = cairo_svg_surface_create(tmp.c_str(), r.bedWidth, r.bedHeight);
-  checkSurface(surf, file);
-  cairo_svg_surface_set_document_unit(surf, CAIRO_SVG_UNIT_MM);  // user unit = 1 mm
-  cairo_t* cr = cairo_create(surf);
-  Painter P{cr, r.bedHeight, Medium::Laser};
-  drawSheet(P, r, s);
-  cairo_destroy(cr);
-  cairo_surface_finish(surf);
-  checkSurface(surf, file);
-  cairo_surface_destroy(surf);
-  commit(tmp, file);
+std::string filledTextPath(const std::string& text, const Vec2& center, double angle, double size,
+                           double pageHeight) {
+  thread_local Scratch scratch;
+  Painter P{scratch.cr, pageHeight, Medium::Laser};
+  cairo_new_path(scratch.cr);
+  P.textPath(text, center, angle, size);
+  return scratch.takePath();
 }
 
-void writeCutplanPdf(const FabResult& r, const std::filesystem::path& file) {
-  auto tmp = tmpPath(file);
+Drawing sheetDrawing(const FabResult& r, int s) {
+  Drawing d;
+  for (int pi : r.sheets[s].pieces) d.pieces.push_back(&r.pieces[pi]);
+  d.width = r.bedWidth;
+  d.height = r.bedHeight;
+  // Sheet label, engraved in the margin band along the bottom edge.
+  d.titleSize = std::clamp(0.5 * r.margin, 1.5, 4.0);
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "weft  sheet %d/%zu  %gx%g mm  %zu pieces", s + 1, r.sheets.size(), r.bedWidth,
+                r.bedHeight, r.sheets[s].pieces.size());
+  std::string t = buf;
+  // legend of the over/under symbols, when it fits the band
+  const std::string legend = "   " + std::string(kOverUnderLegend);
+  if (textWidth(t + legend, d.titleSize) < r.bedWidth - 2 * r.margin) t += legend;
+  d.title = t;
+  d.titleCenter = {r.margin + 0.5 * textWidth(t, d.titleSize), std::max(0.5 * r.margin, 0.6 * d.titleSize)};
+  return d;
+}
+
+}  // namespace detail
+
+namespace {
+
+using detail::commit;
+using detail::tmpPath;
+
+void writeCutplanPdf(const FabResult& r, const FabOptions& o, const std::filesystem::path& file) {
+  auto tmp = detail::tmpPath(file);
   cairo_surface_t* surf = cairo_pdf_surface_create(tmp.c_str(), r.bedWidth * kPtPerMm, r.bedHeight * kPtPerMm);
   checkSurface(surf, file);
   cairo_t* cr = cairo_create(surf);
@@ -252,7 +362,8 @@ void writeCutplanPdf(const FabResult& r, const std::filesystem::path& file) {
     cairo_save(cr);
     cairo_scale(cr, kPtPerMm, kPtPerMm);
     Painter P{cr, r.bedHeight, Medium::Laser};
-    drawSheet(P, r, (int)s);
+    P.strokeLabels = o.labels == LabelStyle::Stroke;
+    drawDrawing(P, detail::sheetDrawing(r, (int)s));
     cairo_restore(cr);
     cairo_show_page(cr);
   }
@@ -396,13 +507,32 @@ std::vector<std::string> writeFabOutputs(const FabResult& r, const Design& d, co
     ~Scope() { t_staging = prev; }
   } scope(&staging);
   std::vector<std::string> written;
+  auto both = [&](const detail::Drawing& drawing, const std::string& stem) {
+    for (const char* ext : {".svg", ".dxf"}) {
+      const fs::path f = dir / (stem + ext), tmp = tmpPath(f);
+      if (ext[1] == 's') detail::writeSvg(drawing, o, tmp, f.string());
+      else detail::writeDxf(drawing, o, tmp, f.string());
+      commit(tmp, f);
+      written.push_back(f.string());
+    }
+  };
   char name[64];
   for (size_t s = 0; s < r.sheets.size(); ++s) {
-    std::snprintf(name, sizeof name, "sheet-%02zu.svg", s + 1);
-    writeSheetSvg(r, (int)s, dir / name);
-    written.push_back((dir / name).string());
+    std::snprintf(name, sizeof name, "sheet-%02zu", s + 1);
+    both(detail::sheetDrawing(r, (int)s), name);
   }
-  writeCutplanPdf(r, dir / "cutplan.pdf");
+  {  // every piece once, un-nested, for users who nest in their own tool
+    detail::Drawing un;
+    const std::vector<Piece> pieces = detail::unnestedPieces(r, std::max(r.spacing, 3.0), r.margin, un.width, un.height);
+    for (const Piece& p : pieces) un.pieces.push_back(&p);
+    un.title = "weft  " + std::to_string(pieces.size()) + " pieces, un-nested   " + detail::kOverUnderLegend;
+    un.titleSize = std::clamp(0.5 * r.margin, 1.5, 4.0);
+    un.titleCenter = {r.margin + 0.5 * detail::textWidth(un.title, un.titleSize),
+                      std::max(0.5 * r.margin, 0.6 * un.titleSize)};
+    un.width = std::max(un.width, 2 * r.margin + detail::textWidth(un.title, un.titleSize));
+    both(un, "pieces");
+  }
+  writeCutplanPdf(r, o, dir / "cutplan.pdf");
   written.push_back((dir / "cutplan.pdf").string());
   const std::string tpl = std::string("templates-") + (o.paper == "letter" ? "letter" : "a4") + ".pdf";
   writeTemplates(r, o, dir / tpl);
@@ -420,7 +550,8 @@ std::vector<std::string> writeFabOutputs(const FabResult& r, const Design& d, co
   // (remove them), then move the new files into place.
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string n = e.path().filename().string();
-    if (n.size() == 12 && n.rfind("sheet-", 0) == 0 && n.substr(8) == ".svg") fs::remove(e.path(), ec);
+    if (n.size() == 12 && n.rfind("sheet-", 0) == 0 && (n.substr(8) == ".svg" || n.substr(8) == ".dxf"))
+      fs::remove(e.path(), ec);
   }
   t_staging = scope.prev;
   for (const auto& [tmp, final] : staging.ready) commit(tmp, final);

@@ -135,24 +135,36 @@ bool fitAngle(const Polygon& hull, double w, double h, double maxArea, double ma
 }  // namespace
 
 void buildPieceGeometry(const PlanarRibbon& r, double s0, double s1, const FabOptions& o, Piece& piece,
-                        PieceCheck& check) {
+                        PieceCheck& check, bool finalPiece) {
   check = PieceCheck{};
   piece.s0 = s0;
   piece.s1 = s1;
   extractInterval(r, s0, s1, piece.centerline, piece.halfWidths);
   piece.length = polylineLength(piece.centerline);
-  piece.outline = offsetStrip(piece.centerline, piece.halfWidths);
-  if (signedArea(piece.outline) < 0) std::reverse(piece.outline.begin(), piece.outline.end());
-  piece.area = std::fabs(signedArea(piece.outline));
+  piece.designOutline = offsetStrip(piece.centerline, piece.halfWidths);
+  if (signedArea(piece.designOutline) < 0) std::reverse(piece.designOutline.begin(), piece.designOutline.end());
+  piece.area = std::fabs(signedArea(piece.designOutline));
+  piece.outline = piece.designOutline;
+  piece.cutArea = piece.area;
+  // The kerf-compensated cut line lies within `kerfReach` of the design outline.
+  const double kerfReach = o.kerf > 0 ? 0.5 * o.kerf / std::cos(M_PI / kKerfSides) + 1e-6 : 0.0;
   const double safety = 1e-6;
-  Polygon hull = convexHull(piece.outline);
-  const double uw = o.bedWidth - 2 * o.margin - safety, uh = o.bedHeight - 2 * o.margin - safety;
+  Polygon hull = convexHull(piece.designOutline);
+  const double uw = o.bedWidth - 2 * o.margin - safety - 2 * kerfReach;
+  const double uh = o.bedHeight - 2 * o.margin - safety - 2 * kerfReach;
   const double frac = o.pieceAreaFraction > 0 ? std::min(1.0, o.pieceAreaFraction) : 1.0;
   const double breadth = o.pieceBreadth > 0 ? o.pieceBreadth : INFINITY;
   check.fits = fitAngle(hull, uw, uh, frac * uw * uh, breadth, piece.fitAngle);
   if (!check.fits) return;
-  check.outlineSimple = isSimplePolygon(piece.outline);
+  check.outlineSimple = isSimplePolygon(piece.designOutline);
   if (!check.outlineSimple) return;
+  if (o.kerf > 0 && finalPiece) {
+    bool holes = false;
+    piece.outline = grownOutline(piece.designOutline, 0.5 * o.kerf, kKerfSides, &holes);
+    piece.cutArea = std::fabs(signedArea(piece.outline));
+    check.outlineSimple = !holes && isSimplePolygon(piece.outline);
+    if (!check.outlineSimple) return;
+  }
   // Nesting shape: a tube around the simplified centerline that contains the outline grown by
   // spacing/2. Every outline edge is assigned to its nearest simplified segment (both end points
   // within `reach` of it); each segment's tube radius is the largest reach of its edges, so a
@@ -180,9 +192,10 @@ void buildPieceGeometry(const PlanarRibbon& r, double s0, double s1, const FabOp
   for (int i : keep) simple.push_back(piece.centerline[i]);
   const size_t segs = simple.size() - 1;
   std::vector<double> segReach(segs, 0.0);
-  const size_t n = piece.outline.size();
+  const Polygon& shape = piece.designOutline;
+  const size_t n = shape.size();
   for (size_t i = 0; i < n; ++i) {
-    const Vec2 &q1 = piece.outline[i], &q2 = piece.outline[(i + 1) % n];
+    const Vec2 &q1 = shape[i], &q2 = shape[(i + 1) % n];
     double bestEdge = INFINITY;
     size_t bestSeg = 0;
     for (size_t j = 0; j < segs; ++j) {
@@ -206,7 +219,7 @@ void buildPieceGeometry(const PlanarRibbon& r, double s0, double s1, const FabOp
     double r = segReach[j];
     if (j > 0) r = std::max(r, segReach[j - 1]);
     if (j + 1 < segs) r = std::max(r, segReach[j + 1]);
-    grow[j] = r + 0.5 * o.spacing + 1e-3;
+    grow[j] = r + kerfReach + 0.5 * o.spacing + 1e-3;
   }
   OffsetOptions opt;
   // Square end caps just past the outline's flat ends grown by spacing/2 (not the whole tube
@@ -217,9 +230,9 @@ void buildPieceGeometry(const PlanarRibbon& r, double s0, double s1, const FabOp
   // tube body).
   auto capPast = [&](const Vec2& end, const Vec2& outward, double reach) {
     double e = 0;
-    for (const Vec2& q : piece.outline)
+    for (const Vec2& q : shape)
       if ((q - end).norm() <= reach + 1e-6) e = std::max(e, dot(q - end, outward));
-    return e + 0.5 * o.spacing + 1e-3;
+    return e + kerfReach + 0.5 * o.spacing + 1e-3;
   };
   opt.capStart = capPast(simple.front(), normalized(simple[0] - simple[1]), segReach.front());
   opt.capEnd = capPast(simple.back(), normalized(simple.back() - simple[simple.size() - 2]), segReach.back());
@@ -268,7 +281,7 @@ void splitRibbon(const Design& d, int ribbonIndex, const RibbonPlan& plan, const
   auto check = [&](double s0, double s1, Piece* out = nullptr) {
     Piece p;
     PieceCheck c;
-    buildPieceGeometry(pr, s0, s1, o, p, c);
+    buildPieceGeometry(pr, s0, s1, o, p, c, /*finalPiece=*/false);
     if (out) *out = std::move(p);
     return c;
   };
@@ -362,6 +375,9 @@ void splitRibbon(const Design& d, int ribbonIndex, const RibbonPlan& plan, const
     Piece p;
     PieceCheck c;
     buildPieceGeometry(pr, best[i].s0, best[i].s1, o, p, c);
+    if (!c.ok())  // the kerf-grown cut line closed a gap of the strip (spacing >= kerf prevents it)
+      result.warnings.push_back("ribbon " + rib.label + ": the kerf-compensated cut line of part " +
+                                std::to_string(i + 1) + " is not simple");
     p.ribbon = ribbonIndex;
     p.label = rib.label;
     p.part = (int)i + 1;

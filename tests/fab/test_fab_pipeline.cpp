@@ -281,7 +281,7 @@ TEST_CASE("SVG and PDF pages are the bed size in mm; report lists pieces and she
   checkLayout(d, o, r);
   auto dir = test::tempDir("fab-out");
   auto files = writeFabOutputs(r, d, o, dir.string());
-  REQUIRE(files.size() == r.sheets.size() + 3);
+  REQUIRE(files.size() == 2 * r.sheets.size() + 5);  // SVG + DXF per sheet, pieces.svg/.dxf, PDFs, report
   for (size_t s = 0; s < r.sheets.size(); ++s) {
     char name[32];
     std::snprintf(name, sizeof name, "sheet-%02zu.svg", s + 1);
@@ -292,9 +292,8 @@ TEST_CASE("SVG and PDF pages are the bed size in mm; report lists pieces and she
     CHECK(std::stod(m[2]) == Approx(250));
     CHECK(std::stod(m[3]) == Approx(400));
     CHECK(std::stod(m[4]) == Approx(250));
-    CHECK(svg.find("stroke-width:0.0254;") != std::string::npos);
-    CHECK(svg.find("stroke:rgb(100%,0%,0%)") != std::string::npos);
-    CHECK(svg.find("fill:none;stroke-width:0.0254") != std::string::npos);
+    CHECK(svg.find("fill:none;stroke:#ff0000;stroke-width:0.0254") != std::string::npos);  // cut
+    CHECK(svg.find("fill:none;stroke:#0000ff;stroke-width:0.0254") != std::string::npos);  // score
   }
   std::string pdf = slurp(dir / "cutplan.pdf");
   std::regex box("/MediaBox \\[ *0 0 ([0-9.]+) ([0-9.]+) *\\]");

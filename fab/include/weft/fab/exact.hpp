@@ -32,4 +32,12 @@ bool separatedAtLeast(const Polygon& a, const Polygon& b, double d);
 // (for reports; `separatedAtLeast` is the exact verdict). Returns 0 when they intersect.
 double boundaryDistance(const Polygon& a, const Polygon& b, double searchRadius);
 
+// The outline grown by d >= 0 (kerf compensation): the Minkowski sum with a regular `sides`-gon
+// circumscribing the disc of radius d, so every point of the result is at least d and at most
+// d / cos(pi / sides) from `outline`; counter-clockwise. hadHoles (if given) tells whether the
+// sum closed a gap of the outline into a hole (the outline came within 2d of itself); only the
+// outer boundary is returned.
+Polygon grownOutline(const Polygon& outline, double d, int sides = 32, bool* hadHoles = nullptr);
+constexpr int kKerfSides = 32;
+
 }  // namespace weft::fab

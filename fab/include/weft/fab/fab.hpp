@@ -28,6 +28,7 @@
 namespace weft::fab {
 
 enum class MarkStyle { Holes, Dots };
+enum class LabelStyle { Filled, Stroke };  // labels as filled glyph outlines or single strokes
 enum class MarkKind { Cut, Score, Engrave };  // red cut, blue scored line, black engraved fill
 
 struct Mark {
@@ -87,6 +88,15 @@ struct FabOptions {
   int threads = 2;                 // threads computing no-fit polygons (TBB)
   std::string paper = "a4";        // a4 | letter
   double paperOverlap = 10;        // mm shared by neighbouring template pages
+  // Laser kerf (mm): every outer cut line is offset outward and every hole inward by kerf/2
+  // (exact Minkowski offset), so the parts come out at their design size; the spacing is kept
+  // between the offset cut lines.
+  double kerf = 0;
+  double cutSpeed = 20;            // mm/s, for the job summary's estimated cutting time
+  bool dxfSingleLayer = false;     // DXF: everything on layer 0, colour 7
+  // Labels in the SVG/PDF sheets: filled outlines (raster engraving) or single strokes (scored);
+  // the DXF's ENGRAVE layer always holds single strokes (no DXF TEXT, no fonts needed).
+  LabelStyle labels = LabelStyle::Filled;
   // Progress hook: fraction in [0,1] and the current step; return false to cancel.
   std::function<bool(double, const std::string&)> progress;
 };
@@ -99,7 +109,8 @@ struct Piece {
   double tab = 0;          // overlap tab length at the end of the piece (mm)
   Polyline centerline;     // piece frame
   std::vector<double> halfWidths;  // per centerline edge
-  Polygon outline;         // cut line, simple, counter-clockwise (piece frame)
+  Polygon outline;         // cut line, simple, counter-clockwise (piece frame): designOutline grown by kerf/2
+  Polygon designOutline;   // the part's own outline (the cut line without kerf compensation)
   Polygon nestShape;       // outline grown by >= spacing/2, simplified (piece frame)
   std::vector<Mark> marks; // piece frame
   std::vector<int> crossings;  // crossing ids marked on this piece
@@ -107,7 +118,8 @@ struct Piece {
   // weaving guide's "over"), marked by a filled engraved triangle; 0 = under, a hollow scored one.
   std::vector<int> crossingOver;
   double length = 0;       // centerline length including the tab (mm)
-  double area = 0;         // outline area (mm^2)
+  double area = 0;         // designOutline area (mm^2): the part
+  double cutArea = 0;      // outline area (mm^2): the part plus the kerf compensation
   double fitAngle = 0;     // a rotation at which the piece fits the bed
   // Placement (filled by nesting).
   int sheet = -1;
@@ -130,11 +142,28 @@ struct SheetInfo {
   double utilisation = 0;
 };
 
+// What the cutter does for a layout (fab_report.json "job", printed by `weft fab`).
+struct JobSummary {
+  double cutLength = 0;     // mm: outlines and pin holes (the kerf-compensated lines)
+  double scoreLength = 0;   // mm: scored lines (joins, arrows, hollow symbols)
+  double engraveLength = 0; // mm: single-stroke labels (as the DXF has them)
+  int pierces = 0;          // closed cut paths (one pierce each)
+  int sheets = 0;
+  double materialArea = 0;  // mm^2: sheets x bed area
+  double usedBoxArea = 0;   // mm^2: sum over sheets of the bounding box of the parts on it
+  double partArea = 0;      // mm^2: the parts themselves (design outlines)
+  double cutSpeed = 0;      // mm/s
+  double cutSeconds = 0;    // cutLength / cutSpeed
+  double scoreSeconds = 0;  // scoreLength / cutSpeed (scoring usually runs faster)
+};
+JobSummary summariseJob(const struct FabResult& result, double cutSpeed);
+
 struct FabResult {
   std::string status = "ok";  // ok | cancelled | failed
   std::string message;
   double mmPerUnit = 1;
-  double bedWidth = 0, bedHeight = 0, margin = 0, spacing = 0;
+  double bedWidth = 0, bedHeight = 0, margin = 0, spacing = 0, kerf = 0;
+  JobSummary job;
   std::vector<Piece> pieces;
   std::vector<SheetInfo> sheets;
   std::vector<SplitInfo> splits;
