@@ -9,11 +9,15 @@
 // Written with dxflib (Debian libdxflib-dev) for the header, tables, blocks and entities. The
 // OBJECTS section is written here: dxflib's writeObjects() gives no object its owner handle
 // (group 330), which ezdxf's recover reports as 13 fixes; with the owners written, ezdxf's
-// recover and audit find nothing to fix (tests/fab/dxf_check.py).
+// recover and audit find nothing to fix (tests/fab/dxf_check.py). dxflib's own ASCII writer
+// ignores write errors (a full disk would leave a truncated file unnoticed), so the group
+// values go through CheckedWriter, a DL_WriterA whose output stream is ours and checked.
 #include <dxflib/dl_dxf.h>
 #include <dxflib/dl_writer_ascii.h>
 
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <memory>
 
 #include "output_internal.hpp"
@@ -31,21 +35,70 @@ struct Layer {
 };
 constexpr Layer kCut{"CUT", 1, 0xff0000}, kScore{"SCORE", 5, 0x0000ff}, kEngrave{"ENGRAVE", 7, 0xffffff};
 
+// DL_WriterA with the values written to a stream of ours (DL_Dxf's write functions take a
+// DL_WriterA&; the base's own file is /dev/null and stays empty). Reals with 17 significant
+// digits: the file holds the very doubles that the exact verification checked.
+class CheckedWriter : public DL_WriterA {
+ public:
+  explicit CheckedWriter(const std::filesystem::path& file)
+      : DL_WriterA("/dev/null", DL_Codes::AC1015), m_out(file, std::ios::binary) {}
+  bool ok() { return (bool)m_out; }
+  void finish() { m_out.close(); }
+  void dxfReal(int gc, double value) const override {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.17g", value);
+    std::string v = buf;
+    if (v.find_first_of(".eEn") == std::string::npos) v += ".0";
+    code(gc);
+    m_out << v << '\n';
+  }
+  void dxfInt(int gc, int value) const override {
+    code(gc);
+    m_out << value << '\n';
+  }
+  void dxfHex(int gc, int value) const override {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%X", (unsigned)value);
+    code(gc);
+    m_out << buf << '\n';
+  }
+  void dxfString(int gc, const char* value) const override {
+    code(gc);
+    m_out << value << '\n';
+  }
+  void dxfString(int gc, const std::string& value) const override {
+    code(gc);
+    m_out << value << '\n';
+  }
+
+ private:
+  void code(int gc) const {
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "%3d\n", gc);
+    m_out << buf;
+  }
+  mutable std::ofstream m_out;
+};
+
 class DxfOut {
  public:
-  DxfOut(const std::filesystem::path& file, bool singleLayer) : m_single(singleLayer) {
-    m_w.reset(m_dxf.out(file.c_str(), DL_Codes::AC1015));
-    if (!m_w) throw InputError(file.string(), 0, "cannot write");
+  DxfOut(const std::filesystem::path& file, const std::string& shown, bool singleLayer) : m_single(singleLayer) {
+    delete m_dxf.out("/dev/null", DL_Codes::AC1015);  // sets the DL_Dxf's version
+    m_w = std::make_unique<CheckedWriter>(file);
+    if (!m_w->ok()) throw InputError(shown, 0, "cannot write");
     header();
     tables();
     blocks();
     m_w->sectionEntities();
   }
-  void finish() {
+  // Returns false if anything could not be written.
+  bool finish() {
     m_w->sectionEnd();
     objects();
     m_w->dxfEOF();
-    m_w->close();
+    const bool ok = m_w->ok();
+    m_w->finish();
+    return ok && m_w->ok();
   }
 
   void polyline(const std::vector<Vec2>& pts, bool closed, MarkKind k, const std::vector<double>* bulges = nullptr) {
@@ -220,7 +273,7 @@ class DxfOut {
   }
 
   DL_Dxf m_dxf;
-  std::unique_ptr<DL_WriterA> m_w;
+  std::unique_ptr<CheckedWriter> m_w;
   bool m_single;
 };
 
@@ -245,15 +298,12 @@ void drawPiece(DxfOut& out, const Piece& p) {
 }  // namespace
 
 void writeDxf(const Drawing& d, const FabOptions& o, const std::filesystem::path& file, const std::string& shown) {
-  DxfOut out(file, o.dxfSingleLayer);
+  DxfOut out(file, shown, o.dxfSingleLayer);
   if (!d.title.empty())
     for (const Polyline& s : centredTextStrokes(d.title, d.titleCenter, 0, d.titleSize))
       out.polyline(s, false, MarkKind::Engrave);
   for (const Piece* p : d.pieces) drawPiece(out, *p);
-  out.finish();
-  std::error_code ec;
-  if (!std::filesystem::exists(file, ec) || std::filesystem::file_size(file, ec) == 0)
-    throw InputError(shown, 0, "cannot write");
+  if (!out.finish()) throw InputError(shown, 0, "cannot write");
 }
 
 }  // namespace weft::fab::detail
