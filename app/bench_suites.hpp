@@ -31,6 +31,10 @@ struct DesignBenchArgs {
   double stage2Tolerance = 0;  // 0 = the pipeline's automatic choice (weft design --stage2-tolerance)
   int refineRounds = -1;       // < 0 = the pipeline's default (weft design --refine-rounds)
   double refineExponent = -1;  // < 0 = the pipeline's default (weft design --refine-exponent)
+  // graph: the automatic graph methods compared with the designer graph, and whether `weft
+  // design` (defaults) runs on every graph
+  std::string graphMethods = "isotropic,field";
+  bool graphDesign = false;
 };
 
 // One models.json entry, checked (app/bench_common.cpp): the paper's parameters of a model.
@@ -63,5 +67,7 @@ double loadAverage();  // 1-minute load average (-1 when unavailable)
 int runDesignBench(const DesignBenchArgs& args);
 // Resolution x solver tolerance sweep on one model: seconds vs sim_fit, JSON + PNG plot.
 int runTradeoffBench(const DesignBenchArgs& args);
+// Designer graph vs automatic graphs at the designer's crossing count (app/bench_graph.cpp).
+int runGraphBench(const DesignBenchArgs& args);
 
 }  // namespace weft::app

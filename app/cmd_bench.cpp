@@ -180,9 +180,10 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
   static const std::map<std::string, std::function<int(const BenchOptions&)>> kSuites{
       {"equilibrium", runEquilibrium},
       {"design", [](const BenchOptions& o) { return runDesignBench(o); }},
-      {"tradeoff", [](const BenchOptions& o) { return runTradeoffBench(o); }}};
+      {"tradeoff", [](const BenchOptions& o) { return runTradeoffBench(o); }},
+      {"graph", [](const BenchOptions& o) { return runGraphBench(o); }}};
   auto opts = std::make_shared<BenchOptions>();
-  auto* sub = app.add_subcommand("bench", "Benchmarks on the reference models (suites: equilibrium, design, tradeoff)");
+  auto* sub = app.add_subcommand("bench", "Benchmarks on the reference models (suites: equilibrium, design, tradeoff, graph)");
   std::string names;
   for (const auto& [k, v] : kSuites) names += (names.empty() ? "" : ", ") + k;
   sub->add_option("suite", opts->suite, "Benchmark suite: " + names)->required();
@@ -220,6 +221,10 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
                   "design: stage-I rest-length regularisation weight (as weft design; default 0.001)");
   sub->add_option("--stage1-smoothing-weight", opts->stage1SmoothingWeight,
                   "design: stage-I curvature smoothing weight (as weft design; default 0.01)");
+  sub->add_option("--graph-methods", opts->graphMethods,
+                  "graph: automatic graph methods to compare with the designer graph (comma list of isotropic, field)")
+      ->capture_default_str();
+  sub->add_flag("--design", opts->graphDesign, "graph: also run weft design (default settings) on every graph");
   sub->add_option("--checkpoint-dir", opts->checkpointDir,
                   "design: checkpoint each model to DIR/<model>/checkpoint.json and resume from it when present "
                   "(total and CPU seconds then cover the resumed part; the stage cells keep the checkpointed ones)");
