@@ -17,6 +17,7 @@
 #include <sys/wait.h>
 
 #include "test_support.hpp"
+#include "weft/auto_graph.hpp"
 #include "weft/builtin_targets.hpp"
 #include "weft/errors.hpp"
 #include "weft/graph/direction_field.hpp"
@@ -318,4 +319,33 @@ TEST_CASE("weft graph --singularities: a bad file is one line with file:line, ex
   // biaxial: 3 is a valid valence, 7 is not
   CHECK(run("0 0 1 7\n", "--pattern biaxial").second.find("s.txt:1: ") != std::string::npos);
   std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("direction field: smoother than the field implied by the isotropic graph", "[field]") {
+  const TriangleMesh m = weft::makeEllipsoid(1.0, 0.8, 1.3, 4);
+  for (const weft::WeavePattern pattern : {weft::WeavePattern::Triaxial, weft::WeavePattern::Biaxial}) {
+    const int N = pattern == weft::WeavePattern::Triaxial ? 6 : 4;
+    weft::AutoGraphOptions go;
+    go.pattern = pattern;
+    go.spacing = 0.15;
+    const weft::AutoGraphResult g = weft::generateWeaveGraph(m, go);
+    // implied field: at each target vertex the direction of the nearest graph edge (the graph's
+    // edges run along its ribbons, one of the N directions)
+    std::vector<Vec3> implied(m.V.rows());
+    for (int v = 0; v < m.V.rows(); ++v) {
+      const Vec3 p = m.V.row(v).transpose();
+      double best = 1e300;
+      for (const auto& e : g.graph.edges) {
+        const Vec3 mid = 0.5 * (g.graph.nodes[e[0]] + g.graph.nodes[e[1]]);
+        const double d = (mid - p).squaredNorm();
+        if (d < best) best = d, implied[v] = g.graph.nodes[e[1]] - g.graph.nodes[e[0]];
+      }
+    }
+    DirectionFieldOptions opt;
+    opt.N = N;
+    const DirectionField f = weft::computeDirectionField(m, opt);
+    const double Eg = weft::directionFieldEnergy(m, N, implied);
+    INFO("N = " << N << ": field " << f.smoothnessEnergy << ", implied by the isotropic graph " << Eg);
+    CHECK(f.smoothnessEnergy < 0.5 * Eg);
+  }
 }

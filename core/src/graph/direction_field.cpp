@@ -277,7 +277,7 @@ std::vector<double> placedCorrection(const FieldGeometry& g, const TriangleMesh&
   return phi;
 }
 
-// Target field q (as real pairs) for curvature / direction alignment, mean magnitude 1.
+// Target field q (as real pairs) for curvature / direction alignment.
 Eigen::VectorXd alignmentTarget(const FieldGeometry& g, const TriangleMesh& mesh, const DirectionFieldOptions& opt) {
   Eigen::VectorXd q = Eigen::VectorXd::Zero(2 * g.nV);
   const auto P = [&](int v) -> Eigen::Vector3d { return mesh.V.row(v).transpose(); };
@@ -319,19 +319,31 @@ Eigen::VectorXd alignmentTarget(const FieldGeometry& g, const TriangleMesh& mesh
       T[e.i] += c;
       T[e.j] += c;
     }
+    // |q| = |k1 - k2| relative to the mean of |k1| + |k2| over the surface: umbilic regions (a
+    // sphere) pull weakly, and on a cylinder |q| = 1.
+    double curvatureScale = 0;
     for (int v = 0; v < g.nV; ++v) {
       const double a = g.e1[v].dot(T[v] * g.e1[v]), b = g.e1[v].dot(T[v] * g.e2[v]),
                    c = g.e2[v].dot(T[v] * g.e2[v]);
-      const double mag = std::hypot(a - c, 2.0 * b) / g.area[v];
+      const double half = 0.5 * std::hypot(a - c, 2.0 * b), mean = 0.5 * (a + c);
+      curvatureScale += (std::abs(mean + half) + std::abs(mean - half)) / g.area[v];
+    }
+    curvatureScale /= g.nV;
+    for (int v = 0; v < g.nV; ++v) {
+      const double a = g.e1[v].dot(T[v] * g.e1[v]), b = g.e1[v].dot(T[v] * g.e2[v]),
+                   c = g.e2[v].dot(T[v] * g.e2[v]);
+      const double mag = std::hypot(a - c, 2.0 * b) / g.area[v] / std::max(curvatureScale, 1e-300);
       const double ang = 0.5 * opt.N * std::atan2(2.0 * b, a - c);
       q[2 * v] = mag * std::cos(ang);
       q[2 * v + 1] = mag * std::sin(ang);
     }
   }
-  double mean = 0;
-  for (int v = 0; v < g.nV; ++v) mean += std::hypot(q[2 * v], q[2 * v + 1]);
-  mean /= g.nV;
-  if (mean > 0) q /= mean;
+  if (opt.align == DirectionFieldOptions::Align::Direction) {  // mean magnitude 1
+    double mean = 0;
+    for (int v = 0; v < g.nV; ++v) mean += std::hypot(q[2 * v], q[2 * v + 1]);
+    mean /= g.nV;
+    if (mean > 0) q /= mean;
+  }
   return q;
 }
 
@@ -519,10 +531,19 @@ DirectionField computeDirectionField(const TriangleMesh& mesh, const DirectionFi
         if (interior[v] >= 0) x.segment<2>(2 * v) = xi.segment<2>(2 * interior[v]);
     }
   } else if (aligned) {
+    // Two starts again, the aligned solve and the smoothest field, each refined with the
+    // alignment term; the lower total energy wins (where the target is noise, e.g. the
+    // curvature lines of a sphere, the aligned solve is full of singularities).
     const double sa = opt.alignWeight * perWeight;
     const Eigen::VectorXd q = alignmentTarget(g, mesh, opt);
     x = fs.solve(sa, q);
-    if (opt.unitIterations > 0) x = refineUnit(fs, x, sRefine, opt.unitIterations, sa, &q, nullptr);
+    if (opt.unitIterations > 0) {
+      Eigen::VectorXd y = smoothestField(fs, opt.powerIterations);
+      double E0 = 0, E1 = 0;
+      x = refineUnit(fs, x, sRefine, opt.unitIterations, sa, &q, &E0);
+      y = refineUnit(fs, y, sRefine, opt.unitIterations, sa, &q, &E1);
+      if (E1 < E0) x = y;
+    }
   } else {
     // Two starts, the smoothest (relaxed) field and the field aligned to the curvature lines,
     // each refined as a unit field; the smoother one wins. The first is right on a sphere, the
