@@ -19,6 +19,7 @@ void addBenchCommand(CLI::App& app, CommandRunner& run);
 void addDemoCommand(CLI::App& app, CommandRunner& run);
 void addGuiCommand(CLI::App& app, CommandRunner& run);
 void addCheckCommand(CLI::App& app, CommandRunner& run);    // check (app/cmd_check.cpp)
+void addCompareCommand(CLI::App& app, CommandRunner& run);  // compare (app/cmd_compare.cpp)
 
 // Shared option parsing helpers (app/cli_util.cpp).
 // Parses "1000x610" into two positive numbers; throws InputError naming the flag.

@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   addBenchCommand(app, run);
   addGuiCommand(app, run);
   addCheckCommand(app, run);
+  addCompareCommand(app, run);
   // -- end subcommands --
   try {
     app.parse(argc, argv);

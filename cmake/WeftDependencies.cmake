@@ -7,9 +7,8 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(NLopt REQUIRED)
 find_package(Catch2 2 REQUIRED)
-# Header-only: Spectra (Lanczos eigensolver, weft check), nanoflann (k-d tree, weft compare).
+# Header-only: Spectra (Lanczos eigensolver, weft check).
 find_package(Spectra 1.0 REQUIRED)
-find_package(nanoflann REQUIRED)
 
 # CGAL 5.5 is header-only; keep it out of most translation units (it is slow to compile).
 set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)

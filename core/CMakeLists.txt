@@ -7,5 +7,5 @@ target_include_directories(weft_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                      PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(weft_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE TBB::tbb weft_cholmod NLopt::nlopt CGAL::CGAL Spectra::Spectra nanoflann::nanoflann)
+  PRIVATE TBB::tbb weft_cholmod NLopt::nlopt CGAL::CGAL Spectra::Spectra)
 target_compile_options(weft_core PRIVATE -Wall -Wextra)

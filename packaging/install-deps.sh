@@ -11,7 +11,7 @@ PKGS=(
   libcgal-dev libgmp-dev libmpfr-dev libboost-dev
   libnlopt-dev libnlopt-cxx-dev
   libtbb-dev nlohmann-json3-dev libcli11-dev catch2
-  libspectra-dev libnanoflann-dev
+  libspectra-dev
   libcairo2-dev libdxflib-dev hershey-fonts-data python3-ezdxf
   libosmesa6-dev libgl-dev libglfw3-dev libimgui-dev python3-glad
   poppler-utils xvfb xauth

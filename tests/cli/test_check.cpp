@@ -1,6 +1,6 @@
-// `weft check` end to end on a small generated design: the report's stability and gravity fields,
-// the mode and sag outputs, `weft render --mode 1`, and bad options (exit 2, one line, nothing
-// written).
+// `weft check` and `weft compare` end to end on a small generated design: the report's stability
+// and gravity fields, the mode and sag outputs, `weft render --mode 1`, the design's own weave as a
+// scan, and bad options (exit 2, one line, nothing written).
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
@@ -12,7 +12,7 @@
 
 namespace fs = std::filesystem;
 
-TEST_CASE("weft check: stability, mode shape and sag of a small design", "[cli][check]") {
+TEST_CASE("weft check and compare on a small design", "[cli][check]") {
   const auto dir = weft::test::tempDir("check");
   const std::string target = weft::test::writeText((dir / "t.obj").string(), "v -1 -1 0\nv 4 -1 0\nv 4 4 0\nv -1 4 0\nf 1 2 3 4\n");
   const std::string graph = (dir / "grid.obj").string();
@@ -46,6 +46,19 @@ TEST_CASE("weft check: stability, mode shape and sag of a small design", "[cli][
   r = weft::test::runProcess({bin, "render", design, "--mode", "1", "--image", "64x48", "--out", (dir / "m.png").string()});
   CHECK(r.exitCode == 0);
   CHECK(fs::exists(dir / "m.png"));
+  // the design's own weave.obj as a scan (model units): registered onto itself
+  r = weft::test::runProcess({bin, "compare", design, "--scan", (dir / "d" / "weave.obj").string(), "--scan-units", "model",
+                              "--json", (dir / "cmp.json").string(), "--registered", (dir / "reg.ply").string()});
+  INFO(r.out << r.err);
+  REQUIRE(r.exitCode == 0);
+  const auto cj = nlohmann::json::parse(weft::test::slurpFile(dir / "cmp.json"));
+  CHECK(cj["scan_fit"].get<double>() < 1e-6);
+  CHECK(cj["ribbons"].size() > 0);
+  CHECK(fs::file_size(dir / "reg.ply") > 100);
+  r = weft::test::runProcess({bin, "compare", design, "--scan", (dir / "d" / "weave.obj").string(), "--scan-units", "furlong",
+                              "--json", (dir / "bad.json").string()});
+  CHECK(r.exitCode == 2);
+  CHECK(weft::test::countLines(r.err) == 1);
   // bad options: one line, exit 2, no report
   for (std::vector<std::string> bad : {std::vector<std::string>{"--gravity", "--density", "3parsecs"},
                                        std::vector<std::string>{"--gravity", "--support", "ids:999"},
