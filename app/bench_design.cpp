@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "bench_suites.hpp"
+#include "weft/analysis/stability.hpp"
 #include "weft/design_pipeline.hpp"
 #include "weft/errors.hpp"
 #include "weft/file_util.hpp"
@@ -89,6 +90,16 @@ json runOne(const BenchModel& m, const std::string& data, const DesignBenchArgs&
   r["optimizer"] = a.optimizer;
   r["stage3_method"] = o.stage3Method;
   r["stage3_optimizer"] = o.stage3Optimizer;
+  // the finished weave on its own (weft check, docs/sim.md §9.1)
+  if (!run.design.x.empty()) {
+    try {
+      const analysis::StabilityResult st = analysis::designStability(run.design, o.graphPath, o.graphPath);
+      r["stability"] = {{"verdict", st.verdict}, {"eigenvalues", st.eigenvalues}, {"relative", st.relative},
+                        {"converged", st.converged}, {"seconds", st.seconds}};
+    } catch (const std::exception& e) {
+      r["stability"] = {{"error", e.what()}};
+    }
+  }
   return r;
 }
 
@@ -109,18 +120,20 @@ int runDesignBench(const DesignBenchArgs& a) {
   out["resolution"] = a.resolution;
   out["models"] = json::array();
   std::printf("(stage cells: wall s / CPU s)\n");
-  std::printf("%-26s %4s %13s %13s %13s %8s %8s %9s %9s %9s %9s %5s\n", "model", "res", "stage1 s", "stage2 s", "stage3 s",
-              "total s", "cpu s", "paper s", "sim_fit", "paper fit", "rss MB", "sep");
+  std::printf("%-26s %4s %13s %13s %13s %8s %8s %9s %9s %9s %9s %5s %10s %8s\n", "model", "res", "stage1 s", "stage2 s", "stage3 s",
+              "total s", "cpu s", "paper s", "sim_fit", "paper fit", "rss MB", "sep", "lambda_min", "stable");
   for (const BenchModel& m : models) {
     const std::string& name = m.name;
     json r = runOne(m, a.data, a);
     out["models"].push_back(r);
     double paperTotal = m.paperSeconds.value("total", 0.0);
-    std::printf("%-26s %4d %13s %13s %13s %8.1f %8.1f %9.0f %9.4f %9.4f %9.0f %5d\n", name.c_str(), r.value("resolution", 0),
+    const json st = r.value("stability", json::object());
+    const double lmin = st.contains("eigenvalues") && !st["eigenvalues"].empty() ? st["eigenvalues"][0].get<double>() : 0.0;
+    std::printf("%-26s %4d %13s %13s %13s %8.1f %8.1f %9.0f %9.4f %9.4f %9.0f %5d %10.3g %8s\n", name.c_str(), r.value("resolution", 0),
                 stageCell(r["stage1"]).c_str(), stageCell(r["stage2"]).c_str(), stageCell(r["stage3"]).c_str(),
                 r.value("total_seconds", 0.0), r.value("cpu_seconds", 0.0), paperTotal, r.value("sim_fit", 0.0),
                 m.paperSimFit, r.value("peak_rss_mb", 0.0),
-                r.value("separating_crossings", 0));
+                r.value("separating_crossings", 0), lmin, st.value("verdict", std::string("-")).c_str());
     std::fflush(stdout);
     if (!a.out.empty()) writeFileAtomically(a.out, out.dump(1) + "\n");  // partial results survive a kill
   }

@@ -232,6 +232,13 @@ sim::WeaveModel displacedAlong(const sim::WeaveModel& model, const Eigen::Vector
   return m;
 }
 
+StabilityResult designStability(const Design& design, const std::string& designPath, const std::string& graphPath,
+                                const StabilityOptions& options) {
+  auto model = rebuildDesignModel(design, graphPath, designPath);
+  relaxWithoutAttraction(*model);
+  return analyzeStability(*model, options);
+}
+
 DesignModeShape designModeShape(const Design& design, const std::string& designPath, const std::string& graphFlag,
                                 int mode, double amplitude) {
   if (mode < 1 || mode > 50) throw InputError("--mode: expected 1..50");

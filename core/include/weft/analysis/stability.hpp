@@ -72,6 +72,11 @@ double maxPositionChange(const sim::WeaveModel& model, const Eigen::VectorXd& dx
 // (model units): the weave deformed along a mode shape, for display.
 sim::WeaveModel displacedAlong(const sim::WeaveModel& model, const Eigen::VectorXd& mode, double amplitude);
 
+// One call for a finished design (weft bench design, report fields): rebuilt from its graph,
+// relaxed without attraction, analysed. `designPath` only names the design in messages.
+StabilityResult designStability(const Design& design, const std::string& designPath, const std::string& graphPath,
+                                const StabilityOptions& options = {});
+
 // A saved design's K-th softest mode (1-based) for display: the design rebuilt from its graph,
 // relaxed without attraction (relaxWithoutAttraction), analysed, and moved along the mode so that
 // its largest move is amplitude x bbox diagonal. Throws InputError if fewer modes converged.
