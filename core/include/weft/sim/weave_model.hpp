@@ -249,6 +249,9 @@ class WeaveModel {
   bool sourceFramesCurrent() const;
   void buildAssembly(bool withDesign) const;
   void assemble(bool withDesign, Eigen::VectorXd* g, Eigen::SparseMatrix<double>* H) const;
+  // The attraction term's gradient into g and Hessian into the values h of the assembly pattern
+  // (h == nullptr: gradient only); nothing when its weight is 0.
+  void addAttractionDerivatives(const Assembly& as, Eigen::VectorXd& g, double* h) const;
   void computeSampleWeights();
 
   RibbonNetwork m_network;
