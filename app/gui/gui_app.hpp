@@ -1,10 +1,13 @@
 // The weft desktop application (Dear ImGui 1.86): panels, state, background jobs, 3D viewport.
 //
-// Sections of gui_app.cpp:
-//   1. look (fonts, colours)          2. jobs: load, built-in target, graph, design, fab, guide
-//   3. panels: Model, Parameters, Run, Fabrication (left column)
-//   4. View (viewport, orbit/zoom, colour modes, crossing picking and over/under flips) and the
-//      bottom tabs (convergence plot, live during a run; sheets; log)
+// Files:
+//   gui_app.cpp       look (fonts, colours), state, the frame layout and top bar, the state dump
+//   gui_app_jobs.cpp  jobs: load, built-in target, graph, design, load design, fab, guide, flips
+//   gui_panels.cpp    panels: Model, Parameters, Run, Fabrication (left column), the bottom tabs
+//                     (convergence plot, sheets, log) and the status bar
+//   gui_viewport.cpp  View: viewport, orbit/zoom, colour modes, crossing picking, over/under flips
+//   gui_plots.cpp     the convergence plot (live during a run) and the sheet preview
+//   gui_widgets.hpp   palette and small widgets shared by them
 // The UI edits weft::DesignOptions and weft::fab::FabOptions directly (STYLE.md: the UI edits the
 // same struct the CLI fills); a job receives a copy taken when it starts. All GL work (viewport
 // renders through weft::render::Renderer) happens on the UI thread, in the context that draws the
