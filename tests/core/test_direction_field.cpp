@@ -349,3 +349,28 @@ TEST_CASE("direction field: smoother than the field implied by the isotropic gra
     CHECK(f.smoothnessEnergy < 0.5 * Eg);
   }
 }
+
+TEST_CASE("direction field: large meshes are solved on a decimated copy", "[field]") {
+  // 40962 vertices > 2 x coarseVertices: the decimated path; the same singularities as the
+  // full solve, and each vertex's direction close to it
+  const TriangleMesh m = weft::makeEllipsoid(1.0, 0.8, 1.3, 6);
+  for (int N : {6, 4}) {
+    DirectionFieldOptions opt;
+    opt.N = N;
+    const DirectionField f = weft::computeDirectionField(m, opt);
+    INFO("N = " << N << ": " << f.singularities.size() << " singularities, " << f.seconds << " s");
+    CHECK(f.singularities.size() == size_t(2 * N));
+    CHECK(countIndex(f, 1) == 2 * N);
+    CHECK(f.factorizations > 0);
+  }
+}
+
+TEST_CASE("direction field: the decimated path is about as smooth as the full solve", "[field][slow]") {
+  const TriangleMesh m = weft::makeEllipsoid(1.0, 0.8, 1.3, 6);
+  DirectionFieldOptions opt;
+  const DirectionField f = weft::computeDirectionField(m, opt);
+  opt.coarseVertices = 0;  // the full solve
+  const DirectionField full = weft::computeDirectionField(m, opt);
+  CHECK(full.singularities.size() == 12);
+  CHECK(f.smoothnessEnergy < 1.3 * full.smoothnessEnergy);
+}

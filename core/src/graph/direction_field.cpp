@@ -15,7 +15,9 @@
 #include <sstream>
 
 #include "weft/errors.hpp"
+#include "graph/mesh_decimation.hpp"
 #include "weft/sim/equilibrium.hpp"
+#include "weft/surface_query.hpp"
 
 namespace weft {
 namespace {
@@ -459,6 +461,79 @@ Eigen::VectorXd refineUnit(FieldSolver& fs, Eigen::VectorXd x, double s, int ite
   return xh;
 }
 
+
+// The coarse field at the fine vertices: per fine vertex the closest point on the coarse mesh; the
+// three coarse directions there, projected into the fine tangent plane, averaged as N-th powers
+// with the barycentric weights.
+Eigen::VectorXd transferField(const FieldGeometry& g, const TriangleMesh& mesh, const TriangleMesh& coarse,
+                              const DirectionField& cf) {
+  const SurfaceQuery query(coarse);
+  std::vector<Eigen::Vector3d> pts(g.nV);
+  for (int v = 0; v < g.nV; ++v) pts[v] = mesh.V.row(v).transpose();
+  const std::vector<ClosestPoint> cps = query.closest(pts, 1);
+  Eigen::VectorXd x(2 * g.nV);
+  for (int v = 0; v < g.nV; ++v) {
+    const ClosestPoint& cp = cps[v];
+    double zx = 0, zy = 0;
+    for (int c = 0; c < 3; ++c) {
+      const Eigen::Vector3d d = cf.dir[coarse.F(cp.face, c)];
+      const Eigen::Vector3d t = d - d.dot(g.normal[v]) * g.normal[v];
+      const double a = cf.N * g.angleAt(v, t), w = cp.barycentric[c] * t.norm() + 1e-12 * c;
+      zx += w * std::cos(a);
+      zy += w * std::sin(a);
+    }
+    const double n = std::max(std::hypot(zx, zy), 1e-300);
+    x[2 * v] = zx / n;
+    x[2 * v + 1] = zy / n;
+  }
+  return x;
+}
+
+// Gauss-Seidel sweeps on the unit field: each vertex takes the direction of the weighted sum of
+// its neighbours transported to it (plus the alignment pull sa area q), i.e. the exact minimiser
+// of the unit energy in that vertex alone. Boundary vertices stay fixed with `fixBoundary`.
+void smoothUnitField(const FieldGeometry& g, int N, const std::vector<double>& rho, Eigen::VectorXd& x, int sweeps,
+                     double sa, const Eigen::VectorXd* q, bool fixBoundary) {
+  if (fixBoundary)
+    for (int v = 0; v < g.nV; ++v)
+      if (g.boundaryVertex[v] && g.boundaryTangent[v].norm() > 0) {
+        const double a = N * g.angleAt(v, g.boundaryTangent[v]);
+        x[2 * v] = std::cos(a);
+        x[2 * v + 1] = std::sin(a);
+      }
+  // adjacency with the transport into each vertex
+  std::vector<int> start(g.nV + 1, 0);
+  for (const auto& e : g.edges) ++start[e.i + 1], ++start[e.j + 1];
+  for (int v = 0; v < g.nV; ++v) start[v + 1] += start[v];
+  std::vector<int> fill(start.begin(), start.end() - 1), other(start.back());
+  std::vector<double> wc(start.back()), ws(start.back());
+  for (size_t k = 0; k < g.edges.size(); ++k) {
+    const auto& e = g.edges[k];
+    // u_j ~ e^{i N rho} u_i: into j from i rotates by +N rho, into i from j by -N rho
+    const double c = std::cos(N * rho[k]), s = std::sin(N * rho[k]);
+    int p = fill[e.j]++;
+    other[p] = e.i, wc[p] = e.w * c, ws[p] = e.w * s;
+    p = fill[e.i]++;
+    other[p] = e.j, wc[p] = e.w * c, ws[p] = -e.w * s;
+  }
+  for (int it = 0; it < sweeps; ++it)
+    for (int v = 0; v < g.nV; ++v) {
+      if (fixBoundary && g.boundaryVertex[v] && g.boundaryTangent[v].norm() > 0) continue;
+      double zx = 0, zy = 0;
+      for (int p = start[v]; p < start[v + 1]; ++p) {
+        const double ux = x[2 * other[p]], uy = x[2 * other[p] + 1];
+        zx += wc[p] * ux - ws[p] * uy;
+        zy += ws[p] * ux + wc[p] * uy;
+      }
+      if (q) {
+        zx += sa * g.area[v] * (*q)[2 * v];
+        zy += sa * g.area[v] * (*q)[2 * v + 1];
+      }
+      const double n = std::hypot(zx, zy);
+      if (n > 1e-300) x[2 * v] = zx / n, x[2 * v + 1] = zy / n;
+    }
+}
+
 }  // namespace
 
 DirectionField computeDirectionField(const TriangleMesh& mesh, const DirectionFieldOptions& opt) {
@@ -472,97 +547,122 @@ DirectionField computeDirectionField(const TriangleMesh& mesh, const DirectionFi
   }
   const FieldGeometry g = buildGeometry(mesh);
   const int N = opt.N;
-  std::vector<double> rho = edgeRho(g);
-  if (!opt.placed.empty()) {
-    const std::vector<double> phi = placedCorrection(g, mesh, N, opt.placed);
-    for (size_t k = 0; k < rho.size(); ++k) rho[k] += phi[k];
-  }
-  FieldSolver fs(g, N, rho);
-  double h = 0;
-  for (const auto& e : g.edges) h += (mesh.V.row(e.j) - mesh.V.row(e.i)).norm();
-  h /= std::max<size_t>(1, g.edges.size());
-  const double sRefine = opt.unitStiffness / (h * h);
-  // alignment shift: the target is smoothed over ~ 0.1 diagonal / sqrt(weight)
-  const double perWeight = 100.0 / (g.diagonal * g.diagonal);
-
   Eigen::VectorXd x;
   using Align = DirectionFieldOptions::Align;
   bool hasBoundary = false;
   for (bool b : g.boundaryVertex) hasBoundary = hasBoundary || b;
   const bool aligned = (opt.align == Align::Curvature || opt.align == Align::Direction) && opt.alignWeight > 0;
-  if (opt.align == Align::Boundary && hasBoundary) {
-    // Dirichlet: boundary values fixed to a family along the boundary, interior minimises E.
-    Eigen::VectorXd xb = Eigen::VectorXd::Zero(2 * g.nV);
-    std::vector<int> interior(g.nV, -1);
-    int nI = 0;
-    for (int v = 0; v < g.nV; ++v) {
-      if (g.boundaryVertex[v] && g.boundaryTangent[v].norm() > 0) {
-        const double a = N * g.angleAt(v, g.boundaryTangent[v]);
-        xb[2 * v] = std::cos(a);
-        xb[2 * v + 1] = std::sin(a);
-      } else {
-        interior[v] = nI++;
-      }
+  std::vector<double> rho = edgeRho(g);
+  int solves = 0, factorizations = 0;
+  if (opt.coarseVertices > 0 && g.nV > 2 * opt.coarseVertices) {
+    // Large meshes: the field of a decimated copy, carried over and smoothed here (the sparse
+    // factor of a 200k-vertex mesh costs seconds; the field's features are much coarser).
+    const TriangleMesh coarse = detail::decimateMesh(mesh, opt.coarseVertices);
+    if (coarse.V.rows() < g.nV) {
+      DirectionFieldOptions copt = opt;
+      copt.coarseVertices = 0;
+      const DirectionField cf = computeDirectionField(coarse, copt);
+      solves = cf.linearSolves;
+      factorizations = cf.factorizations;
+      x = transferField(g, mesh, coarse, cf);
+      Eigen::VectorXd q;
+      if (aligned) q = alignmentTarget(g, mesh, opt);
+      smoothUnitField(g, N, rho, x, opt.fineSweeps, aligned ? opt.alignWeight * 100.0 / (g.diagonal * g.diagonal) : 0.0,
+                      aligned ? &q : nullptr, opt.align == Align::Boundary && hasBoundary);
     }
-    x = xb;
-    if (nI > 0) {
-      const Eigen::SparseMatrix<double> H = energyMatrix(g, N, rho, fs.regularization);
-      const Eigen::SparseMatrix<double> Hs = H.selfadjointView<Eigen::Upper>();
-      std::vector<Eigen::Triplet<double>> t;
-      Eigen::VectorXd rhs = Eigen::VectorXd::Zero(2 * nI);
-      for (int col = 0; col < Hs.outerSize(); ++col)
-        for (Eigen::SparseMatrix<double>::InnerIterator it(Hs, col); it; ++it) {
-          const int r = int(it.row()), vr = r / 2, vc = col / 2;
-          if (interior[vr] < 0) continue;
-          const int rr = 2 * interior[vr] + r % 2;
-          if (interior[vc] >= 0) {
-            const int cc = 2 * interior[vc] + col % 2;
-            if (rr <= cc) t.emplace_back(rr, cc, it.value());
-          } else {
-            rhs[rr] -= it.value() * xb[col];
-          }
+  }
+  if (x.size() == 0) {
+    if (!opt.placed.empty()) {
+      const std::vector<double> phi = placedCorrection(g, mesh, N, opt.placed);
+      for (size_t k = 0; k < rho.size(); ++k) rho[k] += phi[k];
+    }
+    FieldSolver fs(g, N, rho);
+    struct CountOnExit {
+      const FieldSolver& f;
+      int &s, &c;
+      ~CountOnExit() { s = f.solves, c = f.factorizations; }
+    } countOnExit{fs, solves, factorizations};
+    double h = 0;
+    for (const auto& e : g.edges) h += (mesh.V.row(e.j) - mesh.V.row(e.i)).norm();
+    h /= std::max<size_t>(1, g.edges.size());
+    const double sRefine = opt.unitStiffness / (h * h);
+    // alignment shift: the target is smoothed over ~ 0.1 diagonal / sqrt(weight)
+    const double perWeight = 100.0 / (g.diagonal * g.diagonal);
+
+    if (opt.align == Align::Boundary && hasBoundary) {
+      // Dirichlet: boundary values fixed to a family along the boundary, interior minimises E.
+      Eigen::VectorXd xb = Eigen::VectorXd::Zero(2 * g.nV);
+      std::vector<int> interior(g.nV, -1);
+      int nI = 0;
+      for (int v = 0; v < g.nV; ++v) {
+        if (g.boundaryVertex[v] && g.boundaryTangent[v].norm() > 0) {
+          const double a = N * g.angleAt(v, g.boundaryTangent[v]);
+          xb[2 * v] = std::cos(a);
+          xb[2 * v + 1] = std::sin(a);
+        } else {
+          interior[v] = nI++;
         }
-      Eigen::SparseMatrix<double> HI(2 * nI, 2 * nI);
-      HI.setFromTriplets(t.begin(), t.end());
-      sim::SymmetricSolver solver(sim::LinearSolverKind::Supernodal, sim::SparseOrdering::Amd);
-      if (!solver.factorize(HI)) throw std::logic_error("direction field: interior system not positive definite");
-      const Eigen::VectorXd xi = solver.solve(rhs);
-      for (int v = 0; v < g.nV; ++v)
-        if (interior[v] >= 0) x.segment<2>(2 * v) = xi.segment<2>(2 * interior[v]);
-    }
-  } else if (aligned) {
-    // Two starts again, the aligned solve and the smoothest field, each refined with the
-    // alignment term; the lower total energy wins (where the target is noise, e.g. the
-    // curvature lines of a sphere, the aligned solve is full of singularities).
-    const double sa = opt.alignWeight * perWeight;
-    const Eigen::VectorXd q = alignmentTarget(g, mesh, opt);
-    x = fs.solve(sa, q);
-    if (opt.unitIterations > 0) {
-      Eigen::VectorXd y = smoothestField(fs, opt.powerIterations);
-      double E0 = 0, E1 = 0;
-      x = refineUnit(fs, x, sRefine, opt.unitIterations, sa, &q, &E0);
-      y = refineUnit(fs, y, sRefine, opt.unitIterations, sa, &q, &E1);
-      if (E1 < E0) x = y;
-    }
-  } else {
-    // Two starts, the smoothest (relaxed) field and the field aligned to the curvature lines,
-    // each refined as a unit field; the smoother one wins. The first is right on a sphere, the
-    // second on a torus of revolution, where the relaxed optimum has pairs of singularities
-    // that the unit optimum does not.
-    // (placed singularities: the corrected connection decides, the curvature start does not)
-    x = smoothestField(fs, opt.powerIterations);
-    Eigen::VectorXd y;
-    if (opt.unitIterations > 0 && opt.placed.empty()) {
-      DirectionFieldOptions curv = opt;
-      curv.align = Align::Curvature;
-      y = fs.solve(perWeight, alignmentTarget(g, mesh, curv));
-    }
-    if (opt.unitIterations > 0) {
-      double E0 = 0, E1 = 0;
-      x = refineUnit(fs, x, sRefine, opt.unitIterations, 0.0, nullptr, &E0);
-      if (y.size() > 0) {
-        y = refineUnit(fs, y, sRefine, opt.unitIterations, 0.0, nullptr, &E1);
+      }
+      x = xb;
+      if (nI > 0) {
+        const Eigen::SparseMatrix<double> H = energyMatrix(g, N, rho, fs.regularization);
+        const Eigen::SparseMatrix<double> Hs = H.selfadjointView<Eigen::Upper>();
+        std::vector<Eigen::Triplet<double>> t;
+        Eigen::VectorXd rhs = Eigen::VectorXd::Zero(2 * nI);
+        for (int col = 0; col < Hs.outerSize(); ++col)
+          for (Eigen::SparseMatrix<double>::InnerIterator it(Hs, col); it; ++it) {
+            const int r = int(it.row()), vr = r / 2, vc = col / 2;
+            if (interior[vr] < 0) continue;
+            const int rr = 2 * interior[vr] + r % 2;
+            if (interior[vc] >= 0) {
+              const int cc = 2 * interior[vc] + col % 2;
+              if (rr <= cc) t.emplace_back(rr, cc, it.value());
+            } else {
+              rhs[rr] -= it.value() * xb[col];
+            }
+          }
+        Eigen::SparseMatrix<double> HI(2 * nI, 2 * nI);
+        HI.setFromTriplets(t.begin(), t.end());
+        sim::SymmetricSolver solver(sim::LinearSolverKind::Supernodal, sim::SparseOrdering::Amd);
+        if (!solver.factorize(HI)) throw std::logic_error("direction field: interior system not positive definite");
+        const Eigen::VectorXd xi = solver.solve(rhs);
+        for (int v = 0; v < g.nV; ++v)
+          if (interior[v] >= 0) x.segment<2>(2 * v) = xi.segment<2>(2 * interior[v]);
+      }
+    } else if (aligned) {
+      // Two starts again, the aligned solve and the smoothest field, each refined with the
+      // alignment term; the lower total energy wins (where the target is noise, e.g. the
+      // curvature lines of a sphere, the aligned solve is full of singularities).
+      const double sa = opt.alignWeight * perWeight;
+      const Eigen::VectorXd q = alignmentTarget(g, mesh, opt);
+      x = fs.solve(sa, q);
+      if (opt.unitIterations > 0) {
+        Eigen::VectorXd y = smoothestField(fs, opt.powerIterations);
+        double E0 = 0, E1 = 0;
+        x = refineUnit(fs, x, sRefine, opt.unitIterations, sa, &q, &E0);
+        y = refineUnit(fs, y, sRefine, opt.unitIterations, sa, &q, &E1);
         if (E1 < E0) x = y;
+      }
+    } else {
+      // Two starts, the smoothest (relaxed) field and the field aligned to the curvature lines,
+      // each refined as a unit field; the smoother one wins. The first is right on a sphere, the
+      // second on a torus of revolution, where the relaxed optimum has pairs of singularities
+      // that the unit optimum does not.
+      // (placed singularities: the corrected connection decides, the curvature start does not)
+      x = smoothestField(fs, opt.powerIterations);
+      Eigen::VectorXd y;
+      if (opt.unitIterations > 0 && opt.placed.empty()) {
+        DirectionFieldOptions curv = opt;
+        curv.align = Align::Curvature;
+        y = fs.solve(perWeight, alignmentTarget(g, mesh, curv));
+      }
+      if (opt.unitIterations > 0) {
+        double E0 = 0, E1 = 0;
+        x = refineUnit(fs, x, sRefine, opt.unitIterations, 0.0, nullptr, &E0);
+        if (y.size() > 0) {
+          y = refineUnit(fs, y, sRefine, opt.unitIterations, 0.0, nullptr, &E1);
+          if (E1 < E0) x = y;
+        }
       }
     }
   }
@@ -578,8 +678,8 @@ DirectionField computeDirectionField(const TriangleMesh& mesh, const DirectionFi
     out.dir[v] = std::cos(a) * g.e1[v] + std::sin(a) * g.e2[v];
   }
   out.smoothnessEnergy = energyOf(g, N, psi);
-  out.linearSolves = fs.solves;
-  out.factorizations = fs.factorizations;
+  out.linearSolves = solves;
+  out.factorizations = factorizations;
   out.singularities = singularitiesOf(g, mesh, N, psi);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;

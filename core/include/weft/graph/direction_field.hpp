@@ -54,6 +54,12 @@ struct DirectionFieldOptions {
   // at most this many solves; stiffness s in units of 1 / (mean edge)^2 (smaller = more global).
   int unitIterations = 20;
   double unitStiffness = 0.1;
+  // Meshes with more than 2 x coarseVertices vertices: the field is solved on an edge-collapse
+  // decimation to about coarseVertices vertices, carried over by closest points and smoothed by
+  // fineSweeps Gauss-Seidel sweeps of the unit energy on the full mesh (placed singularities
+  // are then imposed on the coarse level only). 0 = always solve on the full mesh.
+  int coarseVertices = 12000;
+  int fineSweeps = 10;
   int powerIterations = 30;   // inverse power iterations at most (Align::None; stops when converged)
 };
 
