@@ -391,3 +391,57 @@ TEST_CASE("stage II Gauss-Newton: intermediate phases stop at the gradient reduc
   // the last phase still converges: the final objective hardly depends on how far phase 1 went
   CHECK(loose.result.objective == Approx(tight.result.objective).epsilon(1e-3));
 }
+
+TEST_CASE("stage I: the metric switches to the Hessian diagonal when the mass metric freezes the design", "[stage1]") {
+  // A rough start (rest curvatures with +-0.4 noise, like the bunny's geodesic initialisation
+  // near its ears): the shift an indefinite x block needs, in the mass metric, freezes p.
+  auto run = [](inverse::Stage1Options::Metric metric, double noise, double& F, Eigen::VectorXd& p, std::string& status) {
+    CapScene sc(6);
+    sim::WeaveModel& m = *sc.model;
+    inverse::initializeDesignFromSurface(m, *sc.surface);
+    Eigen::VectorXd p0 = m.getDesign();
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> u(-noise, noise);
+    for (int s = 0; s < m.numSegments(); ++s)
+      for (int k = 1; k < m.resolution(); ++k) p0[m.restKappaIndex(s, k)] += u(rng);
+    m.setDesign(p0);
+    m.setAttractionWeight(1e-5);
+    inverse::Stage1Options s1;
+    s1.metric = metric;
+    // the cap's stalls are shorter than a large model's (the bunny at resolution 8: damping > 1000
+    // for 49 consecutive iterations; this start: 6, then cycles of ~3)
+    s1.frozenDesignIterations = 3;
+    auto r = inverse::runStage1(m, s1, {}, nullptr);
+    F = r.objective;
+    p = m.getDesign();
+    status = r.status;
+    INFO(r.status);
+    CHECK(r.converged);
+    return r.iterations;
+  };
+  using M = inverse::Stage1Options::Metric;
+  double fd = 0, fm = 0, fa = 0;
+  Eigen::VectorXd pd, pm, pa;
+  std::string sd, sm, sa;
+  const int itD = run(M::HessianDiagonal, 0.4, fd, pd, sd);
+  const int itM = run(M::Mass, 0.4, fm, pm, sm);
+  const int itA = run(M::Auto, 0.4, fa, pa, sa);
+  INFO("iterations: diagonal " << itD << ", mass " << itM << ", auto " << itA << " (" << sa << "); F " << fd << ", "
+       << fm << ", " << fa << "; max |dp| " << (pd - pm).lpNorm<Eigen::Infinity>());
+  // measured: 28 (diagonal), 111 (mass), 22 (auto, switched at iteration 3) iterations, the same
+  // minimum (|dp| 2e-8)
+  CHECK(2 * itD < itM);
+  CHECK(fd <= fm * (1 + 1e-8));
+  CHECK((pd - pm).lpNorm<Eigen::Infinity>() < 1e-5);
+  CHECK(sa.find("metric: Hessian diagonal") != std::string::npos);
+  CHECK(2 * itA < itM);
+  CHECK(fa <= fm * (1 + 1e-8));
+  CHECK((pa - pm).lpNorm<Eigen::Infinity>() < 1e-5);
+  // a start that does not stall keeps the mass metric, bit for bit
+  const int itM0 = run(M::Mass, 0.0, fm, pm, sm);
+  const int itA0 = run(M::Auto, 0.0, fa, pa, sa);
+  CHECK(sa.find("metric") == std::string::npos);
+  CHECK(itA0 == itM0);
+  CHECK(fa == fm);
+  CHECK((pa - pm).lpNorm<Eigen::Infinity>() == 0);
+}

@@ -1,4 +1,7 @@
 // Stage I (reference-notes.md §6) and the design initialisation of §6.1.
+// Newton on z = [x; p] with the Hessian modified as H + tau M until it factorises (Nocedal & Wright's
+// "Cholesky with added multiple"). M: the authors' mass metric, switched to the Hessian diagonal
+// once it has frozen the design (Stage1Options::metric; docs/inverse.md "Stage I").
 #include <Eigen/Geometry>
 #include <chrono>
 #include <algorithm>
@@ -113,6 +116,8 @@ StageResult runStage1(sim::WeaveModel& model, const Stage1Options& o, const Iter
   std::vector<double> diagBase(N);
   double tau = 0;
   int it = 0;
+  bool diagonalMetric = o.metric == Stage1Options::Metric::HessianDiagonal;
+  int frozenRun = 0, switchedAt = -1;
   for (; it < o.maxIterations; ++it) {
     if (progress && progress->cancelled()) throw Cancelled();
     model.updateSourceFrames();
@@ -183,7 +188,12 @@ StageResult runStage1(sim::WeaveModel& model, const Stage1Options& o, const Iter
     }
     double hmax = 0;
     for (int i = 0; i < N; ++i) hmax = std::max(hmax, std::abs(diagBase[i]));
-    const double scale = (hmax > 0 ? hmax : 1.0) / massMax;
+    double scale = (hmax > 0 ? hmax : 1.0) / massMax;
+    if (diagonalMetric) {
+      // every variable shifted by tau times its own curvature (a floor for the rare zero diagonal)
+      scale = 1.0;
+      for (int i = 0; i < N; ++i) mass[i] = std::max(std::abs(diagBase[i]), 1e-8 * (hmax > 0 ? hmax : 1.0));
+    }
     // Cholesky with added multiple of the metric.
     tau = tau > 0 ? tau / 4 : 0;
     bool ok = false;
@@ -194,6 +204,19 @@ StageResult runStage1(sim::WeaveModel& model, const Stage1Options& o, const Iter
       tau = std::max(4 * tau, 1e-8);
     }
     if (!ok) { res.status = "Hessian modification failed"; break; }
+    if (o.metric == Stage1Options::Metric::Auto && !diagonalMetric) {
+      // has the mass metric's shift frozen the design? (damping of the p block by the shift)
+      double pd = 0, pm = 0;
+      for (int i = nx; i < N; ++i)
+        if (active[i]) { pd = std::max(pd, std::abs(diagBase[i])); pm = std::max(pm, mass[i]); }
+      const bool frozen = pd > 0 && tau * scale * pm > o.frozenDesignDamping * pd;
+      frozenRun = frozen ? frozenRun + 1 : 0;
+      if (frozenRun >= o.frozenDesignIterations) {
+        diagonalMetric = true;  // from the next iteration on, its shift from zero
+        switchedAt = it;
+        tau = 0;
+      }
+    }
     Eigen::VectorXd rhs = -g;
     for (int i = 0; i < N; ++i) if (!active[i]) rhs[i] = 0;
     Eigen::VectorXd d = solver.solve(rhs);
@@ -218,6 +241,10 @@ StageResult runStage1(sim::WeaveModel& model, const Stage1Options& o, const Iter
     }
   }
   if (it >= o.maxIterations && res.status.empty()) res.status = "iteration limit";
+  if (switchedAt >= 0)
+    res.status += "; metric: Hessian diagonal from iteration " + std::to_string(switchedAt + 1) +
+                  " (the mass metric's shift had frozen the design for " + std::to_string(o.frozenDesignIterations) +
+                  " iterations)";
   res.iterations = it;
   res.objective = objective(nullptr, nullptr, nullptr);
   res.seconds = since(t0);

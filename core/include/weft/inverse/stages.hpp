@@ -70,6 +70,23 @@ struct Stage1Options {
   std::vector<int> extraFixedDofs;  // more x indices to pin (e.g. boundary crossings)
   // Factorisation of the stage-I Newton system; Auto = the rule in stage1.cpp (measured).
   sim::LinearSolverKind solver = sim::LinearSolverKind::Auto;
+  // Metric M of the Hessian modification H + tau M (docs/inverse.md "Stage I"):
+  //  Mass: the authors' (lumped mass on x, the shortest segment length on p, times
+  //    max|diag H| / max M). Its p entries are 1e4-1e5x the x masses, so the shift an indefinite
+  //    x block needs can freeze the design: on the bunny (resolution 8) |dp| ~1e-8 for hundreds of
+  //    iterations, 500 iterations without converging;
+  //  HessianDiagonal: M = |diag H| per variable (Marquardt scaling): every variable damped by the
+  //    same fraction of its own curvature (bunny: converged in 131 iterations, same minimum as
+  //    Mass on the eight reference models in 0.4-1.1x its iterations);
+  //  Auto (default): Mass until it has damped the design variables by more than
+  //    frozenDesignDamping for frozenDesignIterations consecutive iterations, then HessianDiagonal
+  //    for the rest of the stage (so a run that never stalls is the authors' path, bit for bit).
+  enum class Metric { Auto, HessianDiagonal, Mass };
+  Metric metric = Metric::Auto;
+  // the damping of the design block: tau x (its shift) / max|diag H_pp| (the reference models at
+  // resolution 20: above 1000 for at most 7 consecutive iterations at the start; the bunny: 49)
+  double frozenDesignDamping = 1e3;
+  int frozenDesignIterations = 12;
 };
 
 StageResult runStage1(sim::WeaveModel& model, const Stage1Options& options, const IterationCallback& callback,
