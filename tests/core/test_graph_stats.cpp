@@ -5,8 +5,15 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <sys/wait.h>
 
+#include "test_support.hpp"
 #include "weft/auto_graph.hpp"
 #include "weft/builtin_targets.hpp"
 #include "weft/graph/graph_stats.hpp"
@@ -137,4 +144,45 @@ TEST_CASE("graph stats: icosidodecahedron has 12 pentagonal holes and 6 closed r
   const auto j = weft::weaveGraphStatsJson(s);
   CHECK(j["singular_holes_by_sides"]["5"] == 12);
   CHECK(j["singular_hole_list"].size() == 12);
+}
+
+TEST_CASE("weft graph --json and weft inspect report the weave statistics", "[graph_stats][cli]") {
+  const auto dir = weft::test::tempDir("graph-stats-cli");
+  const std::string target = (dir / "sphere.obj").string(), graph = (dir / "g.obj").string();
+  weft::writeSurfaceObj(weft::makeIcosphere(3), target);
+  const auto run = [&](const std::string& args) {
+    const std::string cmd = "\"" + weft::test::weftBinary() + "\" " + args + " > \"" + (dir / "out.txt").string() +
+                            "\" 2>&1";
+    const int status = std::system(cmd.c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  REQUIRE(run("graph --target \"" + target + "\" --spacing 0.3 --out \"" + graph + "\" --json \"" +
+              (dir / "g.json").string() + "\"") == 0);
+  const auto slurp = [](const std::filesystem::path& p) {
+    std::ifstream in(p);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  const nlohmann::json g = nlohmann::json::parse(slurp(dir / "g.json"));
+  CHECK(g["method"] == "isotropic");
+  const nlohmann::json& s = g["stats"];
+  CHECK(s["pattern"] == "triaxial");
+  CHECK(s["crossings"].get<int>() > 100);
+  CHECK(s["crossings_per_ribbon_max"].get<int>() >= s["crossings_per_ribbon_median"].get<double>());
+  CHECK(s["singular_hole_list"].size() == size_t(s["singular_holes"].get<int>()));
+  CHECK(s["spacing_reference"].get<double>() == Approx(0.3 * std::sqrt(3.0) / 2));
+  CHECK(slurp(dir / "out.txt").find("singular holes") != std::string::npos);
+  // inspect: the same numbers for the same graph (its pattern detected, spacing vs the median)
+  REQUIRE(run("inspect --target \"" + target + "\" --graph \"" + graph + "\" --json \"" + (dir / "i.json").string() +
+              "\"") == 0);
+  const nlohmann::json i = nlohmann::json::parse(slurp(dir / "i.json"));
+  const nlohmann::json& w = i["weave_stats"];
+  for (const char* k : {"pattern", "crossings", "ribbons", "closed_ribbons", "crossings_per_ribbon_max",
+                        "singular_holes", "singular_holes_by_sides", "angle_deviation_mean_deg"})
+    CHECK(w[k] == s[k]);
+  // a --json into a missing folder is refused before any work
+  CHECK(run("graph --target \"" + target + "\" --spacing 0.3 --out \"" + graph + "\" --json \"" +
+            (dir / "nope" / "g.json").string() + "\"") == 2);
+  std::filesystem::remove_all(dir);
 }
