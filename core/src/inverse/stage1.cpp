@@ -57,6 +57,12 @@ StageResult runStage1(sim::WeaveModel& model, const Stage1Options& o, const Iter
   const int nx = model.numSimDofs(), np = model.numDesignDofs(), N = nx + np;
   const sim::AttractionSettings savedAttraction = model.attraction();
   model.setAttractionWeight(0.0);  // stage I: elastic energy only
+  if (o.straight) {
+    Eigen::VectorXd p = model.getDesign();
+    for (int s = 0; s < model.numSegments(); ++s)
+      for (int i = 1; i < model.resolution(); ++i) p[model.restKappaIndex(s, i)] = 0;
+    model.setDesign(p);
+  }
   DesignRegularization reg(model, false);
 
   double E0 = model.elasticEnergy();
@@ -70,6 +76,9 @@ StageResult runStage1(sim::WeaveModel& model, const Stage1Options& o, const Iter
   for (int c = 0; c < model.numCrossings(); ++c)
     for (int k = 0; k < 3; ++k) fixed[model.crossingDofOffset(c) + k] = 1;
   for (int i : o.extraFixedDofs) if (i >= 0 && i < nx) fixed[i] = 1;
+  if (o.straight)
+    for (int s = 0; s < model.numSegments(); ++s)
+      for (int i = 1; i < model.resolution(); ++i) fixed[nx + model.restKappaIndex(s, i)] = 1;
   Eigen::VectorXd lower = Eigen::VectorXd::Constant(N, -std::numeric_limits<double>::infinity());
   const double lb = o.lengthBoundFactor * model.initialMinRestLength();
   for (int i : model.terminalLengthDofs()) lower[i] = lb;

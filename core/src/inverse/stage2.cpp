@@ -399,11 +399,13 @@ void initContext(Stage2Context& c, sim::WeaveModel& model, DesignObjective& obje
   c.gGood = Eigen::VectorXd::Zero(model.numDesignDofs());
 }
 
-// bounds: |kappa| <= 2 pi, L >= 0.125 min L (recomputed per phase); clamps p into them
-void designBounds(const sim::WeaveModel& model, Eigen::VectorXd& p, std::vector<double>& lb, std::vector<double>& ub) {
+// bounds: |kappa| <= 2 pi (0 for straight strips), L >= 0.125 min L (recomputed per phase);
+// clamps p into them
+void designBounds(const sim::WeaveModel& model, Eigen::VectorXd& p, std::vector<double>& lb, std::vector<double>& ub,
+                  bool straight) {
   const int np = model.numDesignDofs();
-  lb.assign(np, -2 * M_PI);
-  ub.assign(np, 2 * M_PI);
+  lb.assign(np, straight ? 0.0 : -2 * M_PI);
+  ub.assign(np, straight ? 0.0 : 2 * M_PI);
   double minL = std::numeric_limits<double>::infinity();
   for (int s = 0; s < model.numSegments(); ++s) minL = std::min(minL, p[model.restLengthIndex(s)]);
   for (int s = 0; s < model.numSegments(); ++s) {
@@ -444,7 +446,7 @@ detail::PhaseResult detail::optimiseDesignPhase(sim::WeaveModel& model, DesignOb
   const int np = model.numDesignDofs();
   Eigen::VectorXd p = model.getDesign();
   std::vector<double> lb, ub;
-  designBounds(model, p, lb, ub);
+  designBounds(model, p, lb, ub, o.straight);
   // L-BFGS with bounds; when it gives up (a run of failed equilibria corrupts its line search),
   // restart it from the best design so far with a fresh memory, a few times per phase.
   nlopt_result r = NLOPT_FAILURE;
@@ -519,7 +521,7 @@ detail::PhaseResult detail::optimiseDesignPhaseGaussNewton(sim::WeaveModel& mode
   const int np = model.numDesignDofs();
   Eigen::VectorXd p = model.getDesign();
   std::vector<double> lb, ub;
-  designBounds(model, p, lb, ub);
+  designBounds(model, p, lb, ub, o.straight);
   c.evaluations = 0;
   PhaseResult pr;
   pr.optimizer = "gauss-newton";

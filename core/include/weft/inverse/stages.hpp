@@ -68,6 +68,9 @@ struct Stage1Options {
   int maxIterations = 500;
   double lengthBoundFactor = 0.01;  // lengths >= factor x initial minimum edge rest length
   std::vector<int> extraFixedDofs;  // more x indices to pin (e.g. boundary crossings)
+  // Straight strips (weft design --straight): the rest curvatures are set to zero and held there;
+  // only the rest lengths are design variables (stock strips, as traditional kagome weaving).
+  bool straight = false;
   // Factorisation of the stage-I Newton system; Auto = the rule in stage1.cpp (measured).
   sim::LinearSolverKind solver = sim::LinearSolverKind::Auto;
   // Metric M of the Hessian modification H + tau M (docs/inverse.md "Stage I"):
@@ -129,6 +132,7 @@ struct Stage2Options {
   int equilibriumIterations = 50;  // per design evaluation (the authors: 25 with a 2nd-order prediction)
   double equilibriumTolerance = 1e-7;
   std::vector<int> fixedDofs;       // x indices pinned in every equilibrium
+  bool straight = false;            // rest curvatures held at zero (bounds 0..0), as Stage1Options
   std::vector<int> featureCrossings;
   double featureMultiplier = 1;
   double timeBudgetSeconds = 0;     // 0 = none
