@@ -26,7 +26,7 @@ struct CheckArgs {
   std::string design, graph, json, modeObj, sagObj, sagDesign;
   int modes = 4, threads = 1;
   double modeAmplitude = 0.05;
-  bool gravity = false;
+  bool gravity = false, straight = false;
   std::string density = "1380kg/m3", support = "bottom", young, up = "y";
 };
 
@@ -116,7 +116,7 @@ int runCheck(const CheckArgs& a) {
   const Eigen::Vector3d up = parseUp(a.up);
   Design design = loadDesign(a.design);
   const std::string graphPath = analysis::resolveDesignGraph(design, a.design, a.graph);
-  auto model = analysis::rebuildDesignModel(design, graphPath, a.design, a.threads);
+  auto model = analysis::rebuildDesignModel(design, graphPath, a.design, a.threads, a.straight);
   sim::WeaveModel& m = *model;
   const double diag = design.bboxDiagonal > 0 ? design.bboxDiagonal : 1;
   const double mm = design.mmPerUnit;
@@ -126,6 +126,7 @@ int runCheck(const CheckArgs& a) {
   const sim::EquilibriumResult& relax = rx.solve;
   const double maxMove = rx.maxMove;
   const int pin = rx.pinnedCrossing;
+  if (a.straight) std::printf("check: straight strips on the graph of the design (zero rest curvature)\n");
   std::printf("check: %s: %d DoFs; relaxed without the target attraction: %s in %d iterations, |g| %.2g, max move %.3g mm\n",
               a.design.c_str(), m.numSimDofs(), relax.status.c_str(), relax.iterations, relax.gradientNorm, maxMove * mm);
 
@@ -134,6 +135,7 @@ int runCheck(const CheckArgs& a) {
   j["design"] = a.design;
   j["graph"] = graphPath;
   j["sim_dofs"] = m.numSimDofs();
+  j["straight_strips"] = a.straight;
   j["mm_per_unit"] = mm;
   j["bbox_diagonal"] = diag;
   j["relaxation"] = {{"converged", relax.converged}, {"status", relax.status}, {"iterations", relax.iterations},
@@ -145,6 +147,12 @@ int runCheck(const CheckArgs& a) {
   const analysis::StabilityResult st = analysis::analyzeStability(m, so);
   printStability("stability", st);
   j["stability"] = stabilityJson(st, so);
+  // a state the relaxation did not bring to equilibrium is still moving: its eigenvalues describe
+  // that state, not a rest shape (the rigid basis is not exactly null there either)
+  j["stability"]["at_equilibrium"] = relax.converged;
+  if (!relax.converged)
+    std::printf("note: the relaxation did not converge (%s): the eigenvalues are those of a state still moving\n",
+                relax.status.c_str());
 
   // everything to write is staged and committed at the end (nothing half-written)
   FileSetWriter files;
@@ -232,6 +240,9 @@ void addCheckCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--mode-obj", a->modeObj, "Write the weave deformed along the softest mode (ribbon mid-surfaces, OBJ)");
   sub->add_option("--mode-amplitude", a->modeAmplitude, "Largest move of the drawn mode, as a fraction of the bbox diagonal")
       ->capture_default_str();
+  sub->add_flag("--straight", a->straight,
+                "Check the weave of straight strips on the same graph instead (zero rest curvature, rest lengths from the "
+                "graph; relaxed from straight segments)");
   sub->add_flag("--gravity", a->gravity, "Also solve the equilibrium under self-weight with --support held");
   sub->add_option("--density", a->density, "Ribbon material density (kg/m3 or g/cm3; PETE 1380kg/m3)")->capture_default_str();
   sub->add_option("--young", a->young, "Young's modulus (Pa, MPa, GPa; default: the design's E read in MPa)");

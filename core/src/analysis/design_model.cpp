@@ -36,7 +36,7 @@ std::string resolveDesignGraph(const Design& d, const std::string& designPath, c
 }
 
 std::unique_ptr<sim::WeaveModel> rebuildDesignModel(const Design& d, const std::string& graphPath,
-                                                    const std::string& designPath, int threads) {
+                                                    const std::string& designPath, int threads, bool straightStrips) {
   if (d.p.empty() || d.x.empty() || d.crossings.empty())
     throw InputError(designPath, 0, "the design has no optimised state (run weft design with stage I first)");
   WeaveGraph graph = readGraphObj(graphPath);
@@ -62,6 +62,7 @@ std::unique_ptr<sim::WeaveModel> rebuildDesignModel(const Design& d, const std::
   if ((int)d.p.size() != m->numDesignDofs() || (int)d.x.size() != m->numSimDofs())
     throw InputError(designPath, 0,
                      "the design's state does not match its graph at resolution " + std::to_string(d.resolution));
+  if (straightStrips) return m;
   m->setDesign(Eigen::Map<const Eigen::VectorXd>(d.p.data(), (Eigen::Index)d.p.size()));
   try {
     if (!d.sourceFrames.empty()) m->setSourceFrames(d.sourceFrames);

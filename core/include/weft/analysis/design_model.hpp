@@ -23,8 +23,12 @@ std::string resolveDesignGraph(const Design& design, const std::string& designPa
 
 // A WeaveModel at the design's saved state (no attraction). Throws InputError when the design has
 // no optimised state or does not match the graph.
+// straightStrips: the model's straight-ribbon initial state instead (rest lengths from the graph's
+// node distances, zero rest curvature, straight segments between the nodes; the same network,
+// material and widths), the weave of stock straight strips on the same graph.
 std::unique_ptr<sim::WeaveModel> rebuildDesignModel(const Design& design, const std::string& graphPath,
-                                                    const std::string& designPath, int threads = 1);
+                                                    const std::string& designPath, int threads = 1,
+                                                    bool straightStrips = false);
 
 // The design with its ribbons' geometry (points, normals) and crossings taken from the model's
 // current state; p, x and the frames are updated too.
