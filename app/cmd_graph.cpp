@@ -27,6 +27,7 @@ struct GraphCommandOptions {
   std::string target, pattern = "triaxial", spacing, size, out;
   std::string method = "isotropic", align = "none", direction, singularities, json;
   double alignWeight = 1.0;
+  long crossings = 0;
   int iterations = 6;
   int relax = 40;
 };
@@ -105,7 +106,7 @@ int runGraph(const GraphCommandOptions& o) {
                      ": applies to --method field only");
   opt.quadRelaxIterations = o.relax;
   double spacingUnit = 0, sizeUnit = 0;
-  double spacing = parseLength("--spacing", o.spacing, spacingUnit);
+  double spacing = o.crossings > 0 && o.spacing.empty() ? 1.0 : parseLength("--spacing", o.spacing, spacingUnit);
   double size = 0;
   if (!o.size.empty()) {
     size = parseLength("--size", o.size, sizeUnit);
@@ -138,6 +139,8 @@ int runGraph(const GraphCommandOptions& o) {
   }
   opt.spacing = spacing;
   opt.sourceName = o.target;
+  if (o.crossings < 0) throw InputError("--crossings: must be positive, got " + std::to_string(o.crossings));
+  opt.targetCrossings = o.crossings;
 
   AutoGraphResult result = generateWeaveGraph(target, opt);
   RibbonNetwork net = RibbonNetwork::build(result.graph, o.out);
@@ -147,7 +150,7 @@ int runGraph(const GraphCommandOptions& o) {
   const AutoGraphStats& s = result.stats;
   std::printf("wrote %s: %s graph, %zu nodes, %zu edges, median edge %.4g (spacing %.4g model units)\n",
               o.out.c_str(), weavePatternName(opt.pattern), result.graph.nodes.size(),
-              result.graph.edges.size(), s.medianGraphEdge, opt.spacing);
+              result.graph.edges.size(), s.medianGraphEdge, s.spacing);
   std::printf("crossings %d, ribbons %d (%d closed, %d open), valence 2: %d  3: %d  4: %d, over/under conflicts %d\n",
               st.crossings, st.ribbons, st.closedRibbons, st.openRibbons, st.valenceHistogram[2],
               st.valenceHistogram[3], st.valenceHistogram[4], st.conflicts);
@@ -158,11 +161,15 @@ int runGraph(const GraphCommandOptions& o) {
   if (s.distortedCrossings > 0)
     std::printf("\nwarning: %d crossing(s) have their edges far from the surface plane; a smaller --spacing resolves the surface better",
                 s.distortedCrossings);
-  std::printf("\ntime %.2f s (remeshing %.2f s)\n", s.seconds, s.remeshSeconds);
+  std::printf("\ntime %.2f s (remeshing %.2f s", s.seconds, s.remeshSeconds);
+  if (opt.method == GraphMethod::FieldAligned)
+    std::printf(", field %.2f s on %d vertices, %d run(s); spacing used %.4g", s.fieldSeconds, s.fieldVertices,
+                s.spacingRounds, s.spacing);
+  std::printf(")\n");
   GraphStatsOptions so;
   so.patternGiven = true;
   so.pattern = opt.pattern;
-  so.spacing = opt.spacing;
+  so.spacing = s.spacing;
   const WeaveGraphStats ws = computeWeaveGraphStats(net, so);
   std::printf("%s", weaveGraphStatsSummary(ws).c_str());
   if (!o.json.empty()) {
@@ -171,7 +178,7 @@ int runGraph(const GraphCommandOptions& o) {
     j["target"] = o.target;
     j["graph"] = o.out;
     j["method"] = graphMethodName(opt.method);
-    j["spacing"] = opt.spacing;
+    j["spacing"] = s.spacing;
     j["seconds"] = s.seconds;
     j["base_vertices"] = s.baseVertices;
     j["base_faces"] = s.baseFaces;
@@ -191,8 +198,8 @@ void addGraphCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--pattern", o->pattern, "Weave pattern: triaxial (kagome) or biaxial")->capture_default_str();
   sub->add_option("--spacing", o->spacing,
                   "Remeshed triangle edge length L: model units (0.2) or physical with --size (30mm); "
-                  "graph edges come out at about L/2")
-      ->required();
+                  "graph edges come out at about L/2");
+  sub->add_option("--crossings", o->crossings, "Aim at about this many crossings (instead of --spacing)");
   sub->add_option("--size", o->size, "Physical size of the target's largest bounding-box extent (e.g. 250mm)");
   sub->add_option("--out", o->out, "Output graph (OBJ v/l lines, written atomically)")->required();
   sub->add_option("--method", o->method, "Base mesh: isotropic (CGAL remeshing) or field (aligned to a smooth direction field)")

@@ -18,13 +18,19 @@
 #include <cmath>
 #include <complex>
 #include <cstdio>
+#include <cstdlib>
 #include <deque>
+#include <memory>
 #include <numeric>
 #include <unordered_map>
 #include <unordered_set>
 
 #include "auto_graph_detail.hpp"
+#include "graph/lattice_extraction.hpp"
+#include "graph/lattice_scale.hpp"
+#include "graph/position_field.hpp"
 #include "weft/errors.hpp"
+#include "weft/graph/direction_field.hpp"
 #include "weft/ribbon_network.hpp"
 
 namespace weft {
@@ -425,6 +431,9 @@ void relaxQuadsTowardSquares(PolygonMesh& mesh, int iterations,
 
 // ---------------------------------------------------------------------------------------------
 
+// Singular: vertices of irregular valence and faces of irregular size (both are holes of the
+// weave). The defect sum weighs a face's (regularFace - size) by regularInterior / regularFace,
+// so that it equals regularInterior * chi for any polygon mesh (Euler).
 void fillBaseStats(const PolygonMesh& mesh, const EdgeTopology& topo, int regularInterior,
                    int regularBoundary, AutoGraphStats& s) {
   std::vector<int> valence;
@@ -435,6 +444,7 @@ void fillBaseStats(const PolygonMesh& mesh, const EdgeTopology& topo, int regula
   s.baseFaces = static_cast<int>(mesh.faces.size());
   s.eulerCharacteristic = s.baseVertices - s.baseEdges + s.baseFaces;
   s.singularities = 0;
+  s.interiorSingularities = 0;
   s.valenceDefectSum = 0;
   s.interiorValenceHistogram.assign(1, 0);
   s.boundaryValenceHistogram.assign(1, 0);
@@ -444,7 +454,18 @@ void fillBaseStats(const PolygonMesh& mesh, const EdgeTopology& topo, int regula
     ++hist[valence[v]];
     int regular = onBoundary[v] ? regularBoundary : regularInterior;
     if (valence[v] != regular) ++s.singularities;
+    if (valence[v] != regular && !onBoundary[v]) ++s.interiorSingularities;
     s.valenceDefectSum += regular - valence[v];
+  }
+  const int regularFace = regularInterior == 6 ? 3 : 4;
+  s.irregularFaces = 0;
+  for (const auto& f : mesh.faces) {
+    const int size = static_cast<int>(f.size());
+    if (size == regularFace) continue;
+    ++s.singularities;
+    ++s.interiorSingularities;
+    ++s.irregularFaces;
+    s.valenceDefectSum += (regularFace - size) * regularInterior / regularFace;
   }
   // Boundary loops: components of the boundary-edge graph.
   UnionFind uf(mesh.V.rows());
@@ -554,12 +575,181 @@ WeaveGraph medialGraph(const PolygonMesh& mesh, std::vector<std::array<int, 2>>*
   return g;
 }
 
-AutoGraphResult generateWeaveGraph(const TriangleMesh& target, const AutoGraphOptions& options) {
+namespace {
+
+// Per vertex of hierarchy level `level`, one of the N directions of a smooth N-direction field.
+// The global field (Knöppel et al.) on the fine mesh, restricted to the level; the local
+// Instant-Meshes smoothing when WEFT_FIELD_LOCAL is set (for comparison).
+std::vector<Vec3> fieldDirections(const TriangleMesh& fine, graph::FieldHierarchy& hierarchy, int N,
+                                  int level, const AutoGraphOptions& options, int& fieldSingularities) {
+  if (std::getenv("WEFT_FIELD_LOCAL")) return graph::smoothOrientationField(hierarchy, N, 10, level);
+  DirectionFieldOptions dopt;
+  dopt.N = N;
+  if (const char* e = std::getenv("WEFT_FIELD_CURV")) {
+    dopt.align = DirectionFieldOptions::Align::Curvature;
+    dopt.alignWeight = std::atof(e);
+  }
+  if (const char* e = std::getenv("WEFT_FIELD_POWER")) dopt.powerIterations = std::atoi(e);
+  DirectionField field = computeDirectionField(fine, dopt);
+  fieldSingularities = static_cast<int>(field.singularities.size());
+  if (std::getenv("WEFT_FIELD_TRIVIAL") && !field.singularities.empty()) {
+    // Re-solve with the singularities placed where they are: the connection is then corrected
+    // to be flat away from them (on closed surfaces), so the field is parallel in the conformally
+    // flattened metric and the conformal lattice scale below integrates without dislocations.
+    for (const auto& c : field.singularities) {
+      PlacedSingularity p;
+      p.position = c.position;
+      p.valence = N - c.index;
+      dopt.placed.push_back(p);
+    }
+    field = computeDirectionField(fine, dopt);
+  }
+  if (std::getenv("WEFT_FIELD_DEBUG")) {
+    std::vector<int> byIndex(2 * N + 1, 0);
+    for (auto& c : field.singularities) ++byIndex[std::clamp(c.index + N, 0, 2 * N)];
+    std::fprintf(stderr, "direction field: %zu singularities:", field.singularities.size());
+    for (int k = 0; k <= 2 * N; ++k)
+      if (byIndex[k]) std::fprintf(stderr, " index %d: %d", k - N, byIndex[k]);
+    std::fprintf(stderr, "\n");
+  }
+  double strength = options.conformalScale;
+  if (const char* e = std::getenv("WEFT_FIELD_CONFORMAL")) strength = std::atof(e);
+  if (strength > 0) {
+    graph::LatticeScaleOptions sopt;
+    sopt.strength = strength;
+    std::vector<double> r = graph::conformalLatticeScale(fine, field.singularities, N, sopt);
+    if (std::getenv("WEFT_FIELD_DEBUG")) {
+      auto [mn, mx] = std::minmax_element(r.begin(), r.end());
+      std::fprintf(stderr, "lattice scale: min %.3g at (%.3g %.3g %.3g), max %.3g at (%.3g %.3g %.3g)\n", *mn,
+                   fine.V(mn - r.begin(), 0), fine.V(mn - r.begin(), 1), fine.V(mn - r.begin(), 2), *mx,
+                   fine.V(mx - r.begin(), 0), fine.V(mx - r.begin(), 1), fine.V(mx - r.begin(), 2));
+    }
+    hierarchy.levels[0].relScale = r;
+    for (size_t l = 0; l + 1 < hierarchy.levels.size(); ++l) {  // area-weighted restriction
+      const graph::FieldGraph& g = hierarchy.levels[l];
+      graph::FieldGraph& c = hierarchy.levels[l + 1];
+      c.relScale.assign(static_cast<size_t>(c.size()), 0.0);
+      for (int i = 0; i < g.size(); ++i) c.relScale[hierarchy.parent[l][i]] += g.area[i] * g.relScale[i];
+      for (int p = 0; p < c.size(); ++p) c.relScale[p] /= std::max(c.area[p], 1e-300);
+    }
+  }
+  return graph::restrictDirections(hierarchy, field.dir, N, 0)[level];
+}
+
+// Field-aligned base mesh (src/graph/): refine the target to ~fieldResolution edges per lattice
+// edge, direction field, position field, lattice extraction, projection onto the target.
+PolygonMesh fieldAlignedBase(const TriangleMesh& target, const AutoGraphOptions& options, double L,
+                             TriangleMesh& oriented, AutoGraphStats& stats,
+                             std::unique_ptr<auto_graph_detail::SurfaceProjector>& projector) {
+  using Clock = std::chrono::steady_clock;
+  const std::string& source = options.sourceName;
+  const bool biaxial = options.pattern == WeavePattern::Biaxial;
+  const int N = biaxial ? 4 : 6;
+  // Lattice edge: triangles of side L; quads of side L / sqrt 2 (graph edges ~ L/2 for both).
+  const double s = biaxial ? L / std::sqrt(2.0) : L;
+  const auto tr = Clock::now();
+  const double maxEdge = s / std::max(2, options.fieldResolution) * 1.5;
+  TriangleMesh fine = auto_graph_detail::refineLongEdges(target, maxEdge, source, &oriented);
+  stats.remeshSeconds = std::chrono::duration<double>(Clock::now() - tr).count();
+  stats.remeshedVertices = static_cast<int>(fine.V.rows());
+  stats.remeshedFaces = static_cast<int>(fine.F.rows());
+  {
+    PolygonMesh finePoly = toPolygonMesh(fine);
+    requireSingleManifoldComponent(finePoly, buildEdgeTopology(finePoly), source);
+  }
+  const auto tf = Clock::now();
+  graph::FieldHierarchy hierarchy = graph::buildHierarchy(graph::buildFieldGraph(fine));
+  // Targets much finer than needed: the field and the extraction run on the hierarchy level of
+  // about fieldResolution edges per lattice edge.
+  const int level = std::getenv("WEFT_FIELD_LEVEL0") ? 0 : graph::levelForEdgeLength(hierarchy, s / std::max(2, options.fieldResolution));
+  const graph::FieldGraph& work = hierarchy.levels[level];
+  stats.fieldVertices = work.size();
+  std::vector<Vec3> q = fieldDirections(fine, hierarchy, N, level, options, stats.fieldSingularities);
+  graph::PositionFieldOptions popt;
+  popt.N = N;
+  popt.scale = s;
+  if (const char* e = std::getenv("WEFT_FIELD_SWEEPS")) popt.sweepsPerLevel = std::atoi(e);
+  if (const char* e = std::getenv("WEFT_FIELD_FINE")) popt.fineSweeps = std::atoi(e);
+  std::vector<Vec3> o = graph::solvePositionField(hierarchy, graph::restrictDirections(hierarchy, q, N, level),
+                                                  popt, level);
+  stats.fieldSeconds = std::chrono::duration<double>(Clock::now() - tf).count();
+  if (std::getenv("WEFT_FIELD_DEBUG")) {
+    int so = 0, sp = 0;
+    if (level == 0) graph::countFieldSingularities(fine, hierarchy.levels[0], q, o, N, s, so, sp);
+    std::fprintf(stderr, "field: %d levels, working level %d (%d vertices), orientation singular faces %d, position singular faces %d\n",
+                 static_cast<int>(hierarchy.levels.size()), level, work.size(), so, sp);
+  }
+
+  std::vector<bool> onBoundary(static_cast<size_t>(fine.V.rows()), false);
+  bool closed = true;
+  {
+    std::unordered_map<std::uint64_t, int> count;
+    for (Eigen::Index f = 0; f < fine.F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) ++count[edgeKey(fine.F(f, k), fine.F(f, (k + 1) % 3))];
+    for (auto& [key, c] : count)
+      if (c == 1) {
+        onBoundary[key >> 32] = onBoundary[key & 0xffffffffu] = true;
+        closed = false;
+      }
+  }
+  for (int l = 0; l < level; ++l) {  // a coarse vertex is on the boundary if a child is
+    std::vector<bool> up(static_cast<size_t>(hierarchy.levels[l + 1].size()), false);
+    for (size_t i = 0; i < onBoundary.size(); ++i)
+      if (onBoundary[i]) up[hierarchy.parent[l][i]] = true;
+    onBoundary = std::move(up);
+  }
+  graph::LatticeExtractionOptions eopt;
+  eopt.N = N;
+  eopt.scale = s;
+  eopt.closedTarget = closed;
+  std::vector<Vec3> normals;
+  graph::LatticeExtractionStats es;
+  PolygonMesh base = graph::extractLatticeMesh(work, q, o, onBoundary, eopt, &normals, &es);
+  stats.filledHoles = es.holesFilled;
+  stats.droppedFaces = es.droppedFaces;
+  if (base.faces.size() < 4)
+    throw InputError(source, 0, "the field-aligned mesh at spacing " + fmt(L) +
+                                    " has fewer than 4 faces; use a smaller spacing");
+  projector = std::make_unique<auto_graph_detail::SurfaceProjector>(oriented);
+  for (Eigen::Index v = 0; v < base.V.rows(); ++v)
+    base.V.row(v) = projector->closestPointFacing(base.V.row(v).transpose(), normals[v], L).transpose();
+  // Tangential relaxation (half-way to the neighbours' mean, in the tangent plane, then back
+  // onto the target): evens out the lattice's rounding and the averaged cluster positions, which
+  // otherwise leave crossings whose four edges are far from one plane. Boundary vertices stay.
+  {
+    EdgeTopology topo = buildEdgeTopology(base);
+    const int nv = static_cast<int>(base.V.rows());
+    std::vector<std::vector<int>> nbrs(nv);
+    std::vector<bool> boundary(nv, false);
+    for (size_t e = 0; e < topo.edges.size(); ++e) {
+      int a = topo.edges[e][0], b = topo.edges[e][1];
+      nbrs[a].push_back(b), nbrs[b].push_back(a);
+      if (topo.edgeFaces[e].size() == 1) boundary[a] = boundary[b] = true;
+    }
+    int relax = options.fieldRelaxIterations;
+    if (const char* e = std::getenv("WEFT_FIELD_RELAX")) relax = std::atoi(e);
+    for (int it = 0; it < relax; ++it) {
+      Eigen::MatrixX3d next = base.V;
+      for (int v = 0; v < nv; ++v) {
+        if (boundary[v] || nbrs[v].empty()) continue;
+        Vec3 mean = Vec3::Zero();
+        for (int w : nbrs[v]) mean += base.V.row(w).transpose();
+        mean /= static_cast<double>(nbrs[v].size());
+        const Vec3 p = base.V.row(v).transpose(), n = normals[v];
+        Vec3 d = mean - p;
+        d -= d.dot(n) * n;
+        next.row(v) = projector->closestPointFacing(p + 0.5 * d, n, L).transpose();
+      }
+      base.V = next;
+    }
+  }
+  return base;
+}
+
+AutoGraphResult generateOnce(const TriangleMesh& target, const AutoGraphOptions& options, double L) {
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   const std::string& source = options.sourceName;
-  if (target.F.rows() == 0 || target.V.rows() < 3) throw InputError(source, 0, "the target has no faces");
-  const double L = options.spacing;
   if (!(L > 0) || !std::isfinite(L))
     throw InputError("--spacing: must be a positive length, got " + fmt(L));
   const double diag = boundingBoxDiagonal(target.V);
@@ -582,30 +772,37 @@ AutoGraphResult generateWeaveGraph(const TriangleMesh& target, const AutoGraphOp
 
   AutoGraphResult result;
   AutoGraphStats& stats = result.stats;
-  const auto tr = Clock::now();
+  stats.spacing = L;
   TriangleMesh oriented;
-  TriangleMesh remeshed = auto_graph_detail::remeshIsotropic(
-      target, remeshLength, std::max(1, options.remeshIterations), source, &oriented);
-  stats.remeshSeconds = std::chrono::duration<double>(Clock::now() - tr).count();
-  stats.remeshedVertices = static_cast<int>(remeshed.V.rows());
-  stats.remeshedFaces = static_cast<int>(remeshed.F.rows());
-  if (remeshed.F.rows() < 4)
-    throw InputError(source, 0, "remeshing at spacing " + fmt(L) +
-                                    " left fewer than 4 triangles; use a smaller spacing");
-  PolygonMesh tri = toPolygonMesh(remeshed);
-  EdgeTopology triTopo = buildEdgeTopology(tri);
-  requireSingleManifoldComponent(tri, triTopo, source);
-
-  auto_graph_detail::SurfaceProjector projector(oriented);
-  if (!biaxial) {
-    result.base = std::move(tri);
-    fillBaseStats(result.base, triTopo, 6, 4, stats);
+  std::unique_ptr<auto_graph_detail::SurfaceProjector> projector;
+  if (options.method == GraphMethod::FieldAligned) {
+    result.base = fieldAlignedBase(target, options, L, oriented, stats, projector);
+    if (biaxial) fillBaseStats(result.base, buildEdgeTopology(result.base), 4, 3, stats);
+    else fillBaseStats(result.base, buildEdgeTopology(result.base), 6, 4, stats);
   } else {
-    std::vector<int> partner = pairTriangles(tri, triTopo);
-    PolygonMesh quadDominant = mergePairs(tri, triTopo, partner, stats.unpairedTriangles);
-    result.base = quadSplit(quadDominant, projector, remeshLength);
-    relaxQuadsTowardSquares(result.base, options.quadRelaxIterations, projector, remeshLength);
-    fillBaseStats(result.base, buildEdgeTopology(result.base), 4, 3, stats);
+    const auto tr = Clock::now();
+    TriangleMesh remeshed = auto_graph_detail::remeshIsotropic(
+        target, remeshLength, std::max(1, options.remeshIterations), source, &oriented);
+    stats.remeshSeconds = std::chrono::duration<double>(Clock::now() - tr).count();
+    stats.remeshedVertices = static_cast<int>(remeshed.V.rows());
+    stats.remeshedFaces = static_cast<int>(remeshed.F.rows());
+    if (remeshed.F.rows() < 4)
+      throw InputError(source, 0, "remeshing at spacing " + fmt(L) +
+                                      " left fewer than 4 triangles; use a smaller spacing");
+    PolygonMesh tri = toPolygonMesh(remeshed);
+    EdgeTopology triTopo = buildEdgeTopology(tri);
+    requireSingleManifoldComponent(tri, triTopo, source);
+    projector = std::make_unique<auto_graph_detail::SurfaceProjector>(oriented);
+    if (!biaxial) {
+      result.base = std::move(tri);
+      fillBaseStats(result.base, triTopo, 6, 4, stats);
+    } else {
+      std::vector<int> partner = pairTriangles(tri, triTopo);
+      PolygonMesh quadDominant = mergePairs(tri, triTopo, partner, stats.unpairedTriangles);
+      result.base = quadSplit(quadDominant, *projector, remeshLength);
+      relaxQuadsTowardSquares(result.base, options.quadRelaxIterations, *projector, remeshLength);
+      fillBaseStats(result.base, buildEdgeTopology(result.base), 4, 3, stats);
+    }
   }
 
   WeaveGraph graph = medialGraph(result.base);
@@ -618,7 +815,7 @@ AutoGraphResult generateWeaveGraph(const TriangleMesh& target, const AutoGraphOp
       Vec3 n = Vec3::Zero();
       for (int f : baseTopo.edgeFaces[i]) n += faceNormal[f];
       Vec3& p = graph.nodes[i];
-      Vec3 q = projector.closestPointFacing(p, n, remeshLength);
+      Vec3 q = projector->closestPointFacing(p, n, remeshLength);
       stats.maxProjectionDistance = std::max(stats.maxProjectionDistance, (q - p).norm());
       p = q;
     }
@@ -643,6 +840,77 @@ AutoGraphResult generateWeaveGraph(const TriangleMesh& target, const AutoGraphOp
   result.graph = std::move(graph);
   stats.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return result;
+}
+
+}  // namespace
+
+double spacingForCrossings(const TriangleMesh& target, WeavePattern pattern, long crossings) {
+  // Triaxial: a triangle lattice of side L has A / (sqrt3/2 L^2) vertices and 3 edges per vertex.
+  // Biaxial: quads of side L / sqrt2 have 2 edges per vertex: crossings = 4 A / L^2.
+  const double area = triangleArea(target);
+  const double c = static_cast<double>(std::max(1L, crossings));
+  return pattern == WeavePattern::Biaxial ? std::sqrt(4.0 * area / c) : std::sqrt(2.0 * std::sqrt(3.0) * area / c);
+}
+
+namespace {
+
+// Field-aligned: the lattice between the field's singularities fits only at some spacings (the
+// lattice vector from one singularity to the next must be integral); elsewhere the position field
+// adds dislocations (5-7 pairs). Spacings within a few percent are tried and the one with the
+// fewest singular holes inside the surface is kept (stopping at the field's own count).
+AutoGraphResult refineSpacing(const TriangleMesh& target, const AutoGraphOptions& options, AutoGraphResult first,
+                              std::chrono::steady_clock::time_point t0) {
+  AutoGraphResult best = std::move(first);
+  if (options.method == GraphMethod::FieldAligned) {
+    const double L = best.stats.spacing;
+    const double factors[] = {0.985, 1.015, 0.97, 1.03, 0.955, 1.045};
+    const int rounds = best.stats.spacingRounds;
+    int tried = 1;
+    for (double f : factors) {
+      if (tried >= options.fieldSpacingTrials || best.stats.interiorSingularities <= best.stats.fieldSingularities)
+        break;
+      AutoGraphResult r;
+      try {
+        r = generateOnce(target, options, L * f);
+      } catch (const InputError&) {
+        continue;
+      }
+      ++tried;
+      if (r.stats.interiorSingularities < best.stats.interiorSingularities) best = std::move(r);
+    }
+    best.stats.spacingRounds = rounds + tried - 1;
+  }
+  best.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return best;
+}
+
+}  // namespace
+
+AutoGraphResult generateWeaveGraph(const TriangleMesh& target, const AutoGraphOptions& options) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  if (target.F.rows() == 0 || target.V.rows() < 3)
+    throw InputError(options.sourceName, 0, "the target has no faces");
+  if (options.targetCrossings <= 0) return refineSpacing(target, options, generateOnce(target, options, options.spacing), t0);
+  if (options.targetCrossings > options.maxCrossings)
+    throw InputError("--crossings: " + std::to_string(options.targetCrossings) + " is above the limit of " +
+                     std::to_string(options.maxCrossings));
+  double L = spacingForCrossings(target, options.pattern, options.targetCrossings);
+  const double diag = boundingBoxDiagonal(target.V);
+  L = std::min(L, 0.5 * diag);
+  AutoGraphResult best = generateOnce(target, options, L);
+  int rounds = 1;
+  auto relErr = [&](const AutoGraphResult& r) {
+    return std::abs(static_cast<double>(r.stats.crossings) / options.targetCrossings - 1.0);
+  };
+  for (int k = 0; k < 2 && relErr(best) > 0.03 && best.stats.crossings > 0; ++k) {
+    L = std::min(0.5 * diag, L * std::sqrt(static_cast<double>(best.stats.crossings) / options.targetCrossings));
+    AutoGraphResult r = generateOnce(target, options, L);
+    ++rounds;
+    if (relErr(r) < relErr(best)) best = std::move(r);
+  }
+  best.stats.spacingRounds = rounds;
+  return refineSpacing(target, options, std::move(best), t0);
 }
 
 }  // namespace weft

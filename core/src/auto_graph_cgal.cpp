@@ -109,6 +109,20 @@ TriangleMesh remeshIsotropic(const TriangleMesh& target, double edgeLength, int 
   return toTriangleMesh(mesh, sourceName);
 }
 
+TriangleMesh refineLongEdges(const TriangleMesh& target, double maxEdge, const std::string& sourceName,
+                             TriangleMesh* oriented) {
+  Mesh mesh = toSurfaceMesh(target, sourceName);
+  if (oriented) *oriented = toTriangleMesh(mesh, sourceName);
+  try {
+    std::vector<Mesh::Edge_index> all(mesh.edges().begin(), mesh.edges().end());
+    PMP::split_long_edges(all, maxEdge, mesh);
+  } catch (const std::exception& e) {
+    throw InputError(sourceName, 0, std::string("refining the surface failed: ") + e.what());
+  }
+  mesh.collect_garbage();
+  return toTriangleMesh(mesh, sourceName);
+}
+
 struct SurfaceProjector::Impl {
   using Primitive = CGAL::AABB_triangle_primitive<Kernel, std::vector<Triangle>::const_iterator>;
   using Tree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;

@@ -20,6 +20,11 @@ namespace weft::auto_graph_detail {
 TriangleMesh remeshIsotropic(const TriangleMesh& target, double edgeLength, int iterations,
                              const std::string& sourceName, TriangleMesh* oriented = nullptr);
 
+// Repairs and orients the target as remeshIsotropic does, then splits every edge longer than
+// maxEdge (CGAL split_long_edges; vertices stay on the input surface, which is unchanged).
+TriangleMesh refineLongEdges(const TriangleMesh& target, double maxEdge, const std::string& sourceName,
+                             TriangleMesh* oriented = nullptr);
+
 // Closest points on a triangle mesh (CGAL AABB tree over its non-degenerate triangles).
 class SurfaceProjector {
  public:

@@ -27,6 +27,12 @@ namespace weft {
 
 enum class WeavePattern { Triaxial, Biaxial };
 
+// Isotropic: CGAL isotropic remesh (irregular vertices everywhere, long wandering ribbons).
+// FieldAligned: an N-direction field (N = 6 / 4), an Instant-Meshes position field on the target
+// refined to ~8 vertices per spacing, and the extracted triangle / quad mesh (src/graph/): regular
+// lattice except at the field's singularities.
+enum class GraphMethod { Isotropic, FieldAligned };
+
 // Parses "triaxial" / "biaxial" (throws InputError naming `flag` otherwise).
 WeavePattern parseWeavePattern(const std::string& text, const std::string& flag = "--pattern");
 const char* weavePatternName(WeavePattern pattern);
@@ -51,6 +57,18 @@ struct AutoGraphOptions {
   int remeshIterations = 6;       // CGAL isotropic remeshing iterations
   int quadRelaxIterations = 40;   // biaxial: square-fitting relaxation sweeps (0 = none)
   long maxCrossings = 200000;     // refuse spacings that would give more crossings than this
+  GraphMethod method = GraphMethod::Isotropic;
+  // > 0: aim at this many crossings; `spacing` is then estimated from the target's area and
+  // corrected by up to two re-runs (within ~3 %). 0: use `spacing` as given.
+  long targetCrossings = 0;
+  int fieldResolution = 8;        // field-aligned: fine-mesh edges per lattice edge
+  // Field-aligned: how much the lattice spacing follows the conformal factor that flattens the
+  // surface (0 = constant spacing, more dislocations on curved surfaces; 1 = fully conformal).
+  double conformalScale = 1.0;
+  int fieldRelaxIterations = 3;   // field-aligned: tangential smoothing sweeps of the extracted mesh
+  // Field-aligned: spacings tried (the given one, then +-1.5 %, +-3 %, +-4.5 %) for the fewest
+  // singular holes; 1 = only the given spacing.
+  int fieldSpacingTrials = 5;
   std::string sourceName = "target";  // file name used in error messages
 };
 
@@ -61,9 +79,13 @@ struct AutoGraphStats {
   int eulerCharacteristic = 0;  // V - E + F of the base mesh
   int boundaryLoops = 0;
   // Base-mesh vertices whose valence differs from the regular one (interior 6 / boundary 4 for
-  // triangles, interior 4 / boundary 3 for quads): the weave's singularities.
+  // triangles, interior 4 / boundary 3 for quads), plus faces that are not triangles / quads
+  // (irregularFaces; only the field-aligned biaxial mesh has them): the weave's singularities.
   int singularities = 0;
-  // Sum over base vertices of (regular - valence); equals 6 chi (triangles) or 4 chi (quads).
+  int interiorSingularities = 0;  // the same without boundary vertices
+  int irregularFaces = 0;
+  // Sum over base vertices of (regular - valence), plus over faces (regular size - size) times
+  // 2 (triangles) or 1 (quads); equals 6 chi (triangles) or 4 chi (quads).
   int valenceDefectSum = 0;
   std::vector<int> interiorValenceHistogram;  // index = valence
   std::vector<int> boundaryValenceHistogram;
@@ -76,6 +98,13 @@ struct AutoGraphStats {
   double medianGraphEdge = 0.0;
   double maxProjectionDistance = 0.0;  // largest node displacement by the projection
   double seconds = 0.0, remeshSeconds = 0.0;
+  // Field-aligned method: fine mesh size, time in field + position field, extraction repairs.
+  int fieldVertices = 0;
+  int fieldSingularities = 0;  // of the direction field
+  double fieldSeconds = 0.0;
+  int filledHoles = 0, droppedFaces = 0;
+  double spacing = 0.0;  // the spacing used (differs from the option with targetCrossings)
+  int spacingRounds = 1;
 };
 
 // A polygon mesh (faces as vertex cycles, consistently oriented) on the target.
@@ -93,6 +122,10 @@ struct AutoGraphResult {
 // Generates the weave graph on `target`. Throws InputError (with options.sourceName) when the
 // target cannot be used (not a manifold surface, several components, spacing out of range).
 AutoGraphResult generateWeaveGraph(const TriangleMesh& target, const AutoGraphOptions& options);
+
+// First estimate of the spacing L that gives `crossings` crossings on the target (from its area,
+// assuming a regular lattice: 2 sqrt3 A / L^2 triaxial, 4 A / L^2 biaxial).
+double spacingForCrossings(const TriangleMesh& target, WeavePattern pattern, long crossings);
 
 // Medial graph of a polygon mesh: a node at each edge midpoint (positions as given, unprojected),
 // nodes joined in cyclic order around each face. Node i belongs to mesh edge edgeVertices[i].
