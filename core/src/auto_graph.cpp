@@ -578,53 +578,19 @@ WeaveGraph medialGraph(const PolygonMesh& mesh, std::vector<std::array<int, 2>>*
 namespace {
 
 // Per vertex of hierarchy level `level`, one of the N directions of a smooth N-direction field.
-// The global field (Knöppel et al.) on the fine mesh, restricted to the level; the local
-// Instant-Meshes smoothing when WEFT_FIELD_LOCAL is set (for comparison).
+// The direction field (Knöppel et al., weft/graph/direction_field.hpp) on the fine mesh with the
+// user's alignment and placed singularities, restricted to hierarchy level `level`; also the
+// conformal lattice scale on every level.
 std::vector<Vec3> fieldDirections(const TriangleMesh& fine, graph::FieldHierarchy& hierarchy, int N,
                                   int level, const AutoGraphOptions& options, int& fieldSingularities) {
-  if (std::getenv("WEFT_FIELD_LOCAL")) return graph::smoothOrientationField(hierarchy, N, 10, level);
-  DirectionFieldOptions dopt;
+  DirectionFieldOptions dopt = options.field;
   dopt.N = N;
-  if (const char* e = std::getenv("WEFT_FIELD_CURV")) {
-    dopt.align = DirectionFieldOptions::Align::Curvature;
-    dopt.alignWeight = std::atof(e);
-  }
-  if (const char* e = std::getenv("WEFT_FIELD_POWER")) dopt.powerIterations = std::atoi(e);
   DirectionField field = computeDirectionField(fine, dopt);
   fieldSingularities = static_cast<int>(field.singularities.size());
-  if (std::getenv("WEFT_FIELD_TRIVIAL") && !field.singularities.empty()) {
-    // Re-solve with the singularities placed where they are: the connection is then corrected
-    // to be flat away from them (on closed surfaces), so the field is parallel in the conformally
-    // flattened metric and the conformal lattice scale below integrates without dislocations.
-    for (const auto& c : field.singularities) {
-      PlacedSingularity p;
-      p.position = c.position;
-      p.valence = N - c.index;
-      dopt.placed.push_back(p);
-    }
-    field = computeDirectionField(fine, dopt);
-  }
-  if (std::getenv("WEFT_FIELD_DEBUG")) {
-    std::vector<int> byIndex(2 * N + 1, 0);
-    for (auto& c : field.singularities) ++byIndex[std::clamp(c.index + N, 0, 2 * N)];
-    std::fprintf(stderr, "direction field: %zu singularities:", field.singularities.size());
-    for (int k = 0; k <= 2 * N; ++k)
-      if (byIndex[k]) std::fprintf(stderr, " index %d: %d", k - N, byIndex[k]);
-    std::fprintf(stderr, "\n");
-  }
-  double strength = options.conformalScale;
-  if (const char* e = std::getenv("WEFT_FIELD_CONFORMAL")) strength = std::atof(e);
-  if (strength > 0) {
+  if (options.conformalScale > 0) {
     graph::LatticeScaleOptions sopt;
-    sopt.strength = strength;
-    std::vector<double> r = graph::conformalLatticeScale(fine, field.singularities, N, sopt);
-    if (std::getenv("WEFT_FIELD_DEBUG")) {
-      auto [mn, mx] = std::minmax_element(r.begin(), r.end());
-      std::fprintf(stderr, "lattice scale: min %.3g at (%.3g %.3g %.3g), max %.3g at (%.3g %.3g %.3g)\n", *mn,
-                   fine.V(mn - r.begin(), 0), fine.V(mn - r.begin(), 1), fine.V(mn - r.begin(), 2), *mx,
-                   fine.V(mx - r.begin(), 0), fine.V(mx - r.begin(), 1), fine.V(mx - r.begin(), 2));
-    }
-    hierarchy.levels[0].relScale = r;
+    sopt.strength = options.conformalScale;
+    hierarchy.levels[0].relScale = graph::conformalLatticeScale(fine, field.singularities, N, sopt);
     for (size_t l = 0; l + 1 < hierarchy.levels.size(); ++l) {  // area-weighted restriction
       const graph::FieldGraph& g = hierarchy.levels[l];
       graph::FieldGraph& c = hierarchy.levels[l + 1];
@@ -661,25 +627,16 @@ PolygonMesh fieldAlignedBase(const TriangleMesh& target, const AutoGraphOptions&
   graph::FieldHierarchy hierarchy = graph::buildHierarchy(graph::buildFieldGraph(fine));
   // Targets much finer than needed: the field and the extraction run on the hierarchy level of
   // about fieldResolution edges per lattice edge.
-  const int level = std::getenv("WEFT_FIELD_LEVEL0") ? 0 : graph::levelForEdgeLength(hierarchy, s / std::max(2, options.fieldResolution));
+  const int level = graph::levelForEdgeLength(hierarchy, s / std::max(2, options.fieldResolution));
   const graph::FieldGraph& work = hierarchy.levels[level];
   stats.fieldVertices = work.size();
   std::vector<Vec3> q = fieldDirections(fine, hierarchy, N, level, options, stats.fieldSingularities);
   graph::PositionFieldOptions popt;
   popt.N = N;
   popt.scale = s;
-  if (const char* e = std::getenv("WEFT_FIELD_SWEEPS")) popt.sweepsPerLevel = std::atoi(e);
-  if (const char* e = std::getenv("WEFT_FIELD_FINE")) popt.fineSweeps = std::atoi(e);
   std::vector<Vec3> o = graph::solvePositionField(hierarchy, graph::restrictDirections(hierarchy, q, N, level),
                                                   popt, level);
   stats.fieldSeconds = std::chrono::duration<double>(Clock::now() - tf).count();
-  if (std::getenv("WEFT_FIELD_DEBUG")) {
-    int so = 0, sp = 0;
-    if (level == 0) graph::countFieldSingularities(fine, hierarchy.levels[0], q, o, N, s, so, sp);
-    std::fprintf(stderr, "field: %d levels, working level %d (%d vertices), orientation singular faces %d, position singular faces %d\n",
-                 static_cast<int>(hierarchy.levels.size()), level, work.size(), so, sp);
-  }
-
   std::vector<bool> onBoundary(static_cast<size_t>(fine.V.rows()), false);
   bool closed = true;
   {
@@ -726,9 +683,7 @@ PolygonMesh fieldAlignedBase(const TriangleMesh& target, const AutoGraphOptions&
       nbrs[a].push_back(b), nbrs[b].push_back(a);
       if (topo.edgeFaces[e].size() == 1) boundary[a] = boundary[b] = true;
     }
-    int relax = options.fieldRelaxIterations;
-    if (const char* e = std::getenv("WEFT_FIELD_RELAX")) relax = std::atoi(e);
-    for (int it = 0; it < relax; ++it) {
+    for (int it = 0; it < options.fieldRelaxIterations; ++it) {
       Eigen::MatrixX3d next = base.V;
       for (int v = 0; v < nv; ++v) {
         if (boundary[v] || nbrs[v].empty()) continue;
@@ -756,8 +711,6 @@ AutoGraphResult generateOnce(const TriangleMesh& target, const AutoGraphOptions&
   if (L > 0.5 * diag)
     throw InputError("--spacing: " + fmt(L) + " is more than half the target's bounding-box diagonal (" +
                      fmt(diag) + "); use a smaller spacing");
-  if (options.method == GraphMethod::FieldAligned)  // placeholder until the field-aligned mesher lands
-    throw InputError("--method field: the field-aligned graph is not implemented yet; use --method isotropic");
   const bool biaxial = options.pattern == WeavePattern::Biaxial;
   const double remeshLength = biaxial ? std::sqrt(2.0) * L : L;
   // Estimated crossings: an equilateral mesh of edge l has ~ 4A/(sqrt3 l^2) triangles and 1.5 edges
@@ -876,6 +829,10 @@ AutoGraphResult refineSpacing(const TriangleMesh& target, const AutoGraphOptions
         continue;
       }
       ++tried;
+      // With --crossings, stay within 5 % of the target (the trials change the count ~ 1/f^2).
+      if (options.targetCrossings > 0 &&
+          std::abs(static_cast<double>(r.stats.crossings) / options.targetCrossings - 1.0) > 0.05)
+        continue;
       if (r.stats.interiorSingularities < best.stats.interiorSingularities) best = std::move(r);
     }
     best.stats.spacingRounds = rounds + tried - 1;

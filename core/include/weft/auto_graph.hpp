@@ -27,18 +27,14 @@ namespace weft {
 
 enum class WeavePattern { Triaxial, Biaxial };
 
-// Isotropic: CGAL isotropic remesh (irregular vertices everywhere, long wandering ribbons).
-// FieldAligned: an N-direction field (N = 6 / 4), an Instant-Meshes position field on the target
-// refined to ~8 vertices per spacing, and the extracted triangle / quad mesh (src/graph/): regular
-// lattice except at the field's singularities.
-enum class GraphMethod { Isotropic, FieldAligned };
-
 // Parses "triaxial" / "biaxial" (throws InputError naming `flag` otherwise).
 WeavePattern parseWeavePattern(const std::string& text, const std::string& flag = "--pattern");
 const char* weavePatternName(WeavePattern pattern);
 
 // How the base mesh is made: Isotropic = CGAL isotropic remeshing (above); FieldAligned = a mesh
-// aligned to a smooth N-direction field (weft/graph/direction_field.hpp) with few singularities.
+// aligned to a smooth N-direction field (weft/graph/direction_field.hpp) with few singularities:
+// an Instant-Meshes position field (lattice spacing scaled by the conformal factor) on the target
+// refined to ~8 vertices per lattice edge, and the extracted triangle / quad mesh (src/graph/).
 enum class GraphMethod { Isotropic, FieldAligned };
 // Parses "isotropic" / "field" (throws InputError naming `flag` otherwise).
 GraphMethod parseGraphMethod(const std::string& text, const std::string& flag = "--method");
@@ -57,7 +53,6 @@ struct AutoGraphOptions {
   int remeshIterations = 6;       // CGAL isotropic remeshing iterations
   int quadRelaxIterations = 40;   // biaxial: square-fitting relaxation sweeps (0 = none)
   long maxCrossings = 200000;     // refuse spacings that would give more crossings than this
-  GraphMethod method = GraphMethod::Isotropic;
   // > 0: aim at this many crossings; `spacing` is then estimated from the target's area and
   // corrected by up to two re-runs (within ~3 %). 0: use `spacing` as given.
   long targetCrossings = 0;

@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <random>
 #include <tuple>
 
 namespace weft::graph {
@@ -261,48 +260,6 @@ int levelForEdgeLength(const FieldHierarchy& h, double edge) {
   return best;
 }
 
-std::vector<Vec3> smoothOrientationField(const FieldHierarchy& h, int N, int sweepsPerLevel, int finest) {
-  const int L = static_cast<int>(h.levels.size());
-  std::mt19937 rng(12345);
-  std::uniform_real_distribution<double> angle(0.0, 2.0 * M_PI);
-  std::vector<Vec3> q;
-  {
-    const FieldGraph& g = h.levels.back();
-    q.resize(g.size());
-    for (int i = 0; i < g.size(); ++i) q[i] = rotateTangent(anyTangent(g.N[i]), g.N[i], angle(rng));
-  }
-  for (int l = L - 1; l >= finest; --l) {
-    const FieldGraph& g = h.levels[l];
-    if (l < L - 1) {  // prolong from level l+1
-      std::vector<Vec3> qc(g.size());
-      for (int i = 0; i < g.size(); ++i) {
-        Vec3 v = projectTangent(q[h.parent[l][i]], g.N[i]);
-        qc[i] = v.norm() > 1e-12 ? Vec3(v.normalized()) : anyTangent(g.N[i]);
-      }
-      q = std::move(qc);
-    }
-    for (int sweep = 0; sweep < sweepsPerLevel; ++sweep) {
-      for (int i = 0; i < g.size(); ++i) {
-        const Vec3& n = g.N[i];
-        Vec3 sum = q[i];
-        double wsum = 0;
-        for (int k = g.adjStart[i]; k < g.adjStart[i + 1]; ++k) {
-          int j = g.adj[k];
-          double w = g.weight[k];
-          auto [a, b] = compatOrientation(N, sum, n, q[j], g.N[j]);
-          sum = a * wsum + b * w;
-          sum = projectTangent(sum, n);
-          double len = sum.norm();
-          if (len > 1e-300) sum /= len;
-          wsum += w;
-        }
-        if (sum.norm() > 1e-12) q[i] = sum.normalized();
-      }
-    }
-  }
-  return q;
-}
-
 std::vector<std::vector<Vec3>> restrictDirections(const FieldHierarchy& h, const std::vector<Vec3>& q,
                                                   int N, int from) {
   const int L = static_cast<int>(h.levels.size());
@@ -376,29 +333,6 @@ std::vector<Vec3> solvePositionField(const FieldHierarchy& h, const std::vector<
     }
   }
   return o;
-}
-
-void countFieldSingularities(const TriangleMesh& mesh, const FieldGraph& g, const std::vector<Vec3>& q,
-                             const std::vector<Vec3>& o, int N, double s, int& orientation, int& position) {
-  orientation = position = 0;
-  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
-    int v[3] = {mesh.F(f, 0), mesh.F(f, 1), mesh.F(f, 2)};
-    Vec3 a[4];
-    a[0] = q[v[0]];
-    for (int k = 1; k <= 3; ++k) a[k] = alignDirection(N, a[k - 1], g.N[v[k - 1]], q[v[k % 3]], g.N[v[k % 3]]);
-    if (a[3].dot(a[0]) < std::cos(M_PI / N)) {
-      ++orientation;
-      continue;
-    }
-    Vec2i sum = Vec2i::Zero();
-    for (int k = 0; k < 3; ++k) {
-      int i = v[k], j = v[(k + 1) % 3];
-      LatticePair lp = compatPosition(N, g.V[i], g.N[i], a[k], o[i], g.V[j], g.N[j], a[k + 1], o[j],
-                                      g.scaleAt(i, s), g.scaleAt(j, s));
-      sum += lp.k0 - lp.k1;
-    }
-    if (!sum.isZero()) ++position;
-  }
 }
 
 }  // namespace weft::graph

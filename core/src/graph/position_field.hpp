@@ -82,12 +82,6 @@ LatticePair compatPosition(int N, const Vec3& p0, const Vec3& n0, const Vec3& q0
 // The coarsest level whose mean edge length is at most `edge` (0 if none is that fine).
 int levelForEdgeLength(const FieldHierarchy& h, double edge);
 
-// Local N-RoSy smoothing of Instant Meshes (stand-in and fallback for a global direction field):
-// random start, Gauss-Seidel averaging of compat-aligned neighbours, coarse to fine down to level
-// `finest`. Returns unit tangents per vertex of that level.
-std::vector<Vec3> smoothOrientationField(const FieldHierarchy& h, int N, int sweepsPerLevel = 10,
-                                         int finest = 0);
-
 // Directions on levels `from` .. top: q (per level-`from` vertex) projected and normalised, then
 // each coarser vertex the area-weighted sum of its children's aligned directions. Result[l] is
 // empty for l < from.
@@ -105,10 +99,5 @@ struct PositionFieldOptions {
 // Returns o per vertex of level `finest`.
 std::vector<Vec3> solvePositionField(const FieldHierarchy& h, const std::vector<std::vector<Vec3>>& Q,
                                      const PositionFieldOptions& opt, int finest = 0);
-
-// Diagnostics: fine triangles around which the N directions (orientation) or the lattice
-// translations (position, on orientation-regular triangles) do not close up.
-void countFieldSingularities(const TriangleMesh& mesh, const FieldGraph& g, const std::vector<Vec3>& q,
-                             const std::vector<Vec3>& o, int N, double s, int& orientation, int& position);
 
 }  // namespace weft::graph
