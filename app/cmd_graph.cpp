@@ -1,6 +1,6 @@
 // `weft graph`: automatic weaving topology graph on a target surface (weft/auto_graph.hpp).
-//   weft graph --target S.obj --pattern triaxial|biaxial --spacing L --out G.obj [--size 250mm]
-//              [--method isotropic|field] [--align none|curvature|boundary|direction
+//   weft graph --target S.obj --pattern triaxial|biaxial --spacing L|--crossings N --out G.obj
+//              [--size 250mm] [--method field|isotropic (default field)] [--align none|curvature|boundary|direction
 //              [--align-weight W] [--direction X,Y,Z]] [--singularities FILE] [--json STATS.json]
 // L is the remeshed triangle edge length in model units (graph edges come out at ~L/2), or a
 // physical length ("30mm", "3cm", "0.03m") when --size gives the physical size of the target's
@@ -25,7 +25,7 @@ namespace {
 
 struct GraphCommandOptions {
   std::string target, pattern = "triaxial", spacing, size, out;
-  std::string method = "isotropic", align = "none", direction, singularities, json;
+  std::string method = "field", align = "none", direction, singularities, json;
   double alignWeight = 1.0;
   long crossings = 0;
   int iterations = 6;
@@ -106,6 +106,7 @@ int runGraph(const GraphCommandOptions& o) {
                      ": applies to --method field only");
   opt.quadRelaxIterations = o.relax;
   double spacingUnit = 0, sizeUnit = 0;
+  if (o.spacing.empty() && o.crossings <= 0) throw InputError("--spacing: required (or --crossings N)");
   double spacing = o.crossings > 0 && o.spacing.empty() ? 1.0 : parseLength("--spacing", o.spacing, spacingUnit);
   double size = 0;
   if (!o.size.empty()) {
