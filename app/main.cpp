@@ -8,15 +8,21 @@
 
 #include "commands.hpp"
 #include "weft/errors.hpp"
-#include "weft/heap_tuning.hpp"
+#include "process_policy.hpp"
 
 int main(int argc, char** argv) {
   using namespace weft::app;
-  // page faults are expensive on the target host: keep large blocks in a huge-page heap
-  // (docs/sim.md §8.7; WEFT_HEAP_TUNING=0 turns it off)
-  weft::tuneHeapForLargeArrays();
   CLI::App app{"weft: design woven 3D surfaces from flat curved ribbons, and everything needed to build them"};
   app.require_subcommand(1);
+  // process-wide policies (app/process_policy.hpp), given before the command: weft --no-heap-tuning bench ...
+  bool noHeapTuning = false;
+  int blasThreads = 1;
+  app.add_flag("--no-heap-tuning", noHeapTuning,
+               "Keep glibc's default heap instead of the huge-page heap for large solver arrays (results are the same; "
+               "also WEFT_HEAP_TUNING=0)");
+  app.add_option("--blas-threads", blasThreads,
+                 "OpenBLAS threads when OpenBLAS is the BLAS (used by --solver cholmod only; 0 = OpenBLAS's choice)")
+      ->capture_default_str();
   app.set_version_flag("--version", "weft 0.1.0");
   CommandRunner run;
   // -- subcommands (one line each) --
@@ -47,6 +53,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!run) return 0;
+  if (!noHeapTuning) tuneHeapForLargeArrays();
+  limitBlasThreads(blasThreads);
   try {
     return run();
   } catch (const weft::InputError& e) {

@@ -10,7 +10,6 @@ set(WEFT_TEST_DEFS
 
 function(weft_add_suite name dir)
   file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
-  weft_dev_exclude(srcs)
   if(NOT srcs)
     return()
   endif()
@@ -32,6 +31,10 @@ weft_add_suite(weft_render_tests render weft_render weft_core)
 weft_add_suite(weft_cli_tests cli weft_core)
 if(TARGET weft_cli_tests)
   add_dependencies(weft_cli_tests weft)
+  # the weft executable's process policies are tested in-process (test_process_policy.cpp)
+  target_sources(weft_cli_tests PRIVATE ${CMAKE_SOURCE_DIR}/app/process_policy.cpp)
+  target_include_directories(weft_cli_tests PRIVATE ${CMAKE_SOURCE_DIR}/app)
+  target_link_libraries(weft_cli_tests PRIVATE ${CMAKE_DL_LIBS})
   if(WEFT_SANITIZE)
     # ASan + UBSan at -O1 run weft ~10x slower: the CLI tests' wall-clock limits scale by this
     # (tests/cli/run_process.hpp; the environment variable WEFT_TEST_TIME_SCALE overrides it).

@@ -5,7 +5,6 @@
 #include "supernodal_llt.hpp"
 
 #include <cholmod.h>
-#include <dlfcn.h>
 
 #include <Eigen/SparseCholesky>
 #include <algorithm>
@@ -17,17 +16,6 @@
 namespace weft::sim {
 
 namespace {
-// CHOLMOD's supernodal BLAS calls are small here; OpenBLAS worker threads only spin (measured:
-// ~5x the system time on regular_torus_1). Limit OpenBLAS to one thread when it is the BLAS.
-void limitBlasThreads() {
-  static const bool done = [] {
-    using SetThreads = void (*)(int);
-    if (auto f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) f(1);
-    return true;
-  }();
-  (void)done;
-}
-
 int cholmodOrdering(SparseOrdering o) {
   switch (o) {
     case SparseOrdering::Amd: return CHOLMOD_AMD;
@@ -90,7 +78,6 @@ struct SymmetricSolver::Impl {
 SymmetricSolver::SymmetricSolver(LinearSolverKind kind, SparseOrdering ordering)
     : m_kind(kind), m_ordering(ordering), m_impl(std::make_unique<Impl>()) {
   if (m_kind == LinearSolverKind::Auto) m_kind = LinearSolverKind::Cholmod;
-  if (m_kind == LinearSolverKind::Cholmod) limitBlasThreads();
 }
 SymmetricSolver::~SymmetricSolver() = default;
 

@@ -1,6 +1,9 @@
-// Process heap settings (see heap_tuning.hpp and docs/sim.md §8.7): glibc mallopt thresholds and
-// one MADV_HUGEPAGE heap region reserved by growing the heap once with a large top pad.
-#include "weft/heap_tuning.hpp"
+// The weft executable's process policies (see process_policy.hpp): glibc mallopt thresholds and
+// one MADV_HUGEPAGE heap region reserved by growing the heap once with a large top pad; the
+// OpenBLAS thread count.
+#include "process_policy.hpp"
+
+#include <dlfcn.h>
 
 #include <cstdint>
 #include <cstdlib>
@@ -12,7 +15,7 @@
 #include <unistd.h>
 #endif
 
-namespace weft {
+namespace weft::app {
 
 HeapTuning tuneHeapForLargeArrays(size_t reserveBytes) {
   HeapTuning out;
@@ -46,4 +49,13 @@ HeapTuning tuneHeapForLargeArrays(size_t reserveBytes) {
   return out;
 }
 
-}  // namespace weft
+bool limitBlasThreads(int threads) {
+  if (threads <= 0) return false;
+  using SetThreads = void (*)(int);
+  auto f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
+  if (!f) return false;
+  f(threads);
+  return true;
+}
+
+}  // namespace weft::app

@@ -1,4 +1,4 @@
-// Heap tuning (weft/heap_tuning.hpp, docs/sim.md §8.7): the switch-off variable is honoured, and
+// The weft executable's heap tuning (app/process_policy.hpp): the switch-off variable is honoured, and
 // once applied a freed multi-megabyte block is reused without new page faults (glibc's default
 // mmaps such a block and unmaps it on free, so every reuse faults again).
 #include <catch2/catch.hpp>
@@ -7,7 +7,7 @@
 #include <cstring>
 #include <vector>
 
-#include "weft/heap_tuning.hpp"
+#include "process_policy.hpp"
 
 #if defined(__linux__) && defined(__GLIBC__)
 #include <sys/resource.h>
@@ -33,18 +33,18 @@ long minorFaults() {
 #endif
 }  // namespace
 
-TEST_CASE("heap tuning: off switch, and freed large blocks are reused without page faults") {
+TEST_CASE("heap tuning: off switch, and freed large blocks are reused without page faults", "[process]") {
   ::setenv("WEFT_HEAP_TUNING", "0", 1);
-  const weft::HeapTuning off = weft::tuneHeapForLargeArrays();
+  const weft::app::HeapTuning off = weft::app::tuneHeapForLargeArrays();
   CHECK_FALSE(off.applied);
   CHECK_FALSE(off.hugePages);
   ::unsetenv("WEFT_HEAP_TUNING");
 #if defined(WEFT_TEST_MALLOC_REPLACED)
-  const weft::HeapTuning on = weft::tuneHeapForLargeArrays();
+  const weft::app::HeapTuning on = weft::app::tuneHeapForLargeArrays();
   CHECK((on.applied || !on.hugePages));  // consistent, whatever the sanitizer's allocator allows
   WARN("sanitizer build: malloc is replaced, the page-fault check runs in the Release build only");
 #elif defined(__linux__) && defined(__GLIBC__)
-  const weft::HeapTuning on = weft::tuneHeapForLargeArrays();
+  const weft::app::HeapTuning on = weft::app::tuneHeapForLargeArrays();
   REQUIRE(on.applied);
   const size_t bytes = size_t(24) << 20;  // 6144 pages of 4 KB; glibc's default would mmap it
   double sum = 0;
