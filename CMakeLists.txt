@@ -39,15 +39,6 @@ include(WeftDependencies)
 set(WEFT_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH
     "Folder with the reference models (../shared); tests that need it are skipped when absent")
 
-# Developer convenience while several people change the tree at once: a regex of source paths to
-# leave out of this build (e.g. -DWEFT_DEV_EXCLUDE="sim/|auto_graph"). Empty in every real build.
-set(WEFT_DEV_EXCLUDE "" CACHE STRING "Regex of source files to leave out (development only)")
-macro(weft_dev_exclude var)
-  if(WEFT_DEV_EXCLUDE)
-    list(FILTER ${var} EXCLUDE REGEX "${WEFT_DEV_EXCLUDE}")
-  endif()
-endmacro()
-
 add_subdirectory(core)
 add_subdirectory(fab)
 add_subdirectory(render)

@@ -1,7 +1,6 @@
 # weft_core: geometry and I/O, graph -> ribbons, rod/crossing model, energies, solvers, stages, design files.
 # Files named *_cgal.cpp are the only ones that include CGAL headers (they are slow to compile).
 file(GLOB_RECURSE WEFT_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-weft_dev_exclude(WEFT_CORE_SOURCES)
 add_library(weft_core STATIC ${WEFT_CORE_SOURCES})
 target_include_directories(weft_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                      PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

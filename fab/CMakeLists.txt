@@ -1,7 +1,6 @@
 # weft_fab: planar ribbons, outlines, marks, splitting, nesting, cut plans and paper templates (mm).
 # Files named *_cgal.cpp are the only ones that include CGAL headers (they are slow to compile).
 file(GLOB_RECURSE WEFT_FAB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-weft_dev_exclude(WEFT_FAB_SOURCES)
 
 # DXF files are written with dxflib (Debian libdxflib-dev, GPL-2+); the single-stroke label font
 # is the Hershey "futural" font of Debian's hershey-fonts-data, embedded at configure time so
