@@ -13,8 +13,9 @@
 namespace weft::fab {
 
 namespace {
-// At most this many pieces in the first piece-size variant that is nested (NFP work grows with
-// the square of the count; 100 pieces take 8-12 CPU s, 130 about 17).
+// At most this many pieces in the first piece-size variant that is nested: NFP work grows with
+// the square of the count, and the first variant must leave the default work budget room for
+// trials (fab_report.json's nest seconds on the reference designs, docs/fab.md).
 constexpr size_t kFirstVariantPieces = 130;
 // Default work budget (CPU seconds of the layout search) as a share of the wall budget: on an
 // idle 2-core machine the search then ends well inside the wall budget (NFPs run on 2 threads).

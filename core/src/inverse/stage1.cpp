@@ -104,12 +104,9 @@ StageResult runStage1(sim::WeaveModel& model, const Stage1Options& o, const Iter
   mass.tail(np).setConstant(std::isfinite(charLength) ? charLength : 1.0);
   const double massMax = mass.cwiseAbs().maxCoeff() > 0 ? mass.cwiseAbs().maxCoeff() : 1.0;
 
-  // Auto: the equilibrium's rule (our supernodal LL^T below autoCholmodMinSize). Measured on the
-  // stage-I Hessians (weft bench design --stages 1 --solver S, 2026-12-14, load 8.5 on 2 cores):
-  // regular_torus_1 (47k DoFs) 10.0 -> 6.6 cpu s, small_pseudo_sphere_1 9.3 -> 6.1 (CHOLMOD
-  // supernodal METIS -> LDL^T AMD; same iterations and objective to 1e-15); then LDL^T ->
-  // supernodal LL^T (14:35 UTC, load 4.8-5.7, two alternated rounds): regular_torus_1 stage I
-  // 5.95, 5.56 -> 4.89, 4.52 cpu s, 36 iterations both, objective equal to 15 digits.
+  // Auto: the equilibrium's rule (our supernodal LL^T below autoCholmodMinSize): on the stage-I
+  // Hessians too it beats CHOLMOD and the LDL^T with the same iterations and objective (benchmark:
+  // weft bench design --stages 1 --solver cholmod|ldlt|supernodal, CPU seconds; docs/sim.md §6).
   sim::LinearSolverKind kind = o.solver;
   if (kind == sim::LinearSolverKind::Auto)
     kind = N >= sim::EquilibriumOptions().autoCholmodMinSize ? sim::LinearSolverKind::Cholmod

@@ -1,5 +1,5 @@
-// Supernodal sparse Cholesky LL^T for the Newton solver (internal to weft_core; see docs/sim.md §6
-// and §8.6). Input, as for SparseLdlt: the upper triangle of an already permuted matrix (column k
+// Supernodal sparse Cholesky LL^T for the Newton solver (internal to weft_core; see docs/sim.md
+// §6.1). Input, as for SparseLdlt: the upper triangle of an already permuted matrix (column k
 // holds rows i <= k, sorted, compressed) whose elimination tree is postordered (SymmetricSolver
 // does both once per pattern).
 //

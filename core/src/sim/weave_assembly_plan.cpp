@@ -333,7 +333,7 @@ void WeaveModel::buildAssembly(bool withDesign) const {
                       st.hPlan.begin());
       // the plans replace the M x M slot table of these stencils (only the expansion path of the
       // other stencils reads it): give the memory back for the arrays allocated after this
-      // (first touches of fresh pages are expensive here, docs/sim.md §8.7)
+      // (first touches of fresh pages are expensive, docs/sim.md §8)
       std::vector<int>().swap(st.slots);
     }
   });

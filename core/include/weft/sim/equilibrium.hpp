@@ -23,7 +23,7 @@ namespace weft::sim {
 // our up-looking LDL^T (Eigen's algorithm, with a dense trailing block and subtree parallelism;
 // core/src/sim/sparse_ldlt.hpp); Supernodal: our left-looking supernodal LL^T with small dense
 // kernels and a dense trailing supernode (core/src/sim/supernodal_llt.hpp; same AMD ordering and
-// fill as SimplicialLDLT, about 40% less factorisation time, docs/sim.md §8.6). Auto picks by size
+// fill as SimplicialLDLT, less factorisation time: docs/sim.md §6.1, §8). Auto picks by size
 // (EquilibriumOptions::autoCholmodMinSize): Supernodal below, CHOLMOD at or above.
 enum class LinearSolverKind { Auto, Cholmod, SimplicialLDLT, CholmodSimplicial, Supernodal };
 // Fill-reducing ordering, computed once per pattern. Default: METIS for CHOLMOD, Eigen's AMD for
@@ -49,14 +49,13 @@ struct EquilibriumOptions {
   double shiftDecrease = 2;
   // After an indefinite iteration whose decayed shift is still above this, the next iteration
   // starts at that shift instead of first trying the unshifted Hessian (1e300 = always try it,
-  // the authors' scheme). Measured (docs/sim.md §6): after a shifted iteration the unshifted
-  // attempt failed in 85 of 98 regular_torus_1 iterations; 1e-7 saves 68 of 211 factorisations
-  // there (97 iterations instead of 98) and 42 of 138 on simple_hemoglobin_5_1 (64 iterations
-  // both), at the price of 3 more iterations on sphere_1 (26), whose Hessian turns definite while
-  // the shift is still decaying.
+  // the authors' scheme). Rule: after a shifted iteration the unshifted attempt mostly fails, so
+  // skip it while the shift is large; 1e-7 gave the fewest factorisations for the same minima
+  // (docs/sim.md §6 table; weft bench equilibrium --skip-unshifted-above, factorizations).
   double skipUnshiftedAbove = 1e-7;
   // Alternatively, in a run of shifted iterations try the unshifted Hessian first in every k-th
-  // (1 = every iteration). Measured: k = 2 saved fewer factorisations than the threshold above.
+  // (1 = every iteration). k = 2 saved fewer factorisations than the threshold above (weft bench
+  // equilibrium --probe-unshifted-every).
   int probeUnshiftedEvery = 1;
   double armijo = 1e-2;             // c1
   int maxBacktracks = 25;
@@ -66,18 +65,15 @@ struct EquilibriumOptions {
   std::vector<int> fixedVariables;  // x indices held at their current values
   LinearSolverKind solver = LinearSolverKind::Auto;
   SparseOrdering ordering = SparseOrdering::Default;
-  // Auto: CHOLMOD (supernodal) at or above this many DoFs, else our supernodal LL^T (AMD).
-  // Measured on this 2-core machine with the real Hessians (docs/sim.md §6): SimplicialLDLT with
-  // AMD has the least fill and the fastest factorisation at every size measured, up to the Klein
-  // bottle's 79k DoFs (fill 1.66M vs 2.16-2.23M, factorisation 2.2x faster than CHOLMOD METIS),
-  // so the cut-over sits above the measured range.
+  // Auto: CHOLMOD (supernodal) at or above this many DoFs, else our supernodal LL^T (AMD). Rule:
+  // our factorisations beat CHOLMOD at every reference size (up to the Klein bottle's 79k DoFs:
+  // less fill, faster), so the cut-over sits above the largest measured model; rerun weft bench
+  // equilibrium --solver S before moving it (docs/sim.md §6, §8).
   int autoCholmodMinSize = 200000;
   // Threads of the LDL^T / supernodal LL^T factorisation (subtrees of the elimination tree in
-  // parallel; the factor is the same for any count). 1 by default (the supernodal LL^T: no gain
-  // with 2 threads at load 4-6 either, docs/sim.md §8.6): on this shared 2-core
-  // machine (load 4.5-6, scheduler autogroups) 2 threads gave no consistent gain in 5 runs of
-  // regular_torus_1 (factorisation wall 1.7-4.1 s vs 1.8-3.2 s serial; a preempted partner thread
-  // stalls every join), and they add CPU time. Worth trying on an idle machine (docs/sim.md §6).
+  // parallel; the factor is the same for any count). 1 by default: 2 threads gave no consistent
+  // gain on two shared cores (a preempted partner thread stalls every join) and add CPU time;
+  // judge with weft bench equilibrium --factor-threads 2 on an idle machine (docs/sim.md §8).
   int factorizationThreads = 1;
   // Reuse the ordering and symbolic analysis of the previous solve on this thread when the Hessian
   // pattern and the solver settings are the same (the factors are the same bit for bit; the
