@@ -115,8 +115,8 @@ std::string stageCell(const json& s) {
 
 int runDesignBench(const DesignBenchArgs& a) {
   const std::vector<BenchModel> models = selectModels(readModelsJson(a.data), a.data, a.models);
-  json out;
-  out["machine"] = {{"hardware_threads", std::thread::hardware_concurrency()}};
+  json out = a.record;
+  out["machine"]["hardware_threads"] = std::thread::hardware_concurrency();
   out["resolution"] = a.resolution;
   out["models"] = json::array();
   std::printf("(stage cells: wall s / CPU s)\n");
@@ -150,7 +150,7 @@ int runTradeoffBench(const DesignBenchArgs& args) {
   if (splitList(a.model).size() != 1) throw InputError("--model: name one model of models.json");
   const std::vector<BenchModel> models = selectModels(readModelsJson(a.data), a.data, a.model);
   const BenchModel* m = &models.front();
-  json out;
+  json out = a.record;
   out["model"] = a.model;
   out["runs"] = json::array();
   std::vector<std::array<double, 4>> pts;  // resolution, seconds, sim_fit, stage-II tolerance

@@ -154,7 +154,7 @@ int runGraphBench(const DesignBenchArgs& a) {
   fs::path work = a.out.empty() ? fs::temp_directory_path() / ("weft-bench-graph-" + std::to_string(::getpid()))
                                 : fs::path(a.out + ".graphs");
   fs::create_directories(work);
-  json out;
+  json out = a.record;
   out["suite"] = "graph";
   out["load_average"] = loadAverage();
   out["design"] = a.graphDesign;

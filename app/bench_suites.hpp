@@ -1,5 +1,6 @@
 // Benchmark suites of `weft bench` beyond `equilibrium` (app/bench_design.cpp). DesignBenchArgs is
-// also the base of cmd_bench.cpp's BenchOptions, so every flag binds to one field.
+// also the base of cmd_bench.cpp's BenchOptions, so every flag binds to one field. Every suite's
+// JSON output starts with the common record head (args.record, benchRecordHead below).
 #pragma once
 #include <nlohmann/json.hpp>
 #include <string>
@@ -35,6 +36,9 @@ struct DesignBenchArgs {
   // design` (defaults) runs on every graph
   std::string graphMethods = "isotropic,field";
   bool graphDesign = false;
+  // The record head (benchRecordHead), set by `weft bench` before the suite runs: a suite's JSON
+  // output starts as a copy of it and adds its results.
+  nlohmann::json record = nlohmann::json::object();
 };
 
 // One models.json entry, checked (app/bench_common.cpp): the paper's parameters of a model.
@@ -62,6 +66,15 @@ std::vector<BenchModel> selectModels(const nlohmann::json& models, const std::st
 std::vector<std::string> splitList(const std::string& commaList);  // trimmed, empty items dropped
 double peakRssMb();    // this process's peak resident set (MB)
 double loadAverage();  // 1-minute load average (-1 when unavailable)
+
+// The head of every suite's JSON record (app/bench_record.cpp): "schema" ("weft.bench/1"),
+// "suite", "commit" (git describe of the source tree at build time, "unknown" outside a
+// checkout), "date" (UTC, ISO 8601), "machine" {cores, cpu_model, load_average [1, 5, 15 min],
+// system} and "parameters" (the command line's values). Kept records live in docs/benchmarks/;
+// docs/benchmarks/make_summary.py turns them into docs/benchmarks.md.
+nlohmann::json benchRecordHead(const std::string& suite, const nlohmann::json& parameters);
+// This machine as in the record head (cores, CPU model, load average now, system).
+nlohmann::json benchMachine();
 
 // Per model: report.json's fields beside the paper's figures (paper_seconds, paper_sim_fit).
 int runDesignBench(const DesignBenchArgs& args);

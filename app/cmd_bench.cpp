@@ -1,6 +1,8 @@
 // `weft bench <suite>`: reproducible benchmarks on the reference models, written as JSON plus a
 // printed table. Suites are dispatched by name from the table in addBenchCommand; add a suite by
-// writing a `int runX(const BenchOptions&)` and one line in kSuites.
+// writing a `int runX(const DesignBenchArgs&)` (or BenchOptions) and one line in kSuites. Every
+// suite's JSON starts as a copy of `record` (the common head: commit, date, machine, parameters;
+// app/bench_record.cpp), filled in by the dispatcher before the suite runs.
 //   equilibrium: Newton equilibrium of each model from the straight-ribbon state (paper widths and
 //     thicknesses from models.json, E = 2000, nu = 0.3, attraction weight 100 with the crossings'
 //     share 0.01 and closest points held fixed, gradient tolerance 1e-8), as in the authors'
@@ -72,7 +74,7 @@ int runEquilibrium(const BenchOptions& o) {
   else if (o.ordering != "default") throw InputError("--ordering: expected default, amd, metis or nesdis");
 
   const std::vector<BenchModel> entries = selectModels(readModelsJson(o.data), o.data, o.models);
-  nlohmann::json out;
+  nlohmann::json out = o.record;
   out["suite"] = "equilibrium";
   out["resolution"] = o.resolution;
   out["threads"] = o.threads;
@@ -173,6 +175,38 @@ int runEquilibrium(const BenchOptions& o) {
   return 0;
 }
 
+// The command line's values, for the record head.
+nlohmann::json parametersJson(const BenchOptions& o) {
+  return {{"data", o.data},
+          {"models", o.models},
+          {"model", o.model},
+          {"resolution", o.resolution},
+          {"threads", o.threads},
+          {"max_iterations", o.maxIterations},
+          {"solver", o.solver},
+          {"ordering", o.ordering},
+          {"factor_threads", o.factorThreads},
+          {"shift_decrease", o.shiftDecrease},
+          {"skip_unshifted_above", o.skipUnshiftedAbove},
+          {"probe_unshifted_every", o.probeEvery},
+          {"stages", o.stages},
+          {"accuracy", o.accuracy},
+          {"optimizer", o.optimizer},
+          {"time_budget", o.timeBudget},
+          {"stage2_tolerance", o.stage2Tolerance},
+          {"stage3_method", o.stage3Method},
+          {"single_order", o.singleOrder},
+          {"stage3_margin", o.stage3Margin},
+          {"stage3_optimizer", o.stage3Optimizer},
+          {"refine_rounds", o.refineRounds},
+          {"refine_exponent", o.refineExponent},
+          {"stage1_rest_length_weight", o.stage1RestLengthWeight},
+          {"stage1_smoothing_weight", o.stage1SmoothingWeight},
+          {"checkpoint_dir", o.checkpointDir},
+          {"graph_methods", o.graphMethods},
+          {"graph_design", o.graphDesign}};
+}
+
 }  // namespace
 
 void addBenchCommand(CLI::App& app, CommandRunner& run) {
@@ -236,7 +270,9 @@ void addBenchCommand(CLI::App& app, CommandRunner& run) {
       if (opts->threads > 0)
         limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                       size_t(opts->threads));
-      return it->second(*opts);
+      BenchOptions o = *opts;
+      o.record = benchRecordHead(o.suite, parametersJson(o));
+      return it->second(o);
     };
   });
 }

@@ -87,6 +87,15 @@ TEST_CASE("weft bench equilibrium and design on a generated data folder") {
   const json e = json::parse(weft::test::slurpFile(eq));
   CHECK(e["suite"] == "equilibrium");
   CHECK(e["resolution"] == 5);
+  // the common record head (app/bench_record.cpp)
+  CHECK(e["schema"] == "weft.bench/1");
+  CHECK(!e["commit"].get<std::string>().empty());
+  CHECK(e["date"].get<std::string>().size() == 20);  // 2026-12-24T16:30:00Z
+  CHECK(e["machine"]["cores"].get<int>() >= 1);
+  CHECK(e["machine"].contains("cpu_model"));
+  CHECK(e["machine"]["load_average"].size() == 3);
+  CHECK(e["parameters"]["resolution"] == 5);
+  CHECK(e["parameters"]["threads"] == 1);
   REQUIRE(e["models"].size() == 1);
   const json& row = e["models"][0];
   CHECK(row["name"] == "tiny_torus");
@@ -107,6 +116,11 @@ TEST_CASE("weft bench equilibrium and design on a generated data folder") {
   INFO("stdout: " << r.out << "\nstderr: " << r.err);
   REQUIRE(r.exitCode == 0);
   const json d = json::parse(weft::test::slurpFile(de));
+  CHECK(d["schema"] == "weft.bench/1");
+  CHECK(d["suite"] == "design");
+  CHECK(d["parameters"]["stages"] == "paper");
+  CHECK(d["machine"]["hardware_threads"].get<int>() >= 1);  // the suite's own field, kept
+  CHECK(d["machine"]["cores"].get<int>() >= 1);
   REQUIRE(d["models"].size() == 1);
   const json& m = d["models"][0];
   CHECK(m["name"] == "tiny_torus");
