@@ -54,6 +54,8 @@ class Optimisation {
   // no stage I: the equilibrium of the adopted (or initial) design
   void settleEquilibrium();
   inverse::Stage2Options stage2Options() const;
+  // sim_fit of a model state (ribbon corners, this run's diagonal and thickness)
+  std::function<double(const sim::WeaveModel&)> simFitMeasure() const;
   int orderIndex(const std::string& st) const;
   bool done(const std::string& st) const { return orderIndex(st) <= m_doneIndex; }
 
@@ -321,7 +323,21 @@ inverse::Stage2Options Optimisation::stage2Options() const {
   s2.relativeTolerance = o.stage2Tolerance;
   s2.timeBudgetSeconds = o.timeBudgetSeconds;
   s2.optimizer = o.optimizer == "lbfgs" ? inverse::DesignOptimizer::Lbfgs : inverse::DesignOptimizer::GaussNewton;
+  // stage II reports its sim_fit at start and end, and says so when it ended worse
+  s2.simFit = simFitMeasure();
   return s2;
+}
+
+std::function<double(const sim::WeaveModel&)> Optimisation::simFitMeasure() const {
+  const double diagonal = m_run.design.bboxDiagonal > 0 ? m_run.design.bboxDiagonal : 1;
+  const double thick = m_run.design.thickness;
+  const SurfaceQuery& surface = *m_surface;
+  return [&surface, diagonal, thick](const sim::WeaveModel& m) {
+    Design live;
+    live.thickness = thick;
+    live.ribbons = m.extractRibbons();
+    return surface.maxDistance(ribbonSurfaceCorners(live)) / diagonal;
+  };
 }
 
 StageReport& Optimisation::runStage1(double cpu0) {
@@ -425,15 +441,7 @@ StageReport& Optimisation::runRefine(double cpu0) {
   fo.evaluationsPerRound = o.refineEvaluations;
   fo.exponent = o.refineExponent;
   fo.accumulate = o.refineAccumulate;
-  const double diagonal = m_run.design.bboxDiagonal > 0 ? m_run.design.bboxDiagonal : 1;
-  const double thick = m_run.design.thickness;
-  const SurfaceQuery& surface = *m_surface;
-  fo.simFit = [&surface, diagonal, thick](const sim::WeaveModel& m) {
-    Design live;
-    live.thickness = thick;
-    live.ribbons = m.extractRibbons();
-    return surface.maxDistance(ribbonSurfaceCorners(live)) / diagonal;
-  };
+  fo.simFit = simFitMeasure();
   inverse::FitRefinementResult r =
       inverse::runFitRefinement(*m_model, m_surface, m_targets, fo, m_recordCallback, m_progress);
   reportStage(m_run.refine, r.stage, cpu0);

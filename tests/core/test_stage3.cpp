@@ -370,3 +370,64 @@ TEST_CASE("stage III is skipped when no interior crossing separates", "[stage3]"
   CHECK(r.before.separating == 0);
   CHECK(m.getDesign() == p0);
 }
+
+TEST_CASE("stage III: a stalled violation stops the augmented Lagrangian and names the crossings", "[stage3]") {
+  CapScene sc(6);
+  sim::WeaveModel& m = *sc.model;
+  weft::test::runCapStage1(sc);
+  inverse::Stage2Options s2;
+  s2.attractionSchedule = {1e-5};
+  s2.maxIterationsPerPhase = 20;
+  inverse::runStage2(m, sc.surface, sc.targets, s2, {}, nullptr);
+  inverse::SeparationSummary sep = inverse::separationForces(m);
+  const Eigen::VectorXd pStage2 = m.getDesign();
+  const Eigen::VectorXd xStage2 = m.getDoFs();
+  const std::vector<double> fStage2 = m.sourceFrames();
+  for (size_t rb = 0; rb < sc.net.ribbons().size() && sep.separating == 0; ++rb) {
+    Eigen::VectorXd p = pStage2;
+    for (int s : sc.net.ribbons()[rb].segments) p[m.restLengthIndex(s)] *= 0.96;
+    m.setSourceFrames(fStage2);
+    m.setDoFs(xStage2);
+    m.setDesign(p);
+    sim::solveEquilibrium(m, {});
+    sep = inverse::separationForces(m);
+  }
+  REQUIRE(sep.separating > 0);
+  const Eigen::VectorXd p0 = m.getDesign();
+  const Eigen::VectorXd x0 = m.getDoFs();
+  const std::vector<double> f0 = m.sourceFrames();
+  auto run = [&](int stall) {
+    m.setDesign(p0);
+    m.setSourceFrames(f0);
+    m.setDoFs(x0);
+    inverse::Stage3Options s3;
+    s3.maxIterations = 150;
+    s3.polishEvaluations = 0;
+    // an infeasible goal: every interior crossing pressed with 300x the median |f_n| (eps is 0 here)
+    s3.marginFraction = 300;
+    s3.stallSubproblems = stall;
+    return inverse::runStage3(m, sc.surface, sc.targets, s3, {}, nullptr);
+  };
+  const inverse::Stage3Result on = run(4);
+  const inverse::Stage3Result off = run(0);
+  INFO("on: " << on.stage.status);
+  INFO("off: " << off.stage.status);
+  // measured: without the rule 12 subproblems, mu 3e3 -> 3e14, the violation stuck at 0.0181, 117
+  // evaluations; with it stalled after 4 subproblems, 82 evaluations, crossings 5, 6, 9, 10 named
+  CHECK(!off.stalled);
+  CHECK(off.unclosable.empty());
+  CHECK(on.stalled);
+  CHECK(on.stage.status.find("stalled") != std::string::npos);
+  CHECK(on.stage.status.find("not closable") != std::string::npos);
+  REQUIRE(!on.unclosable.empty());
+  REQUIRE(on.unclosable.size() == on.unclosableViolation.size());
+  for (size_t k = 0; k < on.unclosable.size(); ++k) {
+    CHECK(m.network().crossings()[on.unclosable[k]].valence == 4);
+    CHECK(on.unclosableViolation[k] > 0.9 * on.margin);
+  }
+  CHECK(on.stage.iterations < off.stage.iterations);
+  CHECK(!on.stage.converged);
+  CHECK(std::isfinite(on.stage.objective));
+  CHECK(m.getDesign().allFinite());
+}
+

@@ -3,6 +3,7 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/QR>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -730,6 +731,13 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
   eo.fixedVariables = o.fixedDofs;
   bool allConverged = true;
   int totalIterations = 0, branchRejected = 0;
+  // the fit at the start (at the final attraction weight: the state stage I or a checkpoint left)
+  auto fitOf = [&](const sim::WeaveModel& m) {
+    if (o.simFit) return o.simFit(m);
+    const std::vector<double> e = sampleCornerDistances(m, *surface, objective);
+    return e.empty() ? 0.0 : *std::max_element(e.begin(), e.end()) / bboxDiagonal(allRodPoints(m));
+  };
+  if (o.resume.phasesDone == 0 && surface) res.fitBefore = fitOf(model);
   double earlierSeconds = 0;
   if (o.resume.phasesDone > 0) {
     if (o.resume.phasesDone >= (int)o.attractionSchedule.size())
@@ -780,6 +788,13 @@ StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery
   if (branchRejected > 0)
     res.status += "; stage II: " + std::to_string(branchRejected) + " trials off the predicted branch rejected";
   res.objective = objective.evaluate(model, nullptr, nullptr).total();
+  if (res.fitBefore >= 0) {
+    res.fitAfter = fitOf(model);
+    res.fitWorse = res.fitAfter > res.fitBefore;
+    if (res.fitWorse)
+      res.status += "; fit worse than at the start of stage II (" + std::to_string(res.fitBefore) + " -> " +
+                    std::to_string(res.fitAfter) + ", J " + std::to_string(res.objective) + ")";
+  }
   res.seconds = earlierSeconds + since(t0);
   return res;
 }

@@ -64,6 +64,9 @@ double maxInteriorForce(const sim::WeaveModel& m, const SeparationSummary& s) {
 
 struct MethodOutcome {
   bool converged = false, foundGood = false, goalReached = false;
+  bool stalled = false;
+  std::vector<int> unclosable;
+  std::vector<double> unclosableViolation;
   int evaluations = 0;
   std::string status;
 };
@@ -102,6 +105,8 @@ MethodOutcome runConstrained(sim::WeaveModel& model, DesignObjective& fit, const
   std::string log;
   int outer = 0, subproblems = 0;
   double lastBest = std::numeric_limits<double>::infinity();
+  // infeasibility: the largest violation over the last subproblems (stallSubproblems)
+  std::vector<double> violations{maxViol};
   for (; outer < o.outerIterations && left > 0; ++outer) {
     ContactWeights cw;
     cw.normal = 1;
@@ -143,6 +148,22 @@ MethodOutcome runConstrained(sim::WeaveModel& model, DesignObjective& fit, const
     // a feasible design whose J no longer improves: done
     if (feasibleNow && best.valid() && best.j > lastBest * (1 - 10 * o.innerTolerance)) { out.converged = true; break; }
     lastBest = best.j;
+    violations.push_back(std::max(newMax, 0.0));
+    const int k = o.stallSubproblems;
+    if (k > 0 && newMax > 0.9 * margin && (int)violations.size() > k &&
+        violations.back() > (1 - o.stallReduction) * violations[violations.size() - 1 - k]) {
+      // no 10% reduction over k subproblems while mu rose 10^k: what stays violated is not closable
+      out.stalled = true;
+      for (int c = 0; c < J; ++c)
+        if (crs[c].valence == 4 && s.normalForce[c] + margin > 0.9 * margin) {
+          out.unclosable.push_back(c);
+          out.unclosableViolation.push_back(s.normalForce[c] + margin);
+        }
+      log += "; stalled: max violation " + fmt(violations[violations.size() - 1 - k]) + " -> " + fmt(newMax) +
+             " over " + std::to_string(k) + " subproblems, " + std::to_string(out.unclosable.size()) +
+             " crossings not closable";
+      break;
+    }
     if (newMax > 0 && newMax > 0.25 * maxViol) mu *= 10;
     maxViol = std::max(newMax, 0.0);
   }
@@ -152,7 +173,7 @@ MethodOutcome runConstrained(sim::WeaveModel& model, DesignObjective& fit, const
     best.restore(model);
     out.goalReached = true;
   }
-  out.status = std::string(out.converged ? "converged" : "stopped") + " (augmented Lagrangian, " +
+  out.status = std::string(out.converged ? "converged" : out.stalled ? "stalled" : "stopped") + " (augmented Lagrangian, " +
                std::to_string(subproblems) + " subproblems, " +
                std::to_string(out.evaluations) + " evaluations, margin " + fmt(margin) + ")" +
                (best.valid() ? "; feasible J " + fmt(j0) + " -> " + fmt(best.j) : "; no feasible design found") + log;
@@ -207,6 +228,9 @@ Stage3Result runStage3(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuer
     }
     res.margin = o.marginFraction * scale;
     mo = runConstrained(model, fit, o, res.margin, t0, callback, progress, res.contactWeight);
+    res.stalled = mo.stalled;
+    res.unclosable = mo.unclosable;
+    res.unclosableViolation = mo.unclosableViolation;
   } else {
     ContactWeights cw = o.contact;
     cw.threshold = res.threshold;
@@ -287,6 +311,17 @@ Stage3Result runStage3(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuer
                      std::to_string(res.after.separating) + ", max separation " + fmt(res.before.max) + " -> " +
                      fmt(res.after.max) + "; stage-II J " + fmt(res.fitObjectiveBefore) + " -> " +
                      fmt(res.fitObjectiveAfter) + polished;
+  if (res.stalled) {
+    std::string ids;
+    double worst = 0;
+    for (size_t k = 0; k < res.unclosable.size(); ++k) {
+      if (k < 12) ids += (k ? ", " : "") + std::to_string(res.unclosable[k]);
+      worst = std::max(worst, res.unclosableViolation[k]);
+    }
+    if (res.unclosable.size() > 12) ids += ", ...";
+    res.stage.status += "; not closable by the design (for flipping): " + std::to_string(res.unclosable.size()) +
+                        " crossings (" + ids + "), violation up to " + fmt(worst);
+  }
   res.stage.seconds = since();
   return res;
 }

@@ -52,6 +52,10 @@ using IterationCallback = std::function<void(const IterationRecord&)>;
 struct StageResult {
   bool converged = false;
   std::string status;
+  // stage II: the fit measure (Stage2Options::simFit) at the start and the end, and whether the
+  // end is worse (< 0: not measured)
+  double fitBefore = -1, fitAfter = -1;
+  bool fitWorse = false;
   int iterations = 0;
   double seconds = 0;
   double objective = 0;
@@ -151,6 +155,10 @@ struct Stage2Options {
   // = 0), so a step cannot open a near-active contact constraint (the fit refinement). Not a user
   // option.
   bool projectContactRows = false;
+  // The fit measure stage II reports at its start and end (the pipeline may pass sim_fit; empty =
+  // the largest ribbon-corner distance at the centreline samples): when the stage ends worse than
+  // it started its status says so (StageResult::fitWorse) and the caller may keep the earlier design.
+  std::function<double(const sim::WeaveModel&)> simFit;
 };
 
 StageResult runStage2(sim::WeaveModel& model, std::shared_ptr<const SurfaceQuery> surface,
@@ -311,6 +319,14 @@ struct Stage3Options {
   int innerEvaluations = 25;
   double innerTolerance = 1e-5;
   int outerIterations = 12;
+  // Constrained method: infeasibility. When the largest violation has not fallen by
+  // stallReduction (10%) in stallSubproblems consecutive subproblems (mu risen 10x in each), the
+  // constraints that stay violated are taken as not closable by the design: the augmented
+  // Lagrangian stops (status "stalled"), Stage3Result::unclosable lists them, and the pipeline's
+  // flipping takes over. 4: the duck at resolution 20 had one crossing stuck through 3 subproblems
+  // before it closed; the bunny's stayed at 2.13e-5 through 12 (mu 7.5e9 -> 7.5e20). 0 = off.
+  int stallSubproblems = 4;
+  double stallReduction = 0.1;
   // Constrained method: the first penalty (mu/2) sum c_+^2 is this multiple of J (mu's start), and
   // the first subproblem's trust radius (scaled variables; 0 = the stage-II default 0.1 sqrt(n)).
   double initialPenaltyRatio = 1;
@@ -327,6 +343,11 @@ struct Stage3Result {
   SeparationSummary before, after;
   double threshold = 0, contactWeight = 0;  // eps; w_c after levelling (constrained: the last mu)
   double margin = 0;                         // constrained: the constraint margin
+  // constrained: the interior crossings still violating f_n <= -margin when the augmented
+  // Lagrangian stalled (empty unless it stalled), and their violations f_n + margin
+  std::vector<int> unclosable;
+  std::vector<double> unclosableViolation;
+  bool stalled = false;
   double fitObjectiveBefore = 0, fitObjectiveAfter = 0;  // stage-II J (fresh, levelled) at start and end
 };
 
