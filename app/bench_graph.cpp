@@ -136,7 +136,7 @@ void printRow(const std::string& model, const std::string& graph, const WeaveGra
   if (design.is_object())
     std::snprintf(fit, sizeof fit, "%.4f/%d/%.0fs", design.value("sim_fit", 0.0), design.value("separating_crossings", 0),
                   design.value("seconds", 0.0));
-  std::printf("%-22s %-10s %6d %4d/%-4d %6.1f %5d %-22s %6.1f%% %6.1f%% %6.1f %7.2f %s\n", model.c_str(), graph.c_str(),
+  std::printf("%-24s %-10s %6d %4d/%-4d %6.1f %5d %-22s %6.1f%% %6.1f%% %6.1f %7.2f %s\n", model.c_str(), graph.c_str(),
               s.crossings, s.ribbons, s.closedRibbons, s.crossingsPerRibbonMedian, s.crossingsPerRibbonMax,
               holesCell(s).c_str(), 100 * s.spacingDeviationMedian, 100 * s.spacingDeviationMax, s.angleDeviationMean,
               seconds, fit);
@@ -159,7 +159,7 @@ int runGraphBench(const DesignBenchArgs& a) {
   out["load_average"] = loadAverage();
   out["design"] = a.graphDesign;
   out["models"] = json::array();
-  std::printf("%-22s %-10s %6s %9s %6s %5s %-22s %7s %7s %6s %7s %s\n", "model", "graph", "cross", "rib/closed",
+  std::printf("%-24s %-10s %6s %9s %6s %5s %-22s %7s %7s %6s %7s %s\n", "model", "graph", "cross", "rib/closed",
               "c/r med", "max", "singular holes", "sp dev", "sp max", "ang", "gen s",
               a.graphDesign ? "sim_fit/sep/s" : "");
   for (const BenchModel& m : models) {
@@ -200,7 +200,7 @@ int runGraphBench(const DesignBenchArgs& a) {
         printRow("", std::string(graphMethodName(method)) + (ok ? "" : "*"), s, seconds, design);
       } catch (const InputError& e) {
         entry["error"] = e.what();
-        std::printf("%-22s %-10s error: %s\n", "", graphMethodName(method), e.what());
+        std::printf("%-24s %-10s error: %s\n", "", graphMethodName(method), e.what());
       }
       row["automatic"].push_back(entry);
     }
