@@ -156,7 +156,7 @@ TEST_CASE("weft graph --json and weft inspect report the weave statistics", "[gr
     const int status = std::system(cmd.c_str());
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   };
-  REQUIRE(run("graph --target \"" + target + "\" --spacing 0.3 --out \"" + graph + "\" --json \"" +
+  REQUIRE(run("graph --method isotropic --target \"" + target + "\" --spacing 0.3 --out \"" + graph + "\" --json \"" +
               (dir / "g.json").string() + "\"") == 0);
   const auto slurp = [](const std::filesystem::path& p) {
     std::ifstream in(p);
