@@ -351,7 +351,16 @@ std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions&
   j["marks"] = o.marks == MarkStyle::Holes ? "holes" : "dots";
   j["paper"] = o.paper;
   j["rotations"] = o.rotations;
-  j["over_marks"] = "filled triangle = this ribbon over (outside) at the crossing, hollow = under";
+  j["over_marks"] = "letter beside the crossing hole: O = this ribbon goes over (outside) there, U = under";
+  j["labels_shrunk"] = r.labelsShrunk;
+  j["labels_unplaced"] = r.labelsUnplaced;
+  {  // as drawn: glyph boxes (cairo's extents) against other labels, marks and the cut lines
+    std::vector<const Piece*> all;
+    for (const Piece& p : r.pieces) all.push_back(&p);
+    const LabelCollisions lc = countLabelCollisions(all);
+    j["label_collisions"] = {{"labels", lc.labels}, {"with_label", lc.withLabel}, {"with_mark", lc.withMark},
+                             {"with_cut_line", lc.withCut}};
+  }
   j["normals_point_outside"] = r.normalsPointOutside;
   j["free_rotation"] = o.freeRotation;
   nlohmann::json pieces = nlohmann::json::array();

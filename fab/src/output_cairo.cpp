@@ -142,6 +142,64 @@ struct Painter {
     cairo_restore(cr);
   }
 
+  // Ink boxes of the glyphs markTextPath draws (page frame of cairo, y down), one quad each.
+  std::vector<Polygon> markGlyphBoxes(const Mark& m, const Rigid2& place) {
+    std::vector<Polygon> out;
+    cairo_save(cr);
+    cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    cairo_set_font_size(cr, m.height);
+    auto quad = [&](double x0, double y0, double w, double h) {
+      Polygon q;
+      for (Vec2 v : {Vec2(x0, y0), Vec2(x0 + w, y0), Vec2(x0 + w, y0 + h), Vec2(x0, y0 + h)}) {
+        double x = v.x, y = v.y;
+        cairo_user_to_device(cr, &x, &y);
+        q.push_back({x, y});
+      }
+      out.push_back(q);
+    };
+    cairo_text_extents_t all;
+    cairo_text_extents(cr, m.text.c_str(), &all);
+    const size_t n = m.text.size();
+    if (!m.glyphCenters.empty() && m.glyphCenters.size() == n && m.glyphAngles.size() == n) {
+      std::vector<Vec2> cs;
+      std::vector<double> as;
+      for (size_t k = 0; k < n; ++k) {
+        cs.push_back(place.apply(m.glyphCenters[k]));
+        as.push_back(place.applyAngle(m.glyphAngles[k]));
+      }
+      Vec2 a0 = toC(cs.front()), a1 = toC(cs.back());
+      double mean = 0;
+      for (double a : as) mean += std::cos(a);
+      const bool flip = n > 1 ? (a1.x < a0.x) : (mean < 0);
+      for (size_t k = 0; k < n; ++k) {
+        const size_t cell = flip ? n - 1 - k : k;
+        const char ch[2] = {m.text[k], 0};
+        if (ch[0] == ' ') continue;
+        cairo_text_extents_t e;
+        cairo_text_extents(cr, ch, &e);
+        Vec2 c = toC(cs[cell]);
+        cairo_save(cr);
+        cairo_translate(cr, c.x, c.y);
+        cairo_rotate(cr, -as[cell] + (flip ? M_PI : 0.0));
+        // the glyph's origin is where curvedTextPath moves to; its ink box follows its bearings
+        const double ox = -0.5 * e.width - e.x_bearing, oy = -0.5 * all.height - all.y_bearing;
+        quad(ox + e.x_bearing, oy + e.y_bearing, e.width, e.height);
+        cairo_restore(cr);
+      }
+    } else {
+      double a = -place.applyAngle(m.angle);
+      while (a > M_PI) a -= 2 * M_PI;
+      while (a < -M_PI) a += 2 * M_PI;
+      if (a > M_PI / 2 || a < -M_PI / 2) a += M_PI;
+      Vec2 p = toC(place.apply(m.center));
+      cairo_translate(cr, p.x, p.y);
+      cairo_rotate(cr, a);
+      quad(-0.5 * all.width, -0.5 * all.height, all.width, all.height);
+    }
+    cairo_restore(cr);
+    return out;
+  }
+
   // The glyph outlines of a text mark of a placed piece added to the current path.
   void markTextPath(const Mark& m, const Rigid2& place) {
     if (!m.glyphCenters.empty()) {
@@ -327,6 +385,22 @@ std::string filledTextPath(const std::string& text, const Vec2& center, double a
   return scratch.takePath();
 }
 
+}  // namespace detail
+
+std::vector<Polygon> textMarkGlyphBoxes(const Mark& m, const Rigid2& place) {
+  thread_local Scratch scratch;
+  constexpr double kH = 1e4;  // any page height: the boxes are flipped back below
+  Painter P{scratch.cr, kH, Medium::Laser};
+  std::vector<Polygon> boxes = P.markGlyphBoxes(m, place);
+  for (Polygon& q : boxes) {
+    for (Vec2& v : q) v.y = kH - v.y;
+    if (signedArea(q) < 0) std::reverse(q.begin(), q.end());
+  }
+  return boxes;
+}
+
+namespace detail {
+
 Drawing sheetDrawing(const FabResult& r, int s) {
   Drawing d;
   for (int pi : r.sheets[s].pieces) d.pieces.push_back(&r.pieces[pi]);
@@ -423,7 +497,7 @@ void writeTemplates(const FabResult& r, const FabOptions& o, const std::filesyst
            pm, pm + 14, 3);
   pageText(cr, "Dashed blue: fold/score and join lines. Labels R<n> = ribbon, J<k> = join, numbers = crossings.",
            pm, pm + 20, 3);
-  pageText(cr, "Beside each crossing: filled triangle = this ribbon goes over (outside) there, hollow = under.",
+  pageText(cr, "Beside each crossing hole: O = this ribbon goes over (outside of the model) there, U = under.",
            pm, pm + 25, 3);
   testSquare(cr, pm, pm + 30);
   int total = 0;

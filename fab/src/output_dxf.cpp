@@ -1,7 +1,7 @@
 // DXF cut files (sheet-NN.dxf, pieces.dxf): AutoCAD R2000 (AC1015), millimetres ($INSUNITS 4,
 // $MEASUREMENT 1), every entity an LWPOLYLINE (no splines, no TEXT): layers CUT (ACI 1, red:
-// outlines and pin holes), SCORE (ACI 5, blue: join, fold and direction lines, hollow symbols)
-// and ENGRAVE (ACI 7: labels as single-stroke polylines, dots and filled symbols as their
+// outlines and pin holes), SCORE (ACI 5, blue: join, fold and direction lines, direction arrows)
+// and ENGRAVE (ACI 7: labels and O/U letters as single-stroke polylines, dots as their
 // outlines); with FabOptions::dxfSingleLayer everything on layer 0, colour 7. Circles are
 // closed two-vertex polylines with bulge 1 (exact half-circle arcs). Entities come in the order
 // the laser should run them: engrave, score, inner cuts, outlines.

@@ -41,7 +41,7 @@ void writeDxf(const Drawing& d, const FabOptions& o, const std::filesystem::path
 void writeSvg(const Drawing& d, const FabOptions& o, const std::filesystem::path& file, const std::string& shown);
 
 // The legend of the over/under symbols (sheet titles, template pages, pieces.svg).
-inline constexpr const char* kOverUnderLegend = "at crossings: filled triangle = over (outside), hollow = under";
+inline constexpr const char* kOverUnderLegend = "beside each crossing hole: O = this ribbon goes over (outside), U = under";
 
 // SVG path data (page frame, y down: y' = pageHeight - y) of the filled glyph outlines that
 // cairo draws for a text mark of a placed piece, or for a straight centred text.

@@ -1,7 +1,6 @@
 // Structured SVG cut files (sheet-NN.svg, pieces.svg), written directly (cairo's SVG surface has
 // neither groups with ids nor layers): document unit mm (width="1000mm", viewBox in mm, y down),
-// three Inkscape layers in the order a laser runs them — engrave (black: labels, dots, filled
-// symbols), score (blue #0000ff hairlines: join, fold and direction lines, hollow symbols), cut
+// three Inkscape layers in the order a laser runs them — engrave (black: labels, O/U letters, dots), score (blue #0000ff hairlines: join, fold and direction lines, direction arrows), cut
 // (red #ff0000 hairlines, 0.0254 mm: pin holes, then the outlines) — and inside each layer one
 // group per piece (id = the piece's label, e.g. "R3" or "R3-2" for part 2; ".score" and
 // ".engrave" suffixes in the other layers; inkscape:label "R3 2/4"). Labels are the filled

@@ -234,9 +234,9 @@ void drawLegendPanel(cairo_t* cr, double x, double y, double font, const std::ve
       cairo_rectangle(cr, sx - font * 0.7, sy - font * 0.35, font * 1.4, font * 0.7);
       cairo_fill(cr);
     } else if (kind == 2) {
-      overlay::badge(cr, "\u25B2", sx, sy, font * 0.7, {1, 1, 1}, {0, 0, 0}, {0, 0, 0});
+      overlay::badge(cr, "O", sx, sy, font * 0.7, {1, 1, 1}, {0, 0, 0}, {0, 0, 0});
     } else if (kind == 3) {
-      overlay::badge(cr, "\u25BC", sx, sy, font * 0.7, {0.1f, 0.1f, 0.1f}, {1, 1, 1}, {0, 0, 0});
+      overlay::badge(cr, "U", sx, sy, font * 0.7, {0.1f, 0.1f, 0.1f}, {1, 1, 1}, {0, 0, 0});
     } else {
       overlay::badge(cr, "#", sx, sy, font * 0.6, {0.93f, 0.93f, 0.93f}, {0.45f, 0.45f, 0.45f},
                      {0.6f, 0.6f, 0.6f});
@@ -291,7 +291,8 @@ void annotateStep(Image& img, const Camera& cam, const Design& design, const Des
         continue;
       }
       drawn.insert(c.crossing);
-      std::string text = c.withPlaced ? std::string(c.outside ? "\u25B2" : "\u25BC") + std::to_string(c.id)
+      // the cut parts' letters: O = over (outside), U = under
+      std::string text = c.withPlaced ? std::string(c.outside ? "O " : "U ") + std::to_string(c.id)
                                       : std::to_string(c.id);
       double size = c.withPlaced ? font : font * 0.8;
       Eigen::Vector2d dir = ribbonDirection(p), perp(-dir.y(), dir.x());
@@ -651,8 +652,9 @@ GuideResult writeGuide(Renderer& renderer, const Design& design, const GuideOpti
     y = paragraph(cr,
                   "How to use this guide: one page per step. Each step adds one ribbon (highlighted) to "
                   "the ribbons already woven (grey). Crossing numbers are the numbers marked on the cut "
-                  "parts. \u25B2 = the new ribbon goes over (on the outside of the model), \u25BC = under "
-                  "(on the inside). Pin or clip each new crossing, then go on.",
+                  "parts. O = the new ribbon goes over (on the outside of the model), U = under "
+                  "(on the inside): the same letters as beside the crossing holes on the parts. Pin or clip "
+                  "each new crossing, then go on.",
                   kMargin, y + 10, contentW, 9);
     // Parts list, in as many columns as needed to fit the rest of the page.
     cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
@@ -727,7 +729,7 @@ GuideResult writeGuide(Renderer& renderer, const Design& design, const GuideOpti
     for (const GuideCrossing& c : step.crossings) {
       std::string other = c.other >= 0 ? design.ribbons[c.other].label : "?";
       if (c.withPlaced)
-        items.push_back(std::to_string(c.id) + (c.outside ? " \u25B2 over " : " \u25BC under ") +
+        items.push_back(std::to_string(c.id) + (c.outside ? " O over " : " U under ") +
                         (c.other == step.ribbon ? "itself" : other));
       else
         items.push_back(std::to_string(c.id) + "  (" + other + ", later: " + (c.outside ? "over" : "under") + ")");
@@ -762,8 +764,8 @@ GuideResult writeGuide(Renderer& renderer, const Design& design, const GuideOpti
     y = paragraph(cr, "Cut pieces: " + pieces, kMargin, y, contentW, 10);
     if (s > 0)
       paragraph(cr,
-                "Weave " + rb.label + " in order from its start: at each \u25B2 it goes over (outside), at "
-                "each \u25BC under (inside). Match the crossing numbers printed on the parts.",
+                "Weave " + rb.label + " in order from its start: at each O it goes over (outside), at "
+                "each U under (inside), as the letters beside the holes on the parts say.",
                 kMargin, y + 4, contentW, 9);
     cairo_show_page(cr);
     ++result.pdfPages;

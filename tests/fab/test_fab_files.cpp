@@ -311,3 +311,42 @@ TEST_CASE("reference designs: DXF matches SVG on both beds, with and without ker
       }
   }
 }
+
+TEST_CASE("labels as drawn meet no other label, mark or cut line; the check catches a collision", "[fab][labels]") {
+  Design d = test::gridDesign(6, 420, 40, 8);  // crossings every 40 mm on 8 mm strips
+  FabOptions o;
+  o.bedWidth = 500;
+  o.bedHeight = 300;
+  FabResult r = weft::fab::runFab(d, o);
+  std::vector<const Piece*> all;
+  for (const Piece& p : r.pieces) all.push_back(&p);
+  weft::fab::LabelCollisions lc = weft::fab::countLabelCollisions(all);
+  CHECK(lc.labels > 0);
+  CHECK(lc.total() == 0);
+  CHECK(r.labelsUnplaced == 0);
+  // every crossing has its letter and its id on both ribbons
+  size_t refs = 0, texts = 0;
+  for (const auto& rib : d.ribbons) refs += rib.crossings.size();
+  for (const Piece& p : r.pieces)
+    for (const auto& m : p.marks) texts += m.shape == weft::fab::Mark::Shape::Text && m.crossing >= 0;
+  CHECK(texts == 2 * refs);
+  // a crossing id moved onto its hole, and one moved across the cut line, are caught
+  Piece moved = r.pieces[0];
+  weft::fab::Vec2 hole;
+  for (const auto& m : moved.marks)
+    if (m.shape == weft::fab::Mark::Shape::Circle) hole = m.center;
+  for (auto& m : moved.marks)
+    if (m.shape == weft::fab::Mark::Shape::Text && m.crossing >= 0) {
+      m.glyphCenters.assign(m.text.size(), hole);
+      break;
+    }
+  CHECK(weft::fab::countLabelCollisions({&moved}).withMark > 0);
+  Piece out = r.pieces[0];
+  for (auto& m : out.marks)
+    if (m.shape == weft::fab::Mark::Shape::Text) {
+      for (auto& c : m.glyphCenters) c.y += 4.5;  // the strip is 8 mm wide
+      m.center.y += 4.5;
+      break;
+    }
+  CHECK(weft::fab::countLabelCollisions({&out}).withCut > 0);
+}

@@ -365,16 +365,15 @@ std::vector<Symbol> overUnderSymbols(const Design& d, const FabResult& r) {
   std::vector<Symbol> out;
   for (const Piece& p : r.pieces)
     for (const Mark& m : p.marks)
-      if (m.shape == Mark::Shape::Path && m.closed && m.crossing >= 0) {
-        CHECK(m.points.size() == 3);
-        CHECK(m.kind == (m.filled ? MarkKind::Engrave : MarkKind::Score));
-        out.push_back({m.crossing, d.ribbons[p.ribbon].id, m.filled});
+      if (m.shape == Mark::Shape::Text && m.crossing >= 0 && (m.text == "O" || m.text == "U")) {
+        CHECK(m.kind == MarkKind::Engrave);
+        out.push_back({m.crossing, d.ribbons[p.ribbon].id, m.text == "O"});
       }
   return out;
 }
 }  // namespace
 
-TEST_CASE("over/under symbols: one per crossing mark, filled where the ribbon goes over", "[fab]") {
+TEST_CASE("over/under letters: one per crossing mark, O where the ribbon goes over, U under", "[fab]") {
   Design d = test::gridDesign(6, 420, 60, 10);
   // crossing normals all +z at the origin: the guide's orientation test gives "outside" = +normal
   FabOptions o;
@@ -494,7 +493,9 @@ TEST_CASE("labels on curved pieces follow the centreline and stay inside the str
       if (m.text.size() >= 3) {
         double turn = m.glyphAngles.back() - m.glyphAngles.front();
         double span = (m.glyphCenters.back() - m.glyphCenters.front()).norm();
-        CHECK(std::fabs(turn) == Approx(span / 20).epsilon(0.1));  // curvature 1/20 mm
+        // curvature 1/20 mm; the tangents are per 1 mm edge, so up to one edge's turn (0.05) off
+        CHECK(std::fabs(turn) == Approx(span / 20).margin(0.051));
+        CHECK(std::fabs(turn) > 0.1);
       }
     }
   }

@@ -33,12 +33,23 @@ TEST_CASE("reference designs nest without overlaps on both beds", "[fab][referen
       weft::fab::FabResult r = weft::fab::runFab(d, o);
       weft::test::checkLayout(d, o, r, /*thorough=*/false);
       CHECK_FALSE(r.budgetExceeded);
+      // legible labels: as drawn (cairo's glyph boxes), no text meets another text, a hole, a
+      // scored line or the cut line; labels that found no room are counted, and few
+      std::vector<const weft::fab::Piece*> all;
+      for (const auto& p : r.pieces) all.push_back(&p);
+      const weft::fab::LabelCollisions lc = weft::fab::countLabelCollisions(all);
+      INFO(lc.labels << " labels, " << r.labelsShrunk << " shrunk, " << r.labelsUnplaced << " unplaced");
+      CHECK(lc.labels > 0);
+      CHECK(lc.withLabel == 0);
+      CHECK(lc.withMark == 0);
+      CHECK(lc.withCut == 0);
+      CHECK(r.labelsUnplaced <= 0.05 * lc.labels);
       if (bed.first == 1000) CHECK(r.utilisationUsed > 0.0);
     }
   }
 }
 
-TEST_CASE("reference design: over/under symbols match the crossing types", "[fab][reference]") {
+TEST_CASE("reference design: over/under letters match the crossing types", "[fab][reference]") {
   WEFT_REQUIRE_REFERENCE(ref);
   weft::DesignOptions dopt;
   dopt.targetPath = (ref / "sphere_1" / "surface.obj").string();
@@ -56,8 +67,8 @@ TEST_CASE("reference design: over/under symbols match the crossing types", "[fab
   size_t total = 0;
   for (const weft::fab::Piece& p : r.pieces)
     for (const weft::fab::Mark& m : p.marks)
-      if (m.shape == weft::fab::Mark::Shape::Path && m.closed && m.crossing >= 0) {
-        byCrossing[m.crossing].push_back({d.ribbons[p.ribbon].id, m.filled});
+      if (m.shape == weft::fab::Mark::Shape::Text && m.crossing >= 0 && (m.text == "O" || m.text == "U")) {
+        byCrossing[m.crossing].push_back({d.ribbons[p.ribbon].id, m.text == "O"});
         ++total;
       }
   size_t refs = 0;

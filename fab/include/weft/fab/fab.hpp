@@ -39,7 +39,7 @@ struct Mark {
   Vec2 center;               // Circle centre / Text centre
   double radius = 0;         // Circle
   bool filled = false;       // Circle (engraved dot) or closed Path (engraved area)
-  int crossing = -1;         // crossing id for the marks of a crossing (hole/dot, id, over/under symbol)
+  int crossing = -1;         // crossing id for the marks of a crossing (hole/dot, id, over/under letter)
   std::string text;          // Text
   double angle = 0;          // Text baseline direction (radians)
   double height = 3;         // Text cap height (mm)
@@ -115,7 +115,7 @@ struct Piece {
   std::vector<Mark> marks; // piece frame
   std::vector<int> crossings;  // crossing ids marked on this piece
   // Per entry of `crossings`: 1 = this ribbon goes over there (on the outside of the model, the
-  // weaving guide's "over"), marked by a filled engraved triangle; 0 = under, a hollow scored one.
+  // weaving guide's "over"), marked by the letter "O"; 0 = under, the letter "U".
   std::vector<int> crossingOver;
   double length = 0;       // centerline length including the tab (mm)
   double area = 0;         // designOutline area (mm^2): the part
@@ -190,6 +190,8 @@ struct FabResult {
   double workTotal = 0;   // CPU seconds of the process for the whole run
   double secondsNfp = 0;  // wall seconds spent computing no-fit polygons (kept variant)
   int overlapsFound = 0, offSheetFound = 0, nonSimpleFound = 0;  // exact verification counts
+  int labelsShrunk = 0;    // text marks set smaller than their piece's text size to fit
+  int labelsUnplaced = 0;  // text marks that found no free place on their piece (left out)
   double secondsSplit = 0, secondsNest = 0, secondsVerify = 0;  // of the kept variant
   double secondsTotal = 0;  // all variants
   std::vector<std::string> warnings;
@@ -218,6 +220,21 @@ struct PlanarRibbon {
 PlanarRibbon planarRibbon(const DesignRibbon& ribbon, double mmPerUnit, int repeatClosed = 3);
 // Sub-chain of a planar ribbon between arclengths s0 < s1 (interpolated end points).
 void extractInterval(const PlanarRibbon& r, double s0, double s1, Polyline& points, std::vector<double>& halfWidths);
+
+// Ink boxes of the glyphs of a text mark of a placed piece as the SVG/PDF draw it (cairo's text
+// extents of DejaVu Sans), one quad per glyph (sheet frame).
+std::vector<Polygon> textMarkGlyphBoxes(const Mark& m, const Rigid2& place);
+
+// Label legibility of placed pieces as drawn: text marks whose glyph boxes overlap another text
+// mark's, a crossing hole/dot, a scored line (join line, arrow), or leave their piece's cut line.
+struct LabelCollisions {
+  int labels = 0;           // text marks checked
+  int withLabel = 0;        // pairs of text marks
+  int withMark = 0;         // (text mark, hole/dot or scored line) pairs
+  int withCut = 0;          // text marks crossing or outside the cut line
+  int total() const { return withLabel + withMark + withCut; }
+};
+LabelCollisions countLabelCollisions(const std::vector<const Piece*>& pieces);
 
 // Writes the report JSON text (used by writeFabOutputs).
 std::string fabReportJson(const FabResult& result, const Design& design, const FabOptions& options);
