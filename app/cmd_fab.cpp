@@ -90,6 +90,9 @@ int runFabCommand(FabCli& c) {
               "cutting at %g mm/s, kerf %g mm\n",
               j.cutLength / 1000, j.pierces, j.scoreLength / 1000, j.sheets, j.materialArea * 1e-6,
               j.cutSeconds / 60, j.cutSpeed, r.kerf);
+  if (r.paper)
+    std::printf("fab: paper templates: %zu pieces nested on %zu %s pages\n", r.paper->pieces.size(),
+                r.paper->sheets.size(), c.opts.paper.c_str());
   for (const auto& w : r.warnings) std::fprintf(stderr, "fab: warning: %s\n", w.c_str());
   std::printf("fab: wrote %zu files to %s (sheet-NN.svg/.dxf, pieces.svg/.dxf, cutplan.pdf, %s, fab_report.json)\n", files.size(), c.out.c_str(),
               (std::string("templates-") + c.opts.paper + ".pdf").c_str());
@@ -144,6 +147,10 @@ void addFabCommand(CLI::App& app, CommandRunner& run) {
                   "Laser kerf (mm, e.g. 0.15mm): outer cuts are offset outward and holes inward by half of it, "
                   "so parts come out at their design size; --spacing is kept between the offset cut lines");
   sub->add_option("--cut-speed", c->opts.cutSpeed, "Cutting speed (mm/s) for the job summary's time estimate")
+      ->capture_default_str();
+  sub->add_option("--templates", c->opts.templates,
+                  "Paper templates: nested (pieces placed directly on the printable area of each page, split to "
+                  "the page size) or tiled (the laser sheets tiled over pages, taped together)")
       ->capture_default_str();
   sub->add_flag("--dxf-single-layer", c->opts.dxfSingleLayer,
                 "DXF: everything on layer 0 in colour 7 (default: layers CUT red, SCORE blue, ENGRAVE black)");

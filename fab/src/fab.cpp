@@ -67,6 +67,8 @@ FabResult runFab(const Design& design, const FabOptions& o) {
   if (!(o.budgetSeconds > 0)) throw InputError("--budget: must be positive");
   if (!(o.workSeconds >= 0) || !std::isfinite(o.workSeconds)) throw InputError("--work: must be >= 0 CPU seconds");
   if (design.ribbons.empty()) throw InputError("design: no ribbons to fabricate");
+  if (o.templates != "nested" && o.templates != "tiled")
+    throw InputError("--templates: use nested or tiled, got '" + o.templates + "'");
 
   FabResult res;
   res.bedWidth = o.bedWidth;
@@ -278,10 +280,36 @@ FabResult runFab(const Design& design, const FabOptions& o) {
                   std::to_string(res.nonSimpleFound) + " non-simple outlines";
   }
   res.job = summariseJob(res, o.cutSpeed);
+  if (o.templates == "nested" && res.status == "ok") {
+    // The paper templates: the same design split and nested with a page as the bed (no kerf,
+    // a 2 mm gap for scissors), with a small share of the budgets.
+    FabOptions po = o;
+    po.templates = "tiled";
+    templatePageArea(o.paper, po.bedWidth, po.bedHeight);
+    po.margin = 0;
+    po.spacing = 2;
+    po.kerf = 0;
+    po.pieceAreaFraction = 0;
+    po.pieceBreadth = 0;
+    po.budgetSeconds = std::max(5.0, o.budgetSeconds - secondsSince(start));
+    po.workSeconds = std::max(1.0, 0.25 * workBudget);
+    po.progress = nullptr;
+    try {
+      res.paper = std::make_shared<FabResult>(runFab(design, po));
+    } catch (const InputError& e) {  // e.g. a ribbon wider than the page: tile the sheets instead
+      res.warnings.push_back(std::string("paper templates tiled: ") + e.what());
+    }
+  }
   res.secondsTotal = secondsSince(start);
   res.workTotal = workSince(cpu0);
   if (o.progress) o.progress(1.0, "done");
   return res;
+}
+
+void templatePageArea(const std::string& paper, double& width, double& height) {
+  const bool letter = paper == "letter";
+  width = (letter ? 215.9 : 210.0) - 2 * 8;
+  height = (letter ? 279.4 : 297.0) - 2 * 8 - 10;
 }
 
 JobSummary summariseJob(const FabResult& r, double cutSpeed) {
@@ -350,6 +378,29 @@ std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions&
               {"estimated_score_seconds", r.job.scoreSeconds}};
   j["marks"] = o.marks == MarkStyle::Holes ? "holes" : "dots";
   j["paper"] = o.paper;
+  j["templates"] = o.templates;
+  if (r.paper) {
+    const FabResult& p = *r.paper;
+    double pw = 0, ph = 0;
+    templatePageArea(o.paper, pw, ph);
+    nlohmann::json pages = nlohmann::json::array();
+    for (const SheetInfo& s : p.sheets) {
+      std::vector<std::string> names;
+      for (int pi : s.pieces)
+        names.push_back(p.pieces[pi].label +
+                        (p.pieces[pi].parts > 1 ? " " + std::to_string(p.pieces[pi].part) + "/" +
+                                                      std::to_string(p.pieces[pi].parts)
+                                                : ""));
+      pages.push_back({{"page", s.index + 2}, {"pieces", names}});
+    }
+    j["template_pages"] = {{"status", p.status},
+                           {"pages", p.sheets.size()},
+                           {"pieces", p.pieces.size()},
+                           {"printable_area_mm", {pw, ph}},
+                           {"piece_area_mm2", p.totalOutlineArea},
+                           {"utilisation", p.utilisation},
+                           {"per_page", pages}};
+  }
   j["rotations"] = o.rotations;
   j["over_marks"] = "letter beside the crossing hole: O = this ribbon goes over (outside) there, U = under";
   j["labels_shrunk"] = r.labelsShrunk;

@@ -478,7 +478,70 @@ void cross(cairo_t* cr, double x, double y) {
   cairo_stroke(cr);
 }
 
+// Nested templates: the paper layout's sheets are the pages' printable areas, one page each,
+// after the instruction page; each page says which pieces it holds and has a 10 mm scale bar.
+void writeNestedTemplates(const FabResult& r, const FabOptions& o, const std::filesystem::path& file) {
+  const FabResult& p = *r.paper;
+  const bool letter = o.paper == "letter";
+  const double PW = letter ? 215.9 : 210.0, PH = letter ? 279.4 : 297.0;
+  const double pm = 8, band = 10;
+  auto tmp = tmpPath(file);
+  cairo_surface_t* surf = cairo_pdf_surface_create(tmp.c_str(), PW * kPtPerMm, PH * kPtPerMm);
+  checkSurface(surf, file);
+  cairo_t* cr = cairo_create(surf);
+  cairo_scale(cr, kPtPerMm, kPtPerMm);
+  const int total = (int)p.sheets.size() + 1;
+  pageText(cr, "weft paper templates (print at 100% / actual size, no scaling)", pm, pm + 6, 5);
+  pageText(cr, "Check the square below first. Each page holds whole pieces: cut along the solid lines.", pm,
+           pm + 14, 3);
+  pageText(cr, "Pieces longer than a page are split: overlap the two J<k> labels and glue the tab.", pm, pm + 19.5,
+           3);
+  pageText(cr, "Dashed blue: fold/score and join lines. Labels R<n> = ribbon, J<k> = join, numbers = crossings.",
+           pm, pm + 25, 3);
+  pageText(cr, "Beside each crossing hole: O = this ribbon goes over (outside of the model) there, U = under.",
+           pm, pm + 30.5, 3);
+  testSquare(cr, pm, pm + 36);
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "page 1/%d   %zu pieces on %zu pages (the laser sheets' pieces are split for "
+                "the bed; these for the page)", total, p.pieces.size(), p.sheets.size());
+  pageText(cr, buf, pm, PH - pm, 3);
+  cairo_show_page(cr);
+  for (size_t s = 0; s < p.sheets.size(); ++s) {
+    cairo_save(cr);
+    cairo_translate(cr, pm, pm + band);
+    Painter P{cr, p.bedHeight, Medium::Paper};
+    for (int pi : p.sheets[s].pieces) drawPiece(P, p.pieces[pi]);
+    cairo_restore(cr);
+    std::string names;
+    for (int pi : p.sheets[s].pieces) {
+      const Piece& q = p.pieces[pi];
+      names += (names.empty() ? "" : ", ") + q.label +
+               (q.parts > 1 ? " " + std::to_string(q.part) + "/" + std::to_string(q.parts) : "");
+    }
+    std::snprintf(buf, sizeof buf, "page %zu/%d   ", s + 2, total);
+    std::string head = buf + names;
+    if (head.size() > 95) head = head.substr(0, 92) + "...";
+    pageText(cr, head, pm, pm + 6, 3.2);
+    cairo_set_source_rgb(cr, 0, 0, 0);
+    cairo_set_line_width(cr, 0.3);
+    cairo_move_to(cr, PW - pm - 10, PH - pm + 2);
+    cairo_line_to(cr, PW - pm, PH - pm + 2);
+    cairo_stroke(cr);
+    pageText(cr, "10 mm", PW - pm - 10, PH - pm + 0.8, 2.5);
+    cairo_show_page(cr);
+  }
+  cairo_destroy(cr);
+  cairo_surface_finish(surf);
+  checkSurface(surf, file);
+  cairo_surface_destroy(surf);
+  commit(tmp, file);
+}
+
 void writeTemplates(const FabResult& r, const FabOptions& o, const std::filesystem::path& file) {
+  if (r.paper && r.paper->status == "ok" && !r.paper->sheets.empty()) {
+    writeNestedTemplates(r, o, file);
+    return;
+  }
   const bool letter = o.paper == "letter";
   const double PW = letter ? 215.9 : 210.0, PH = letter ? 279.4 : 297.0;
   const double pm = 8, band = 10, ov = std::max(2.0, o.paperOverlap);

@@ -350,3 +350,51 @@ TEST_CASE("labels as drawn meet no other label, mark or cut line; the check catc
     }
   CHECK(weft::fab::countLabelCollisions({&out}).withCut > 0);
 }
+
+TEST_CASE("paper templates nested on the page: whole pieces per page, fewer pages than tiles", "[fab][templates]") {
+  Design d = test::gridDesign(4, 300, 60, 8);
+  FabOptions o;
+  o.bedWidth = 1000;
+  o.bedHeight = 610;
+  o.budgetSeconds = 30;
+  FabResult r = weft::fab::runFab(d, o);
+  REQUIRE(r.paper);
+  const FabResult& p = *r.paper;
+  double pw = 0, ph = 0;
+  weft::fab::templatePageArea("a4", pw, ph);
+  CHECK(pw == Approx(194));
+  CHECK(ph == Approx(271));
+  // the paper layout is a verified layout on the printable area (pieces split to fit it)
+  FabOptions po = o;
+  po.bedWidth = pw;
+  po.bedHeight = ph;
+  po.margin = 0;
+  po.spacing = 2;
+  test::checkLayout(d, po, p, /*thorough=*/false);
+  for (const Piece& q : p.pieces) {
+    const weft::fab::Box b = weft::fab::boundingBox(q.placedOutline);
+    CHECK(b.width() <= pw);
+    CHECK(b.height() <= ph);
+  }
+  const double pieceArea = p.totalOutlineArea;
+  INFO(p.sheets.size() << " pages for " << pieceArea / (pw * ph) << " pages of piece area");
+  CHECK(p.sheets.size() <= std::ceil(1.5 * pieceArea / (pw * ph)));
+  auto dir = test::tempDir("fab-templates");
+  weft::fab::writeFabOutputs(r, d, o, dir.string());
+  const std::string pdf = test::slurp(dir / "templates-a4.pdf");
+  std::regex page("/Type /Page[^s]");
+  const size_t pages = std::distance(std::sregex_iterator(pdf.begin(), pdf.end(), page), std::sregex_iterator());
+  CHECK(pages == p.sheets.size() + 1);  // the instruction page with the test square, then the pages
+  // tiled templates (today's): the laser sheet tiled over pages, more pages than the nested ones
+  o.templates = "tiled";
+  FabResult t = weft::fab::runFab(d, o);
+  CHECK_FALSE(t.paper);
+  auto dir2 = test::tempDir("fab-templates-tiled");
+  weft::fab::writeFabOutputs(t, d, o, dir2.string());
+  const std::string tiled = test::slurp(dir2 / "templates-a4.pdf");
+  const size_t tiledPages =
+      std::distance(std::sregex_iterator(tiled.begin(), tiled.end(), page), std::sregex_iterator());
+  CHECK(tiledPages > pages);
+  o.templates = "stacked";
+  CHECK_THROWS_AS(weft::fab::runFab(d, o), weft::InputError);
+}

@@ -19,6 +19,7 @@
 // FabOptions::progress is called between steps and pieces; returning false cancels.
 #pragma once
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -87,7 +88,11 @@ struct FabOptions {
   bool preferFewestPieces = false;
   int threads = 2;                 // threads computing no-fit polygons (TBB)
   std::string paper = "a4";        // a4 | letter
-  double paperOverlap = 10;        // mm shared by neighbouring template pages
+  double paperOverlap = 10;        // mm shared by neighbouring template pages (tiled templates)
+  // Paper templates: "nested" places the pieces directly on the printable area of each page
+  // (a second split + nest with the page as the bed: pieces longer than a page get the usual
+  // join marks, nothing else is taped); "tiled" tiles the laser sheets over pages.
+  std::string templates = "nested";
   // Laser kerf (mm): every outer cut line is offset outward and every hole inward by kerf/2
   // (exact Minkowski offset), so the parts come out at their design size; the spacing is kept
   // between the offset cut lines.
@@ -195,7 +200,14 @@ struct FabResult {
   double secondsSplit = 0, secondsNest = 0, secondsVerify = 0;  // of the kept variant
   double secondsTotal = 0;  // all variants
   std::vector<std::string> warnings;
+  // The paper templates' own layout (FabOptions::templates == "nested"): the pieces split and
+  // nested with the printable area of a page as the bed; null for tiled templates.
+  std::shared_ptr<const FabResult> paper;
 };
+
+// Printable content area of a template page (mm): the page less an 8 mm margin and a 10 mm
+// label band.
+void templatePageArea(const std::string& paper, double& width, double& height);
 
 // Runs steps 1-4. Throws InputError for a design that cannot be fabricated as asked (bad scale,
 // a ribbon wider than the bed); other problems are reported in FabResult::status/warnings.
