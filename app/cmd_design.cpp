@@ -11,6 +11,7 @@
 #include "commands.hpp"
 #include "weft/design_pipeline.hpp"
 #include "weft/errors.hpp"
+#include "weft/stage_list.hpp"
 #include "weft/file_util.hpp"
 
 namespace weft::app {
@@ -23,23 +24,6 @@ struct DesignCli {
   bool singleOrder = false;
   bool resolutionGiven = false;
 };
-
-std::set<std::string> parseStages(const std::string& text) {
-  std::set<std::string> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    if (item == "all") { out.insert({"1", "2", "flip", "3"}); continue; }
-    if (item == "I") item = "1";
-    if (item == "II") item = "2";
-    if (item == "III") item = "3";
-    if (item != "1" && item != "2" && item != "3" && item != "flip" && item != "none")
-      throw InputError("--stages: unknown stage '" + item + "' (use 1,2,3,flip, all or none)");
-    out.insert(item);
-  }
-  if (out.empty()) throw InputError("--stages: empty list");
-  return out;
-}
 
 // "--features 12,40,227": crossing ids (range-checked against the graph by runDesign)
 class ConsoleProgress : public Progress {
@@ -93,7 +77,7 @@ int runDesignCommand(DesignCli& c) {
     c.opts.widthScale[1] = hi;
   }
   // thickness in mm without a width or size in mm: converted with the default size-derived scale
-  c.opts.stages = parseStages(c.stages);
+  c.opts.stages = parseStageList(c.stages, "--stages");
   c.opts.featureCrossings = parseCrossingIds(c.features, "--features");
   for (auto [name, v] : {std::pair<const char*, double>{"--stage1-rest-length-weight", c.opts.stage1RestLengthWeight},
                          {"--stage1-smoothing-weight", c.opts.stage1SmoothingWeight}})

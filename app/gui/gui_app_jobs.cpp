@@ -16,6 +16,7 @@
 #include "weft/builtin_targets.hpp"
 #include "weft/design_edit.hpp"
 #include "weft/errors.hpp"
+#include "weft/stage_list.hpp"
 #include "weft/file_util.hpp"
 #include "weft/mesh_io.hpp"
 #include "weft/render/camera.hpp"
@@ -45,29 +46,6 @@ Loaded loadTopology(const DesignOptions& base, Job& job) {
     l.design = std::make_shared<Design>(std::move(run.design));
   }
   return l;
-}
-
-std::set<std::string> parseStagesText(const std::string& text) {
-  std::set<std::string> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    item.erase(0, item.find_first_not_of(" \t"));
-    item.erase(item.find_last_not_of(" \t") + 1);
-    if (item.empty()) continue;
-    if (item == "all") {
-      out.insert({"1", "2", "3", "flip"});
-      continue;
-    }
-    if (item == "I") item = "1";
-    if (item == "II") item = "2";
-    if (item == "III") item = "3";
-    if (item != "1" && item != "2" && item != "3" && item != "flip" && item != "none")
-      throw InputError("Stages: unknown stage '" + item + "' (use 1,2,3,flip, all or none)");
-    out.insert(item);
-  }
-  if (out.empty()) throw InputError("Stages: empty list (use 1,2,3,flip, all or none)");
-  return out;
 }
 
 double maxExtent(const TriangleMesh& m) {
@@ -155,7 +133,7 @@ void GuiApp::startGenerateGraph() {
 void GuiApp::startDesign(const std::set<std::string>& stages, bool warm) {
   DesignOptions o = m_options;
   try {
-    o.stages = stages.empty() ? parseStagesText(m_stagesText) : stages;
+    o.stages = stages.empty() ? parseStageList(m_stagesText, "Stages") : stages;
     o.featureCrossings = parseCrossingIds(m_featuresText, "Feature crossings");
   } catch (const InputError& e) {
     log(2, e.what());
