@@ -5,6 +5,7 @@
 
 #include "commands.hpp"
 #include "weft/errors.hpp"
+#include "weft/file_util.hpp"
 
 namespace weft::app {
 
@@ -24,18 +25,13 @@ void parseSize2(const std::string& flag, const std::string& text, double& w, dou
     throw InputError(flag + ": both sizes must be positive and finite, got '" + text + "'");
 }
 
-void requireInputFile(const std::string& path) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  if (!fs::exists(path, ec)) throw InputError(path, 0, "no such file");
-  if (fs::is_directory(path, ec)) throw InputError(path, 0, "is a directory, expected a file");
-}
+void requireInputFile(const std::string& path) { requireRegularFile(path); }
 
 }  // namespace weft::app
 
 namespace weft::app {
 
-LengthArg parseLength(const std::string& flag, const std::string& text) {
+LengthArg parseLength(const std::string& flag, const std::string& text, bool allowZero) {
   LengthArg a;
   if (text.empty()) return a;
   a.given = true;
@@ -54,7 +50,11 @@ LengthArg parseLength(const std::string& flag, const std::string& text) {
   else if (unit == "m") scale = 1000;
   else if (unit == "in") scale = 25.4;
   else throw InputError(flag + ": unknown unit '" + unit + "' (use mm, cm, m, in, or none for model units)");
-  if (!std::isfinite(v) || !(v > 0)) throw InputError(flag + ": must be a positive length, got '" + text + "'");
+  if (allowZero && v == 0 && std::isfinite(v)) {
+    // 0 needs no unit
+  } else if (!std::isfinite(v) || !(v > 0)) {
+    throw InputError(flag + (allowZero ? ": must be a length >= 0, got '" : ": must be a positive length, got '") + text + "'");
+  }
   a.physical = scale > 0;
   a.value = a.physical ? v * scale : v;
   return a;

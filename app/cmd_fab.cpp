@@ -2,6 +2,7 @@
 // DIR/sheet-NN.svg + .dxf, DIR/pieces.svg + .dxf (un-nested), DIR/cutplan.pdf,
 // DIR/templates-<paper>.pdf and DIR/fab_report.json.
 // Lengths on this command are millimetres when bare (fab works in mm) or carry a unit.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -9,6 +10,7 @@
 #include "commands.hpp"
 #include "weft/design.hpp"
 #include "weft/errors.hpp"
+#include "weft/file_util.hpp"
 #include "weft/fab/fab.hpp"
 
 namespace weft::app {
@@ -18,10 +20,11 @@ struct FabCli {
   std::string design, out, bed = "1000x610", margin = "10mm", spacing = "3mm", size, tab, paper = "a4",
                           marks = "holes", prefer = "utilisation", breadth, kerf, labels = "filled";
   weft::fab::FabOptions opts;
+  bool marginGiven = false;
 };
 
-double mmOption(const std::string& flag, const std::string& text) {
-  LengthArg a = parseLength(flag, text);
+double mmOption(const std::string& flag, const std::string& text, bool allowZero = false) {
+  LengthArg a = parseLength(flag, text, allowZero);
   if (!a.given) throw InputError(flag + ": empty value");
   if (!(a.value >= 0)) throw InputError(flag + ": must not be negative");
   return a.value;  // a bare number is already mm here
@@ -30,8 +33,16 @@ double mmOption(const std::string& flag, const std::string& text) {
 int runFabCommand(FabCli& c) {
   requireInputFile(c.design);
   parseSize2("--bed", c.bed, c.opts.bedWidth, c.opts.bedHeight);
-  c.opts.margin = mmOption("--margin", c.margin);
-  c.opts.spacing = mmOption("--spacing", c.spacing);
+  c.opts.margin = mmOption("--margin", c.margin, true);
+  c.opts.spacing = mmOption("--spacing", c.spacing, true);
+  if (2 * c.opts.margin >= std::min(c.opts.bedWidth, c.opts.bedHeight)) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "a %gx%g mm bed has no room inside a margin of %g mm on each side", c.opts.bedWidth,
+                  c.opts.bedHeight, c.opts.margin);
+    // name the flag the user gave: the bed when the margin is the default
+    throw InputError(std::string(c.marginGiven ? "--margin: " : "--bed: ") + buf +
+                     (c.marginGiven ? "" : " (the default --margin; a smaller bed needs a smaller --margin)"));
+  }
   if (!c.size.empty()) {
     c.opts.sizeMm = mmOption("--size", c.size);
     if (!(c.opts.sizeMm > 0)) throw InputError("--size: must be positive");
@@ -65,6 +76,7 @@ int runFabCommand(FabCli& c) {
 
   const auto t0 = std::chrono::steady_clock::now();
   Design d = loadDesign(c.design);
+  ensureOutputDir(c.out);  // before the nesting (seconds to minutes), not after it
   weft::fab::FabResult r;
   try {
     r = weft::fab::runFab(d, c.opts);
@@ -112,7 +124,8 @@ void addFabCommand(CLI::App& app, CommandRunner& run) {
   sub->add_option("--out", c->out, "Output folder (sheet-NN.svg/.dxf, pieces.svg/.dxf, cutplan.pdf, templates-*.pdf, fab_report.json)")
       ->required();
   sub->add_option("--bed", c->bed, "Cutter bed WIDTHxHEIGHT in mm (Trotec Speedy 400: 1000x610)")->capture_default_str();
-  sub->add_option("--margin", c->margin, "Free band along the sheet edges (mm, or with a unit)")->capture_default_str();
+  auto* marginOpt =
+      sub->add_option("--margin", c->margin, "Free band along the sheet edges (mm, or with a unit)")->capture_default_str();
   sub->add_option("--spacing", c->spacing, "Minimum gap between parts, covers the kerf (mm)")->capture_default_str();
   sub->add_option("--size", c->size, "Rescale: physical size of the woven model's largest extent (e.g. 250mm)");
   sub->add_option("--tab", c->tab, "Overlap tab length at splits and loop joins (mm; default max(20, 2 widths))");
@@ -158,7 +171,10 @@ void addFabCommand(CLI::App& app, CommandRunner& run) {
                   "Labels in the SVG/PDF sheets: filled (glyph outlines, raster engraving) or stroke (single-stroke "
                   "lines a laser can score); the DXF always has single strokes")
       ->capture_default_str();
-  sub->callback([c, &run] { run = [c] { return runFabCommand(*c); }; });
+  sub->callback([c, &run, marginOpt] {
+    c->marginGiven = marginOpt->count() > 0;
+    run = [c] { return runFabCommand(*c); };
+  });
 }
 
 }  // namespace weft::app

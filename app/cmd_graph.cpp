@@ -118,6 +118,7 @@ int runGraph(const GraphCommandOptions& o) {
                      "') needs --size (the target's largest extent, e.g. --size 250mm)");
 
   requireInputFile(o.target);
+  refuseToReplaceInput(o.out, {o.target}, "--out");
   {  // Fail before the work if the output cannot be written there.
     namespace fs = std::filesystem;
     std::error_code ec;
@@ -143,7 +144,15 @@ int runGraph(const GraphCommandOptions& o) {
   if (o.crossings < 0) throw InputError("--crossings: must be positive, got " + std::to_string(o.crossings));
   opt.targetCrossings = o.crossings;
 
-  AutoGraphResult result = generateWeaveGraph(target, opt);
+  AutoGraphResult result;
+  try {
+    result = generateWeaveGraph(target, opt);
+  } catch (const InputError&) {
+    // a remeshed non-manifold surface falls apart into pieces: name the cause, not the pieces
+    const std::string nm = nonManifoldProblem(target);
+    if (!nm.empty()) throw InputError(o.target, 0, nm + "; weft graph needs a manifold surface");
+    throw;
+  }
   RibbonNetwork net = RibbonNetwork::build(result.graph, o.out);
   RibbonNetworkStats st = net.stats(20);
   writeGraphObj(result.graph, o.out);

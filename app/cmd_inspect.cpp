@@ -21,6 +21,7 @@ struct InspectOptions {
 
 int runInspect(const InspectOptions& o) {
   if (o.resolution < 5) throw InputError("--resolution: must be at least 5 edges per segment");
+  if (!o.json.empty()) refuseToReplaceInput(o.json, {o.target, o.graph}, "--json");
   TriangleMesh surface = readSurfaceObj(o.target);
   WeaveGraph graph = readGraphObj(o.graph);
   RibbonNetwork net = RibbonNetwork::build(graph, o.graph);

@@ -6,12 +6,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include "commands.hpp"
 #include "weft/analysis/design_model.hpp"
 #include "weft/analysis/stability.hpp"
 #include "weft/design.hpp"
 #include "weft/errors.hpp"
+#include "weft/file_util.hpp"
 #include "weft/mesh_io.hpp"
 #include "weft/render/gl_backend.hpp"
 #include "weft/render/guide.hpp"
@@ -69,6 +71,7 @@ int runRender(const RenderArgs& a) {
   Design design = loadDesign(a.design);
   if (design.ribbons.empty()) throw InputError(a.design, 0, "the design has no ribbons");
   std::string targetPath = resolveTarget(a.target, design, a.design);
+  refuseToReplaceInput(a.out, {a.design, targetPath}, "--out");
   TriangleMesh target;
   bool haveTarget = false;
   std::string modeTitle;
@@ -89,6 +92,13 @@ int runRender(const RenderArgs& a) {
                        "target surface '" + design.inputs.target + "' not found (give it with --target S.obj)");
     target = readSurfaceObj(targetPath);
     haveTarget = true;
+    // distances to another target than the design's are meaningless: the same content or refuse
+    const std::string now = hashFile(targetPath);
+    if (!design.inputs.targetHash.empty() && now != design.inputs.targetHash)
+      throw InputError(a.design, 0,
+                       "the design was made for the target " + design.inputs.target + " (hash " +
+                           design.inputs.targetHash + "), but " + targetPath + " has hash " + now +
+                           " (changed since, or another surface); give the design's target with --target");
   }
   fs::path outPath(a.out);
   if (!outPath.parent_path().empty()) {
@@ -164,6 +174,31 @@ int runRender(const RenderArgs& a) {
   return 0;
 }
 
+// The fab folder's pieces must be those of this design: fab_report.json records the hash of the
+// design it was cut from (older reports without one are accepted).
+void checkFabFolder(const GuideArgs& a, const Design& design) {
+  std::vector<fs::path> candidates;
+  if (!a.fab.empty()) {
+    candidates.push_back(fs::path(a.fab) / "fab_report.json");
+  } else {
+    fs::path dir = fs::path(a.design).parent_path();
+    if (dir.empty()) dir = ".";
+    candidates = {dir / "fab_report.json", dir / "fab" / "fab_report.json"};
+  }
+  for (const auto& c : candidates) {
+    std::error_code ec;
+    if (!fs::is_regular_file(c, ec)) continue;
+    const nlohmann::json j = nlohmann::json::parse(readFileBytes(c.string(), size_t(1) << 28), nullptr, false);
+    if (!j.is_object() || !j.contains("design_hash") || !j["design_hash"].is_string()) return;
+    const std::string was = j["design_hash"].get<std::string>(), now = designContentHash(design);
+    if (was != now)
+      throw InputError(c.string(), 0,
+                       "made from another design (hash " + was + ") than " + a.design + " (hash " + now +
+                           "); run weft fab " + a.design + " again or give its fab folder with --fab");
+    return;
+  }
+}
+
 int runGuide(const GuideArgs& a) {
   requireInputFile(a.design);
   int w = 0, h = 0;
@@ -173,6 +208,7 @@ int runGuide(const GuideArgs& a) {
     if (!fs::is_directory(a.fab, ec)) throw InputError(a.fab, 0, "--fab: not a folder");
   }
   Design design = loadDesign(a.design);
+  checkFabFolder(a, design);
   auto backend = render::createHeadlessBackend();
   render::Renderer renderer(*backend);
   render::GuideOptions opt;

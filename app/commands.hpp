@@ -36,6 +36,7 @@ struct LengthArg {
   bool physical = false;
   double value = 0;  // model units, or millimetres if physical
 };
-// Parses "0.118", "12mm", "1.5cm", "0.25m", "2in"; throws InputError naming the flag.
-LengthArg parseLength(const std::string& flag, const std::string& text);
+// Parses "0.118", "12mm", "1.5cm", "0.25m", "2in"; throws InputError naming the flag. Zero is
+// refused unless allowZero (margins, gaps).
+LengthArg parseLength(const std::string& flag, const std::string& text, bool allowZero = false);
 }  // namespace weft::app

@@ -1,6 +1,7 @@
 // weft: entry point. Parses the command line (CLI11), runs one subcommand inside the error
 // boundary: InputError -> "weft: <file>:<line>: <problem>" on stderr, exit 2; any other
-// exception -> "weft: internal error: ...", exit 1.
+// exception -> "weft: internal error: ...", exit 1. Messages are printed as one line with control
+// characters escaped (a file name with a newline or an ANSI escape sequence in it).
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
@@ -9,6 +10,7 @@
 #include "commands.hpp"
 #include "weft/errors.hpp"
 #include "process_policy.hpp"
+#include "weft/file_util.hpp"
 
 int main(int argc, char** argv) {
   using namespace weft::app;
@@ -46,10 +48,10 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::cerr << "weft: " << e.what() << " (see weft --help)\n";
+    std::cerr << "weft: " << weft::printable(e.what()) << " (see weft --help)\n";
     return 2;
   } catch (const weft::InputError& e) {
-    std::cerr << "weft: " << e.what() << "\n";
+    std::cerr << "weft: " << weft::printable(e.what()) << "\n";
     return 2;
   }
   if (!run) return 0;
@@ -58,10 +60,10 @@ int main(int argc, char** argv) {
   try {
     return run();
   } catch (const weft::InputError& e) {
-    std::cerr << "weft: " << e.what() << "\n";
+    std::cerr << "weft: " << weft::printable(e.what()) << "\n";
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "weft: internal error: " << e.what() << "\n";
+    std::cerr << "weft: internal error: " << weft::printable(e.what()) << "\n";
     return 1;
   }
 }

@@ -151,7 +151,14 @@ class ScriptRunner {
                                (a.action == "click" ? "button" : "widget") + " shows this label)");
         return;
       case ScriptedWidgets::Outcome::Disabled:
-        return waitCheck(a, app, a.fields.value("timeout_s", 600.0));
+        // greyed out while a job runs: wait for it (within the timeout); greyed out when idle
+        // (Cancel with nothing running, Run design with nothing loaded): it stays so, fail
+        if (app.busy()) return waitCheck(a, app, a.fields.value("timeout_s", 600.0));
+        if (m_frames >= 3)
+          throw InputError(m_file, 0,
+                           where() + ": '" + a.str("label") + "' is disabled (greyed out) in the UI's current " +
+                               "state, with no job running; the script cannot " + (a.action == "click" ? "click" : "set") + " it");
+        return;
       case ScriptedWidgets::Outcome::Pending:
         return;
     }

@@ -91,6 +91,67 @@ std::string hashFile(const std::string& path) {
   return buf;
 }
 
+namespace {
+void stripTimingKeys(json& j) {
+  if (j.is_array()) {
+    for (auto& v : j) stripTimingKeys(v);
+    return;
+  }
+  if (!j.is_object()) return;
+  for (auto it = j.begin(); it != j.end();) {
+    const std::string& k = it.key();
+    const bool timing = k == "threads" || (k.size() >= 7 && k.compare(k.size() - 7, 7, "seconds") == 0);
+    if (timing) {
+      it = j.erase(it);
+    } else {
+      stripTimingKeys(it.value());
+      ++it;
+    }
+  }
+}
+}  // namespace
+
+void stripRunTimings(Design& d) { stripTimingKeys(d.parameters); }
+
+namespace {
+// The first non-finite number (or null, which is how nlohmann writes one) in j, as a field path.
+bool findNonFinite(const json& j, const std::string& path, std::string& where) {
+  if (j.is_null()) {
+    where = path;
+    return true;
+  }
+  if (j.is_number_float()) {
+    if (std::isfinite(j.get<double>())) return false;
+    where = path;
+    return true;
+  }
+  if (j.is_array()) {
+    for (size_t k = 0; k < j.size(); ++k)
+      if (findNonFinite(j[k], path + "[" + std::to_string(k) + "]", where)) return true;
+  } else if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it)
+      if (findNonFinite(it.value(), path.empty() ? it.key() : path + "." + it.key(), where)) return true;
+  }
+  return false;
+}
+}  // namespace
+
+void requireFiniteJson(const nlohmann::json& j, const std::string& what) {
+  std::string where;
+  if (findNonFinite(j, "", where))
+    throw InputError(what, 0, "not written: field '" + where + "' is not a finite number (the run diverged or its input "
+                              "holds absurd values)");
+}
+
+std::string designContentHash(const Design& d) {
+  const std::string text = designJsonText(d);
+  unsigned long long h = 1469598103934665603ULL;
+  for (unsigned char c : text) { h ^= c; h *= 1099511628211ULL; }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", h);
+  return buf;
+}
+
 void saveDesign(const Design& d, const std::string& path) { writeFileAtomically(path, designJsonText(d)); }
 
 std::string designJsonText(const Design& d) {
@@ -129,6 +190,7 @@ std::string designJsonText(const Design& d) {
   j["p"] = d.p;
   j["x"] = d.x;
   j["source_frames"] = d.sourceFrames;
+  requireFiniteJson(j, "design.json");  // JSON has no inf or NaN: nlohmann would write null
   std::string text;
   try {
     text = j.dump(1);
@@ -170,11 +232,15 @@ Design parseDesign(const std::string& bytes, const std::string& path) {
   d.youngModulus = r.number(r.get(j, "young_modulus", ""), "young_modulus");
   d.poisson = r.number(r.get(j, "poisson", ""), "poisson");
   d.bboxDiagonal = r.number(r.get(j, "bbox_diagonal", ""), "bbox_diagonal");
+  // physical ranges: a design outside them cannot be simulated (the GUI re-solves loaded designs)
+  if (!(d.youngModulus > 0)) r.fail("young_modulus", "must be positive (Young's modulus E > 0)");
+  if (!(d.poisson > -1 && d.poisson < 0.5)) r.fail("poisson", "must be in (-1, 0.5) (Poisson's ratio)");
+  if (!(d.bboxDiagonal >= 0)) r.fail("bbox_diagonal", "must not be negative");
   if (j.contains("parameters")) d.parameters = j["parameters"];
   if (j.contains("metrics")) {
     if (!j["metrics"].is_object()) r.fail("metrics", "expected an object");
     for (auto it = j["metrics"].begin(); it != j["metrics"].end(); ++it)
-      if (it.value().is_number()) d.metrics[it.key()] = it.value().get<double>();
+      d.metrics[it.key()] = r.number(it.value(), "metrics." + it.key());
   }
   const json& cs = r.get(j, "crossings", "");
   if (!cs.is_array()) r.fail("crossings", "expected an array");
@@ -247,6 +313,18 @@ Design parseDesign(const std::string& bytes, const std::string& path) {
   d.p = r.numbers(r.get(j, "p", ""), "p");
   d.x = r.numbers(r.get(j, "x", ""), "x");
   if (j.contains("source_frames")) d.sourceFrames = r.numbers(j["source_frames"], "source_frames");
+  // exact lengths: p has `resolution` entries per network segment (each segment on one ribbon)
+  size_t segments = 0;
+  for (const DesignRibbon& rb : d.ribbons) segments += rb.segments.size();
+  const size_t np = segments * (size_t)d.resolution;
+  if (!d.p.empty() && segments > 0 && d.p.size() != np)
+    r.fail("p", "expected " + std::to_string(np) + " design variables (" + std::to_string(segments) +
+                    " segments x resolution " + std::to_string(d.resolution) + "), got " + std::to_string(d.p.size()));
+  if (!d.p.empty() && d.x.empty()) r.fail("x", "missing: p is given without the state x");
+  // source frames: per segment 7 x resolution + 3 numbers, per crossing 6
+  const size_t nf = segments * (7 * (size_t)d.resolution + 3) + 6 * d.crossings.size();
+  if (!d.sourceFrames.empty() && segments > 0 && d.sourceFrames.size() != nf)
+    r.fail("source_frames", "expected " + std::to_string(nf) + " numbers, got " + std::to_string(d.sourceFrames.size()));
   return d;
 }
 

@@ -13,7 +13,10 @@
 #include <functional>
 #include <numeric>
 #include <queue>
+#include <map>
+#include <mutex>
 #include <set>
+#include <cstdio>
 #include <unordered_map>
 #include <sstream>
 
@@ -27,25 +30,28 @@ constexpr size_t kMaxLineBytes = size_t(1) << 20;        // 1 MiB
 constexpr size_t kMaxFileBytes = size_t(1) << 30;        // 1 GiB
 constexpr long long kMaxElements = 50'000'000;
 
-// Splits a file into lines, rejecting binary content and over-long lines.
+// Splits a file into lines, rejecting binary content and over-long lines. A UTF-8 byte-order
+// mark at the start is skipped; lines end at "\n", "\r\n" or a lone "\r" (old Mac files).
 class LineReader {
  public:
-  LineReader(const std::string& path, const std::string& bytes) : m_path(path), m_bytes(bytes) {}
-  // Returns false at the end. `line` excludes the newline and a trailing '\r'.
+  LineReader(const std::string& path, const std::string& bytes) : m_path(path), m_bytes(bytes) {
+    if (m_bytes.compare(0, 3, "\xEF\xBB\xBF") == 0) m_pos = 3;
+  }
+  // Returns false at the end. `line` excludes the line ending.
   bool next(std::string_view& line) {
     if (m_pos >= m_bytes.size()) return false;
-    size_t end = m_bytes.find('\n', m_pos);
+    size_t end = m_bytes.find_first_of("\r\n", m_pos);
     if (end == std::string::npos) end = m_bytes.size();
     ++m_lineNo;
     if (end - m_pos > kMaxLineBytes)
       throw InputError(m_path, m_lineNo, "line longer than 1 MiB");
     line = std::string_view(m_bytes).substr(m_pos, end - m_pos);
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
     for (unsigned char c : line) {
       if (c == 0 || (c < 32 && c != '\t' && c != '\f' && c != '\v'))
         throw InputError(m_path, m_lineNo, "binary content (not a text OBJ file)");
     }
     m_pos = end + 1;
+    if (end < m_bytes.size() && m_bytes[end] == '\r' && m_pos < m_bytes.size() && m_bytes[m_pos] == '\n') ++m_pos;
     return true;
   }
   long lineNo() const { return m_lineNo; }
@@ -156,6 +162,29 @@ TriangleMesh parseSurfaceObj(const std::string& bytes, const std::string& path) 
   }
   if (V.empty()) throw InputError(path, 0, "no vertices (is this an OBJ file?)");
   if (F.empty()) throw InputError(path, 0, "no faces: a target surface needs triangles");
+  // Vertices no face uses (stray points, leftovers of an edit) would set the bounding box, and
+  // with it the scale of everything (default width, sim_fit): they are dropped, with a warning.
+  std::vector<int> used(V.size(), -1);
+  for (const auto& f : F)
+    for (int k = 0; k < 3; ++k) used[(size_t)f[k]] = 0;
+  size_t kept = 0;
+  for (auto& u : used)
+    if (u == 0) u = (int)kept++;
+  if (kept < V.size()) {
+    static std::mutex warnedMutex;
+    static std::set<std::string> warned;  // once per file and process (a command may read it twice)
+    std::lock_guard<std::mutex> lock(warnedMutex);
+    if (warned.insert(path).second)
+      std::fprintf(stderr, "weft: warning: %s: %zu vertices on no face ignored (the bounding box comes from the faces)\n",
+                   printable(path).c_str(), V.size() - kept);
+    std::vector<Eigen::Vector3d> compact;
+    compact.reserve(kept);
+    for (size_t i = 0; i < V.size(); ++i)
+      if (used[i] >= 0) compact.push_back(V[i]);
+    V = std::move(compact);
+    for (auto& f : F)
+      for (int k = 0; k < 3; ++k) f[k] = used[(size_t)f[k]];
+  }
   TriangleMesh mesh;
   mesh.V.resize((Eigen::Index)V.size(), 3);
   mesh.F.resize((Eigen::Index)F.size(), 3);
@@ -208,7 +237,7 @@ WeaveGraph parseGraphObj(const std::string& bytes, const std::string& path) {
   return g;
 }
 
-void validateAndMergeGraph(WeaveGraph& g, const std::string& file, double tol) {
+void validateAndMergeGraph(WeaveGraph& g, const std::string& file, double relTol) {
   const int n = (int)g.nodes.size();
   auto edgeLine = [&](size_t e) -> long { return e < g.edgeLines.size() ? g.edgeLines[e] : 0; };
   for (size_t e = 0; e < g.edges.size(); ++e)
@@ -218,6 +247,14 @@ void validateAndMergeGraph(WeaveGraph& g, const std::string& file, double tol) {
   for (int i = 0; i < n; ++i)
     if (!g.nodes[i].allFinite()) throw InputError(file, 0, "node " + std::to_string(i + 1) + " is not finite");
 
+  // The merge distance is relative to the graph's size: the same graph in other units merges the
+  // same nodes (an absolute 1e-6 merged every node of a graph a millionth of a unit across).
+  double tol = 0;
+  if (n > 0 && relTol > 0) {
+    Eigen::Vector3d lo = g.nodes[0], hi = g.nodes[0];
+    for (const auto& p : g.nodes) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+    tol = relTol * (hi - lo).norm();
+  }
   // Merge nodes closer than tol: hash grid of cell size tol, each node checked against the nodes
   // of its 27 neighbouring cells (linear time; a sweep along x was quadratic for graphs in a plane
   // x = const). Cells are keyed by the floored doubles, so huge coordinates cannot overflow.
@@ -261,20 +298,38 @@ void validateAndMergeGraph(WeaveGraph& g, const std::string& file, double tol) {
     if (find(i) == i) { newIndex[i] = (int)nodes.size(); nodes.push_back(g.nodes[i]); }
   for (int i = 0; i < n; ++i) newIndex[i] = newIndex[find(i)];
 
-  std::set<std::pair<int, int>> seen;
+  std::map<std::pair<int, int>, size_t> seen;  // merged endpoints -> first edge joining them
   std::vector<std::array<int, 2>> edges;
   std::vector<long> lines;
+  char tolText[32];
+  std::snprintf(tolText, sizeof tolText, "%.3g", tol);
+  auto node = [](int i) { return std::to_string(i + 1); };
   for (size_t e = 0; e < g.edges.size(); ++e) {
     int a0 = g.edges[e][0], b0 = g.edges[e][1];
-    if (a0 == b0) throw InputError(file, edgeLine(e), "self-loop: edge joins node " + std::to_string(a0 + 1) + " to itself");
+    if (a0 == b0) throw InputError(file, edgeLine(e), "self-loop: edge joins node " + node(a0) + " to itself");
     int a = newIndex[a0], b = newIndex[b0];
     if (a == b)
-      throw InputError(file, edgeLine(e), "zero-length edge between nodes " + std::to_string(a0 + 1) +
-                                              " and " + std::to_string(b0 + 1));
+      throw InputError(file, edgeLine(e), "zero-length edge between nodes " + node(a0) + " and " + node(b0) +
+                                              " (they are closer than " + tolText + " and were merged)");
     auto key = std::minmax(a, b);
-    if (!seen.insert({key.first, key.second}).second)
-      throw InputError(file, edgeLine(e), "duplicate edge between nodes " + std::to_string(a0 + 1) +
-                                              " and " + std::to_string(b0 + 1));
+    auto [it, fresh] = seen.emplace(std::pair<int, int>{key.first, key.second}, e);
+    if (!fresh) {
+      const size_t f = it->second;
+      const auto p0 = std::minmax(a0, b0), p1 = std::minmax(g.edges[f][0], g.edges[f][1]);
+      std::string what = "duplicate edge between nodes " + node(a0) + " and " + node(b0);
+      if (p0 != p1) {
+        // the same edge only after merging: name the merged pair
+        int moved = a0, other = a0;
+        for (int x : {a0, b0})
+          for (int y : {g.edges[f][0], g.edges[f][1]})
+            if (x != y && newIndex[x] == newIndex[y] && moved == other) moved = x, other = y;
+        what += ": the edge between nodes " + node(g.edges[f][0]) + " and " + node(g.edges[f][1]) +
+                (edgeLine(f) > 0 ? " on line " + std::to_string(edgeLine(f)) : std::string()) +
+                " joins the same nodes once node " + node(moved) + " is merged with node " + node(other) +
+                " (closer than " + tolText + ")";
+      }
+      throw InputError(file, edgeLine(e), what);
+    }
     edges.push_back({a, b});
     lines.push_back(edgeLine(e));
   }
@@ -337,6 +392,43 @@ void writeSurfaceObj(const TriangleMesh& m, const std::string& path) {
   for (Eigen::Index f = 0; f < m.F.rows(); ++f)
     os << "f " << m.F(f, 0) + 1 << ' ' << m.F(f, 1) + 1 << ' ' << m.F(f, 2) + 1 << '\n';
   writeFileAtomically(path, os.str());
+}
+
+std::string nonManifoldProblem(const TriangleMesh& m) {
+  // edges with more than two faces
+  std::map<std::pair<int, int>, int> edgeFaces;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      auto e = std::minmax(m.F(f, k), m.F(f, (k + 1) % 3));
+      if (++edgeFaces[{e.first, e.second}] == 3)
+        return "non-manifold edge between vertices " + std::to_string(e.first + 1) + " and " + std::to_string(e.second + 1) +
+               " (3 or more faces share it)";
+    }
+  // vertices whose faces form more than one fan (joined through an edge at the vertex)
+  std::vector<std::vector<int>> facesOf((size_t)m.V.rows());
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) facesOf[(size_t)m.F(f, k)].push_back((int)f);
+  for (size_t v = 0; v < facesOf.size(); ++v) {
+    const auto& fs = facesOf[v];
+    if (fs.size() < 2) continue;
+    std::vector<int> comp(fs.size());
+    std::iota(comp.begin(), comp.end(), 0);
+    std::function<int(int)> find = [&](int a) { return comp[a] == a ? a : comp[a] = find(comp[a]); };
+    std::map<int, int> firstByOther;  // the other end of an edge at v -> the first face using it
+    for (size_t i = 0; i < fs.size(); ++i)
+      for (int k = 0; k < 3; ++k) {
+        const int w = m.F(fs[i], k);
+        if (w == (int)v) continue;
+        auto [it, fresh] = firstByOther.emplace(w, (int)i);
+        if (!fresh) comp[find((int)i)] = find(it->second);
+      }
+    std::set<int> roots;
+    for (size_t i = 0; i < fs.size(); ++i) roots.insert(find((int)i));
+    if (roots.size() > 1)
+      return "non-manifold vertex " + std::to_string(v + 1) + " (" + std::to_string(roots.size()) +
+             " separate fans of faces meet there)";
+  }
+  return "";
 }
 
 double boundingBoxDiagonal(const Eigen::MatrixX3d& P) {

@@ -356,6 +356,7 @@ std::string fabReportJson(const FabResult& r, const Design& d, const FabOptions&
   j["status"] = r.status;
   if (!r.message.empty()) j["message"] = r.message;
   j["design_stage"] = d.stage;
+  j["design_hash"] = designContentHash(d);  // weft guide --fab checks it against its design
   j["mm_per_unit"] = r.mmPerUnit;
   j["bed"] = {{"width_mm", r.bedWidth}, {"height_mm", r.bedHeight}};
   j["margin_mm"] = r.margin;

@@ -97,7 +97,7 @@ TEST_CASE("weft: bad inputs exit 2 with one line naming the file and leave no ou
 
 TEST_CASE("weft inspect and design --stages none on a generated grid") {
   auto dir = weft::test::tempDir("cli2");
-  auto target = weft::test::writeText((dir / "t.obj").string(), "v -1 -1 0\nv 4 -1 0\nv 4 4 0\nv -1 4 0\nf 1 2 3 4\n");
+  auto target = weft::test::writeText((dir / "t.obj").string(), "v -0.2 -0.2 0\nv 3.2 -0.2 0\nv 3.2 3.2 0\nv -0.2 3.2 0\nf 1 2 3 4\n");
   auto gridPath = (dir / "grid.obj").string();
   {
     weft::WeaveGraph g = weft::test::planarGridGraph(3);

@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "cli/run_process.hpp"
@@ -168,4 +169,31 @@ TEST_CASE("bad-input corpus: nonsense command lines (flags.txt) exit 2 with one 
     ++n;
   }
   CHECK(n > 40);
+}
+
+TEST_CASE("good-input variants (BOM, CR-only, stray vertex, scaled pairs) read like the plain pair", "[corpus][issue23]") {
+  Env env;
+  auto inspect = [&](const std::string& t, const std::string& g) {
+    const fs::path json = env.tmp / ("inspect" + std::to_string(env.outCounter++) + ".json");
+    weft::test::ProcOptions po;
+    po.timeoutSeconds = 30;
+    weft::test::ProcResult r = weft::test::runProcess(
+        {weft::test::weftBinary(), "inspect", "--target", (kCorpus / "good" / t).string(), "--graph",
+         (kCorpus / "good" / g).string(), "--resolution", "5", "--json", json.string()},
+        po);
+    INFO(t << " + " << g << ": " << r.err);
+    REQUIRE(r.exitCode == 0);
+    return nlohmann::json::parse(weft::test::slurpFile(json));
+  };
+  const nlohmann::json base = inspect("target.obj", "graph.obj");
+  struct Pair { const char *t, *g; double scale; };
+  for (const Pair& p : {Pair{"target_bom.obj", "graph_bom_crlf.obj", 1}, Pair{"target_cr_only.obj", "graph_cr_only.obj", 1},
+                        Pair{"target_stray_vertex.obj", "graph.obj", 1}, Pair{"target_scaled_1e-6.obj", "graph_scaled_1e-6.obj", 1e-6},
+                        Pair{"target_scaled_1e4.obj", "graph_scaled_1e4.obj", 1e4}}) {
+    INFO(p.t << " + " << p.g);
+    const nlohmann::json j = inspect(p.t, p.g);
+    for (const char* k : {"crossings", "ribbons", "segments", "sim_dofs", "design_dofs", "target_triangles", "graph_nodes"})
+      CHECK(j[k] == base[k]);
+    CHECK(j["bbox_diagonal"].get<double>() == Approx(p.scale * base["bbox_diagonal"].get<double>()).epsilon(1e-12));
+  }
 }

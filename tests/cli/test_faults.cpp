@@ -32,15 +32,16 @@ struct Inputs {
   fs::path dir, target, graph;
 };
 
-// A 5 x 5 planar grid over a square target: a full design takes a few seconds.
+// A (m+1) x (m+1) planar grid over a square target a little larger: a full design takes a few seconds.
 Inputs makeInputs(const std::string& tag, int m = 4) {
   Inputs in;
   in.dir = weft::test::tempDir(tag);
   in.target = in.dir / "target.obj";
   in.graph = in.dir / "graph.obj";
-  const double e = m + 1.0;
-  weft::test::writeText(in.target.string(), "v -1 -1 0\nv " + std::to_string(e) + " -1 0\nv " + std::to_string(e) + " " +
-                                                std::to_string(e) + " 0\nv -1 " + std::to_string(e) + " 0\nf 1 2 3\nf 1 3 4\n");
+  // a margin of 0.2 around the grid: the graph's extent within 20 % of the target's (weft design checks)
+  const double e = m + 0.2;
+  weft::test::writeText(in.target.string(), "v -0.2 -0.2 0\nv " + std::to_string(e) + " -0.2 0\nv " + std::to_string(e) + " " +
+                                                std::to_string(e) + " 0\nv -0.2 " + std::to_string(e) + " 0\nf 1 2 3\nf 1 3 4\n");
   weft::WeaveGraph g = weft::test::planarGridGraph(m);
   std::ofstream os(in.graph);
   os.precision(17);

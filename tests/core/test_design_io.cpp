@@ -2,6 +2,9 @@
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <limits>
+#include <nlohmann/json.hpp>
 
 #include "fixtures.hpp"
 #include "test_support.hpp"
@@ -149,4 +152,58 @@ TEST_CASE("design.json: malformed files give one clear error naming the file") {
   j = nlohmann::json::parse(text);
   j.erase("thickness");
   CHECK(errorOf("missing.json", j.dump()).find("'thickness': missing") != std::string::npos);
+}
+
+TEST_CASE("design.json: no writer emits a non-finite number, the reader checks physical ranges", "[design_io][issue23]") {
+  Design d = gridDesign(2, 5);
+  d.metrics["sim_fit"] = std::numeric_limits<double>::infinity();
+  try {
+    designJsonText(d);
+    FAIL("a design with sim_fit inf was serialised");
+  } catch (const InputError& e) {
+    CHECK(std::string(e.what()).find("'metrics.sim_fit' is not a finite number") != std::string::npos);
+  }
+  d.metrics["sim_fit"] = 0.01;
+  d.ribbons[1].points[2].y() = std::nan("");
+  CHECK_THROWS_AS(designJsonText(d), InputError);
+  d = gridDesign(2, 5);
+  const std::string good = designJsonText(d);
+  CHECK_NOTHROW(parseDesign(good, "d.json"));
+  auto mutated = [&](const std::function<void(nlohmann::json&)>& f) {
+    nlohmann::json j = nlohmann::json::parse(good);
+    f(j);
+    try {
+      parseDesign(j.dump(), "d.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  CHECK(mutated([](nlohmann::json& j) { j["young_modulus"] = 0; }).find("young_modulus") != std::string::npos);
+  CHECK(mutated([](nlohmann::json& j) { j["young_modulus"] = -5; }).find("young_modulus") != std::string::npos);
+  CHECK(mutated([](nlohmann::json& j) { j["poisson"] = -1; }).find("poisson") != std::string::npos);
+  CHECK(mutated([](nlohmann::json& j) { j["poisson"] = 0.5; }).find("poisson") != std::string::npos);
+  CHECK(mutated([](nlohmann::json& j) { j["poisson"] = 5; }).find("poisson") != std::string::npos);
+  CHECK(mutated([](nlohmann::json& j) { j["poisson"] = 0.49; }).empty());
+  CHECK(mutated([](nlohmann::json& j) { j["metrics"]["sim_fit"] = nullptr; }).find("metrics.sim_fit") != std::string::npos);
+  size_t segments = 0;
+  for (auto& r : d.ribbons) segments += r.segments.size();
+  const size_t np = segments * 5;
+  CHECK(mutated([&](nlohmann::json& j) { j["p"] = std::vector<double>(np, 0.1); j["x"] = {1.0}; }).empty());
+  CHECK(mutated([&](nlohmann::json& j) { j["p"] = std::vector<double>(np * 6000, 0.1); j["x"] = {1.0}; })
+            .find("field 'p': expected " + std::to_string(np)) != std::string::npos);
+  CHECK(mutated([&](nlohmann::json& j) { j["p"] = std::vector<double>(np + 1, 0.1); j["x"] = {1.0}; }).find("'p'") !=
+        std::string::npos);
+}
+
+TEST_CASE("design.json: run timings and the thread count are stripped for the deterministic design.json", "[design_io][issue23]") {
+  Design d = gridDesign(2, 5);
+  d.parameters = {{"width", 0.1}, {"threads", 2}, {"stage_reports", {{"stage1", {{"seconds", 1.5}, {"cpu_seconds", 2.5}, {"iterations", 7}}}}}};
+  stripRunTimings(d);
+  CHECK(d.parameters == nlohmann::json({{"width", 0.1}, {"stage_reports", {{"stage1", {{"iterations", 7}}}}}}));
+  const std::string text = designJsonText(d);
+  CHECK(designContentHash(parseDesign(text, "x")) == designContentHash(parseDesign(text, "y")));
+  Design other = parseDesign(text, "x");
+  other.ribbons[0].widths[0] *= 1.5;
+  CHECK(designContentHash(other) != designContentHash(parseDesign(text, "x")));
 }

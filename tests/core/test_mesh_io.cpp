@@ -1,6 +1,7 @@
 // OBJ readers: valid inputs and every bad case of DESIGN.md §8 (one InputError naming file+line).
 #include <catch2/catch.hpp>
 #include <filesystem>
+#include <sstream>
 
 #include "fixtures.hpp"
 #include "test_support.hpp"
@@ -128,4 +129,69 @@ TEST_CASE("graph writer round trip") {
   int files = 0;
   for (auto& e : std::filesystem::directory_iterator(dir)) { (void)e; ++files; }
   CHECK(files == 1);
+}
+
+TEST_CASE("OBJ readers: a UTF-8 byte-order mark and CR-only line endings read like plain LF files", "[mesh_io][issue23]") {
+  const std::string lf = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+  std::string cr = lf;
+  for (auto& c : cr)
+    if (c == '\n') c = '\r';
+  for (const std::string& text : {"\xEF\xBB\xBF" + lf, cr, "\xEF\xBB\xBF" + cr}) {
+    TriangleMesh m = parseSurfaceObj(text, "t.obj");
+    CHECK(m.V.rows() == 4);
+    CHECK(m.F.rows() == 2);
+  }
+  // line numbers count CR-only lines: the bad index is on line 5
+  std::string bad = "v 0 0 0\rv 1 0 0\rv 0 1 0\r# c\rf 1 2 9\r";
+  try {
+    parseSurfaceObj(bad, "b.obj");
+    FAIL("accepted");
+  } catch (const InputError& e) {
+    CHECK(std::string(e.what()).find("b.obj:5: index 9 out of range") != std::string::npos);
+  }
+  const std::string g = "\xEF\xBB\xBFv 0 0 0\r\nv 1 0 0\r\nv 2 0 0\r\nl 1 2 3\r\n";
+  CHECK(parseGraphObj(g, "g.obj").nodes.size() == 3);
+  std::string gcr = "v 0 0 0\rv 1 0 0\rv 2 0 0\rl 1 2 3\r";
+  CHECK(parseGraphObj(gcr, "g.obj").edges.size() == 2);
+}
+
+TEST_CASE("surface OBJ: vertices on no face are dropped (the bounding box comes from the faces)", "[mesh_io][issue23]") {
+  TriangleMesh m = parseSurfaceObj("v 0 0 0\nv 50 50 50\nv 1 0 0\nv 0 1 0\nf 1 3 4\n", "stray.obj");
+  REQUIRE(m.V.rows() == 3);
+  CHECK(boundingBoxDiagonal(m.V) == Approx(std::sqrt(2.0)));
+  CHECK(m.F(0, 1) == 1);
+  CHECK(m.F(0, 2) == 2);
+}
+
+TEST_CASE("graph OBJ: merging is relative to the graph's size, and a duplicate made by merging says so", "[mesh_io][issue23]") {
+  // the same graph at scale 1e-6 (edges 3e-7): no node merged
+  for (double s : {1e-6, 1.0, 1e6}) {
+    std::ostringstream os;
+    os.precision(17);
+    for (int i = 0; i < 3; ++i) os << "v " << 0.3 * i * s << " 0 0\n";
+    os << "v " << 0.3 * s << " " << 0.3 * s << " 0\nl 1 2 3\nl 2 4\n";
+    INFO("scale " << s);
+    WeaveGraph g = parseGraphObj(os.str(), "g.obj");
+    CHECK(g.nodes.size() == 4);
+    CHECK(g.edges.size() == 3);
+  }
+  // node 3 sits on node 2 (1e-9 apart): edge 1-3 on line 6 repeats edge 1-2 on line 5
+  try {
+    parseGraphObj("v 0 0 0\nv 1 0 0\nv 1 1e-9 0\nv 2 0 0\nl 1 2\nl 1 3\nl 2 4\n", "m.obj");
+    FAIL("accepted");
+  } catch (const InputError& e) {
+    const std::string w = e.what();
+    CHECK(w.find("m.obj:6: duplicate edge between nodes 1 and 3") != std::string::npos);
+    CHECK(w.find("on line 5") != std::string::npos);
+    CHECK(w.find("node 3 is merged with node 2") != std::string::npos);
+  }
+}
+
+TEST_CASE("non-manifold surfaces are named as such", "[mesh_io][issue23]") {
+  TriangleMesh bow = parseSurfaceObj("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 2 2 0\nv 3 2 0\nf 1 2 3\nf 3 4 5\n", "bow.obj");
+  CHECK(nonManifoldProblem(bow).find("non-manifold vertex 3") != std::string::npos);
+  TriangleMesh fin = parseSurfaceObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n", "fin.obj");
+  CHECK(nonManifoldProblem(fin).find("non-manifold edge between vertices 1 and 2") != std::string::npos);
+  TriangleMesh sq = parseSurfaceObj("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n", "sq.obj");
+  CHECK(nonManifoldProblem(sq).empty());
 }

@@ -91,6 +91,19 @@ void saveDesign(const Design& design, const std::string& path);
 // The bytes saveDesign writes (for writers that stage several files as one set).
 std::string designJsonText(const Design& design);
 
+// Removes what depends on the run rather than the problem from design.parameters: wall and CPU
+// times (keys ending in "seconds", at any depth) and the thread count. design.json is then the
+// same bytes for the same inputs and options (report.json keeps the timings).
+void stripRunTimings(Design& design);
+
+// Throws InputError("WHAT: not written: field 'a.b[3]' is not a finite number") when j holds a
+// NaN, an infinity or a null: every JSON writer checks this before writing (JSON has no inf/NaN).
+void requireFiniteJson(const nlohmann::json& j, const std::string& what);
+
+// Hash of a design's content (FNV-1a 64 of designJsonText, 16 hex digits): what fab_report.json
+// records of the design it was made from, so that `weft guide --fab` can check the pair.
+std::string designContentHash(const Design& design);
+
 // Content hash used in design.json (FNV-1a 64 of the file bytes, 16 hex digits; "" if unreadable).
 std::string hashFile(const std::string& path);
 

@@ -35,10 +35,56 @@ class FileSetWriter {
   std::vector<std::pair<std::string, std::string>> m_staged;  // temporary -> final path
 };
 
+// An output folder reserved for one run: DIR/.weft.lock holds the PID of the run and an
+// exclusive flock (released by the kernel when the process dies, so a lock left by a killed run
+// is taken over). A second run on the same folder throws InputError naming the holder's PID.
+// The lock file is removed when the lock is destroyed.
+class OutputDirLock {
+ public:
+  explicit OutputDirLock(const std::string& dir);
+  OutputDirLock(const OutputDirLock&) = delete;
+  OutputDirLock& operator=(const OutputDirLock&) = delete;
+  ~OutputDirLock();
+
+ private:
+  std::string m_path;
+  int m_fd = -1;
+};
+
+// Throws InputError "OUT: would replace the input FILE" when the output path `out` names the same
+// file as one of `inputs` (the same path, or a link to the same file); empty entries are skipped.
+void refuseToReplaceInput(const std::string& out, const std::vector<std::string>& inputs,
+                          const std::string& flag = "");
+
+// Keeps a file as it was unless the run that may replace it succeeds: the constructor makes a
+// hard link (or copy) of `path` if it exists; keep() drops it (the run succeeded), otherwise the
+// destructor puts the old file back (or removes the new one when there was none).
+class FileRestorer {
+ public:
+  explicit FileRestorer(const std::string& path);
+  FileRestorer(const FileRestorer&) = delete;
+  FileRestorer& operator=(const FileRestorer&) = delete;
+  ~FileRestorer();
+  void keep();  // the new state is the one to keep
+
+ private:
+  std::string m_path, m_backup;
+  bool m_had = false, m_active = true;
+};
+
 // Creates a folder (and parents) for outputs; throws InputError if it cannot be created or is a file.
 void ensureOutputDir(const std::string& dir);
 
-// Reads a whole file; throws InputError (missing, directory, unreadable, larger than maxBytes).
+// A name or message as one printable line: control characters (newline, ESC of ANSI escape
+// sequences, ...) and DEL become \n, \r, \t or \xNN; everything else (UTF-8 included) is kept.
+std::string printable(const std::string& text);
+
+// Throws InputError unless `path` is an existing regular file (or a link to one): a FIFO, a
+// device or a socket is refused before anything opens it (opening a FIFO blocks).
+void requireRegularFile(const std::string& path);
+
+// Reads a whole file; throws InputError (missing, directory, FIFO/device/socket, unreadable,
+// larger than maxBytes).
 std::string readFileBytes(const std::string& path, size_t maxBytes = size_t(1) << 31);
 
 }  // namespace weft

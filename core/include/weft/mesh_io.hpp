@@ -29,7 +29,7 @@ struct WeaveGraph {
 TriangleMesh readSurfaceObj(const std::string& path);
 
 // Reads v/l (indices may be written as floats, "l 3.0 1.0"; polylines "l a b c" give a-b, b-c).
-// Then validates: duplicate nodes within 1e-6 merged, no self-loops, no zero-length edges,
+// Then validates: duplicate nodes within 1e-6 of the nodes' bounding-box diagonal merged, no self-loops, no zero-length edges,
 // no duplicate edges, valence 1..4, connected, at least one crossing (valence >= 2).
 WeaveGraph readGraphObj(const std::string& path);
 
@@ -38,12 +38,17 @@ TriangleMesh parseSurfaceObj(const std::string& bytes, const std::string& name);
 WeaveGraph parseGraphObj(const std::string& bytes, const std::string& name);
 
 // Validation used by readGraphObj, also for graphs made in memory (file = name used in messages).
+// Nodes closer than mergeTolerance x the nodes' bounding-box diagonal are merged (unit-free).
 void validateAndMergeGraph(WeaveGraph& graph, const std::string& file, double mergeTolerance = 1e-6);
 
 // Writes a graph as OBJ v/l lines (atomically: temporary file then rename).
 void writeGraphObj(const WeaveGraph& graph, const std::string& path);
 // Writes a triangle mesh as OBJ v/f lines (atomically).
 void writeSurfaceObj(const TriangleMesh& mesh, const std::string& path);
+
+// "" for an edge-manifold mesh whose every vertex has one fan of faces, else what is wrong
+// ("non-manifold vertex 17 (2 separate fans of faces meet there)").
+std::string nonManifoldProblem(const TriangleMesh& mesh);
 
 // Axis-aligned bounding-box diagonal of a point set (#P by 3).
 double boundingBoxDiagonal(const Eigen::MatrixX3d& P);
