@@ -121,11 +121,14 @@ bool ScriptedWidgets::inputDouble(const char* label, double* v, double step, con
   return changed || scripted;
 }
 
-bool ScriptedWidgets::inputInt(const char* label, int* v, bool enabled) {
+bool ScriptedWidgets::inputInt(const char* label, int* v, bool enabled, int lo, int hi) {
   bool scripted = false;
   if (matches(label, Request::Set, enabled)) {
     double x = 0;
-    if (jsonNumber(m_value, x) && x == std::floor(x) && std::abs(x) < 1e9) {
+    if (jsonNumber(m_value, x) && x == std::floor(x) && std::abs(x) < 1e9 && (x < lo || x > hi)) {
+      invalid("'" + m_label + "' must be between " + std::to_string(lo) + " and " + std::to_string(hi) + ", got " +
+              m_value.dump());
+    } else if (jsonNumber(m_value, x) && x == std::floor(x) && std::abs(x) < 1e9) {
       *v = static_cast<int>(x);
       done();
       scripted = true;

@@ -17,6 +17,8 @@
 #pragma once
 #include <imgui.h>
 
+#include <climits>
+
 #include <nlohmann/json.hpp>
 
 #include "gui/ui_script.hpp"
@@ -45,7 +47,8 @@ class ScriptedWidgets {
   // greyed out and makes scripted input wait.
   bool button(const char* label, bool enabled = true, const ImVec2& size = ImVec2(0, 0), bool primary = false);
   bool inputDouble(const char* label, double* v, double step, const char* format, bool enabled = true);
-  bool inputInt(const char* label, int* v, bool enabled = true);
+  // A scripted value outside [lo, hi] is refused (the script fails naming the label and range).
+  bool inputInt(const char* label, int* v, bool enabled = true, int lo = INT_MIN, int hi = INT_MAX);
   bool inputText(const char* label, std::string* text, bool enabled = true, const char* hint = nullptr);
   bool checkbox(const char* label, bool* v, bool enabled = true);
   bool combo(const char* label, int* index, const std::vector<std::string>& items, bool enabled = true);
