@@ -23,7 +23,7 @@ namespace {
 
 const fs::path kGood = fs::path(WEFT_SOURCE_DIR) / "tests" / "corpus" / "good";
 
-ProcResult weft(const std::vector<std::string>& args, double timeout = 60) {
+ProcResult runWeft(const std::vector<std::string>& args, double timeout = 60) {
   std::vector<std::string> argv = {weft::test::weftBinary()};
   argv.insert(argv.end(), args.begin(), args.end());
   ProcOptions po;
@@ -62,26 +62,26 @@ void writeGraph(const fs::path& p, const weft::WeaveGraph& g, double scale = 1, 
 TEST_CASE("issue 23 (7): an output never replaces a given input file", "[cli][issue23]") {
   Inputs in("trust-overwrite");
   const std::string g0 = slurp(in.graph), t0 = slurp(in.target), d0 = slurp(in.design);
-  ProcResult r = weft({"inspect", "--target", in.target.string(), "--graph", in.graph.string(), "--json", in.graph.string()});
+  ProcResult r = runWeft({"inspect", "--target", in.target.string(), "--graph", in.graph.string(), "--json", in.graph.string()});
   INFO(r.err);
   CHECK(r.exitCode == 2);
   CHECK(weft::test::countLines(r.err) == 1);
   CHECK(r.err.find("would replace the input file") != std::string::npos);
-  r = weft({"render", in.design.string(), "--out", in.design.string()});
+  r = runWeft({"render", in.design.string(), "--out", in.design.string()});
   CHECK(r.exitCode == 2);
   CHECK(r.err.find("would replace the input file") != std::string::npos);
-  r = weft({"graph", "--target", in.target.string(), "--spacing", "0.5", "--out", in.target.string()});
+  r = runWeft({"graph", "--target", in.target.string(), "--spacing", "0.5", "--out", in.target.string()});
   CHECK(r.exitCode == 2);
   CHECK(r.err.find("would replace the input file") != std::string::npos);
   // the same file under another name (a relative path with ..)
-  r = weft({"inspect", "--target", in.target.string(), "--graph", in.graph.string(), "--json",
+  r = runWeft({"inspect", "--target", in.target.string(), "--graph", in.graph.string(), "--json",
             (in.dir / "." / ".." / in.dir.filename() / "target.obj").string()});
   CHECK(r.exitCode == 2);
   // a design whose --out folder holds its target as design.json
   fs::path out = in.dir / "out";
   fs::create_directories(out);
   fs::copy_file(in.target, out / "weave.obj");
-  r = weft({"design", "--target", (out / "weave.obj").string(), "--graph", in.graph.string(), "--stages", "none",
+  r = runWeft({"design", "--target", (out / "weave.obj").string(), "--graph", in.graph.string(), "--stages", "none",
             "--resolution", "5", "--out", out.string()});
   CHECK(r.exitCode == 2);
   CHECK(r.err.find("would replace the input file") != std::string::npos);
@@ -99,7 +99,7 @@ TEST_CASE("issue 23 (10): FIFOs refused up front, names with control characters 
        {std::vector<std::string>{"inspect", "--target", fifo.string(), "--graph", in.graph.string()},
         std::vector<std::string>{"design", "--target", fifo.string(), "--graph", in.graph.string(), "--out", (in.dir / "o").string()},
         std::vector<std::string>{"render", fifo.string(), "--out", (in.dir / "r.png").string()}}) {
-    ProcResult r = weft(args, 20);
+    ProcResult r = runWeft(args, 20);
     INFO(args[0] << ": " << r.err);
     CHECK(!r.timedOut);
     CHECK(r.exitCode == 2);
@@ -107,7 +107,7 @@ TEST_CASE("issue 23 (10): FIFOs refused up front, names with control characters 
     CHECK(r.seconds < 5 * weft::test::timeScale());
   }
   const std::string nasty = (in.dir / "a\nb\x1b[31mred.obj").string();
-  ProcResult r = weft({"inspect", "--target", nasty, "--graph", in.graph.string()});
+  ProcResult r = runWeft({"inspect", "--target", nasty, "--graph", in.graph.string()});
   CHECK(r.exitCode == 2);
   CHECK(weft::test::countLines(r.err) == 1);
   CHECK(r.err.find("a\\nb\\x1b[31mred.obj: no such file") != std::string::npos);
@@ -127,7 +127,7 @@ TEST_CASE("issue 23 (8): an --out folder is locked for the run, stale locks are 
     REQUIRE(::flock(fd, LOCK_EX | LOCK_NB) == 0);
     const std::string pid = std::to_string(::getpid()) + "\n";
     REQUIRE(::write(fd, pid.data(), pid.size()) == (ssize_t)pid.size());
-    ProcResult r = weft(args);
+    ProcResult r = runWeft(args);
     INFO(r.err);
     CHECK(r.exitCode == 2);
     CHECK(weft::test::countLines(r.err) == 1);
@@ -137,7 +137,7 @@ TEST_CASE("issue 23 (8): an --out folder is locked for the run, stale locks are 
   }
   // the holder died (its flock went with it), leaving the file: taken over
   weft::test::writeText((out / ".weft.lock").string(), "999999\n");
-  ProcResult r = weft(args);
+  ProcResult r = runWeft(args);
   INFO(r.err);
   CHECK(r.exitCode == 0);
   CHECK(fs::exists(out / "design.json"));
@@ -150,14 +150,14 @@ TEST_CASE("issue 23 (8): a failed run leaves the previous checkpoint in place, a
   fs::create_directories(out / "design.json");  // the final write fails (a folder has the name)
   const std::vector<std::string> args = {"design", "--target", in.target.string(), "--graph", in.graph.string(),
                                          "--stages", "1", "--resolution", "5", "--threads", "1", "--out", out.string()};
-  ProcResult r = weft(args, 120);
+  ProcResult r = runWeft(args, 120);
   INFO(r.err);
   CHECK(r.exitCode == 2);
   CHECK(r.err.find("design.json") != std::string::npos);
   CHECK(!fs::exists(out / "checkpoint.json"));
   const std::string previous = slurp(in.design);
   weft::test::writeText((out / "checkpoint.json").string(), previous);
-  r = weft(args, 120);
+  r = runWeft(args, 120);
   CHECK(r.exitCode == 2);
   CHECK(slurp(out / "checkpoint.json") == previous);
   for (const auto& f : weft::test::filesUnder(out)) CHECK(fs::path(f).filename().string().find(".tmp") == std::string::npos);
@@ -177,7 +177,7 @@ TEST_CASE("issue 23 (3): --resume verifies the checkpoint's inputs, options and 
     std::vector<std::string> a = {"design", "--target", in.target.string(), "--graph", graph.string(), "--resolution", "5",
                                   "--stages", "1", "--resume", "--out", out.string()};
     a.insert(a.end(), extra.begin(), extra.end());
-    return weft(a, 120);
+    return runWeft(a, 120);
   };
   // another graph (same shape, different bytes)
   const fs::path other = in.dir / "other.obj";
@@ -196,7 +196,7 @@ TEST_CASE("issue 23 (3): --resume verifies the checkpoint's inputs, options and 
   CHECK(r.exitCode == 2);
   CHECK(r.err.find("--width") != std::string::npos);
   // another resolution
-  r = weft({"design", "--target", in.target.string(), "--graph", in.graph.string(), "--resolution", "7", "--stages", "1",
+  r = runWeft({"design", "--target", in.target.string(), "--graph", in.graph.string(), "--resolution", "7", "--stages", "1",
             "--resume", "--out", out.string()});
   CHECK(r.exitCode == 2);
   CHECK(r.err.find("--resolution 5") != std::string::npos);
@@ -211,13 +211,13 @@ TEST_CASE("issue 23 (3): --resume verifies the checkpoint's inputs, options and 
 TEST_CASE("issue 23 (9): render --color distance and guide --fab check the hashes they depend on", "[cli][issue23]") {
   Inputs in("trust-hash");
   fs::path out = in.dir / "d";
-  ProcResult r = weft({"design", "--target", in.target.string(), "--graph", in.graph.string(), "--stages", "none",
+  ProcResult r = runWeft({"design", "--target", in.target.string(), "--graph", in.graph.string(), "--stages", "none",
                        "--resolution", "5", "--out", out.string()});
   REQUIRE(r.exitCode == 0);
   const std::string design = (out / "design.json").string();
   // the target edited after the design was made
   weft::test::writeText(in.target.string(), slurp(in.target) + "# moved a vertex, say\n");
-  r = weft({"render", design, "--color", "distance", "--image", "64x64", "--out", (in.dir / "r.png").string()}, 120);
+  r = runWeft({"render", design, "--color", "distance", "--image", "64x64", "--out", (in.dir / "r.png").string()}, 120);
   INFO(r.err);
   CHECK(r.exitCode == 2);
   CHECK(weft::test::countLines(r.err) == 1);
@@ -229,13 +229,13 @@ TEST_CASE("issue 23 (9): render --color distance and guide --fab check the hashe
   fs::create_directories(fab);
   weft::test::writeText((fab / "fab_report.json").string(),
                         R"({"schema": "weft.fab/1", "status": "ok", "design_hash": "0123456789abcdef", "pieces": []})");
-  r = weft({"guide", design, "--fab", fab.string(), "--image", "64x64", "--out", (in.dir / "g").string()}, 120);
+  r = runWeft({"guide", design, "--fab", fab.string(), "--image", "64x64", "--out", (in.dir / "g").string()}, 120);
   CHECK(r.exitCode == 2);
   CHECK(r.err.find("made from another design") != std::string::npos);
   CHECK(r.err.find(design) != std::string::npos);
   CHECK(!fs::exists(in.dir / "g" / "guide.pdf"));
   // weft fab records the design it was cut from
-  r = weft({"fab", design, "--out", (in.dir / "fab2").string()}, 120);
+  r = runWeft({"fab", design, "--out", (in.dir / "fab2").string()}, 120);
   REQUIRE(r.exitCode == 0);
   nlohmann::json rep = nlohmann::json::parse(slurp(in.dir / "fab2" / "fab_report.json"));
   CHECK(rep["design_hash"] == weft::designContentHash(weft::loadDesign(design)));
@@ -246,8 +246,8 @@ TEST_CASE("issue 23 (2): stray vertices ignored with a warning, far or mis-scale
   // one unused vertex far away: the bounding box (and everything scaled by it) ignores it
   const fs::path stray = in.dir / "stray.obj";
   weft::test::writeText(stray.string(), slurp(in.target) + "v 50 50 50\n");
-  ProcResult a = weft({"inspect", "--target", in.target.string(), "--graph", in.graph.string(), "--json", (in.dir / "a.json").string()});
-  ProcResult b = weft({"inspect", "--target", stray.string(), "--graph", in.graph.string(), "--json", (in.dir / "b.json").string()});
+  ProcResult a = runWeft({"inspect", "--target", in.target.string(), "--graph", in.graph.string(), "--json", (in.dir / "a.json").string()});
+  ProcResult b = runWeft({"inspect", "--target", stray.string(), "--graph", in.graph.string(), "--json", (in.dir / "b.json").string()});
   REQUIRE(a.exitCode == 0);
   REQUIRE(b.exitCode == 0);
   CHECK(nlohmann::json::parse(slurp(in.dir / "a.json"))["bbox_diagonal"] ==
@@ -266,7 +266,7 @@ TEST_CASE("issue 23 (2): stray vertices ignored with a warning, far or mis-scale
     writeGraph(gp, g, k.scale, k.shift);
     const std::vector<std::string> args = {"design", "--target", in.target.string(), "--graph", gp.string(), "--stages", "none",
                                            "--resolution", "5", "--out", (in.dir / k.name).string()};
-    ProcResult r = weft(args);
+    ProcResult r = runWeft(args);
     INFO(r.err);
     CHECK(r.exitCode == 2);
     CHECK(weft::test::countLines(r.err) == 1);
@@ -274,7 +274,7 @@ TEST_CASE("issue 23 (2): stray vertices ignored with a warning, far or mis-scale
     CHECK(r.err.find("--allow-far-graph") != std::string::npos);
     std::vector<std::string> allowed = args;
     allowed.push_back("--allow-far-graph");
-    CHECK(weft(allowed).exitCode == 0);
+    CHECK(runWeft(allowed).exitCode == 0);
   }
 }
 
@@ -284,7 +284,7 @@ TEST_CASE("issue 23 (11): design.json is byte-identical across runs at 1 and 2 t
   std::vector<std::string> texts;
   for (int threads : {1, 2, 1}) {
     fs::path out = in.dir / ("run" + std::to_string(texts.size()));
-    ProcResult r = weft({"design", "--target", in.target.string(), "--graph", in.graph.string(), "--stages", "1,2",
+    ProcResult r = runWeft({"design", "--target", in.target.string(), "--graph", in.graph.string(), "--stages", "1,2",
                          "--resolution", "5", "--threads", std::to_string(threads), "--out", out.string()},
                         300);
     INFO(r.err);
