@@ -217,6 +217,7 @@ void GuiApp::startFab(bool templates) {
       job.report("fab", f, step);
       return !job.cancelled();
     };
+    ensureOutputDir(dir);  // before the nesting (seconds to minutes), not after it
     auto result = std::make_shared<fab::FabResult>(fab::runFab(*design, fo));
     if (result->status == "cancelled") throw Cancelled();
     if (result->status != "ok") throw std::runtime_error("fab " + result->status + ": " + result->message);

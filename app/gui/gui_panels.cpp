@@ -78,7 +78,8 @@ void GuiApp::drawParametersPanel() {
              "accuracy (a fraction of the bounding-box diagonal, the unit of sim_fit).");
   if (m_widgets.inputDouble("Accuracy", &m_accuracy, 5e-5, "%.1e", idle)) m_autoResolution = true;
   m_accuracy = std::clamp(m_accuracy, 1e-6, 0.1);
-  if (m_widgets.inputInt("Resolution", &m_options.resolution, idle)) m_autoResolution = false;
+  // a script's out-of-range value fails (exit 2); typed values are clamped below
+  if (m_widgets.inputInt("Resolution", &m_options.resolution, idle, 5, 1000)) m_autoResolution = false;
   helpMarker("Rod edges per segment between crossings (>= 5; the paper uses 20). Used when the "
              "resolution is not chosen from the accuracy.");
   m_options.accuracy = m_autoResolution ? m_accuracy : 0;

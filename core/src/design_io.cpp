@@ -1,5 +1,6 @@
 // design.json reading and writing (schema "weft.design/1"), with validation that names the file
 // and the offending field. See weft/design.hpp for the conventions.
+#include <algorithm>
 #include <climits>
 #include <cmath>
 #include <cstdio>
@@ -313,6 +314,22 @@ Design parseDesign(const std::string& bytes, const std::string& path) {
   d.p = r.numbers(r.get(j, "p", ""), "p");
   d.x = r.numbers(r.get(j, "x", ""), "x");
   if (j.contains("source_frames")) d.sourceFrames = r.numbers(j["source_frames"], "source_frames");
+  // magnitudes: finite but absurd values (1e300) overflow the solver to inf; nothing in a design
+  // is 1e12 times larger than the target's bounding-box diagonal
+  {
+    const double limit = 1e12 * std::max(1.0, d.bboxDiagonal);
+    auto bounded = [&](const std::vector<double>& v, const std::string& field) {
+      for (size_t k = 0; k < v.size(); ++k)
+        if (std::fabs(v[k]) > limit)
+          r.fail(field + "[" + std::to_string(k) + "]", "absurd magnitude (more than 1e12 x the bounding-box diagonal)");
+    };
+    bounded(d.p, "p");
+    bounded(d.x, "x");
+    for (size_t k = 0; k < d.ribbons.size(); ++k)
+      for (const auto& q : d.ribbons[k].points)
+        if (q.cwiseAbs().maxCoeff() > limit)
+          r.fail("ribbons[" + std::to_string(k) + "].points", "absurd magnitude (more than 1e12 x the bounding-box diagonal)");
+  }
   // exact lengths: p has `resolution` entries per network segment (each segment on one ribbon)
   size_t segments = 0;
   for (const DesignRibbon& rb : d.ribbons) segments += rb.segments.size();

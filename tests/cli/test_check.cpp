@@ -23,7 +23,7 @@ TEST_CASE("weft check and compare on a small design", "[cli][check]") {
     for (auto& e : g.edges) os << "l " << e[0] + 1 << " " << e[1] + 1 << "\n";
   }
   const std::string bin = weft::test::weftBinary();
-  auto r = weft::test::runProcess({bin, "design", "--stages", "1", "--target", target, "--graph", graph, "--resolution", "6",
+  auto r = weft::test::runProcess({bin, "design", "--allow-far-graph", "--stages", "1", "--target", target, "--graph", graph, "--resolution", "6",
                                    "--threads", "1", "--out", (dir / "d").string()});
   INFO(r.err);
   REQUIRE(r.exitCode == 0);
