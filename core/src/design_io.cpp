@@ -145,10 +145,34 @@ void requireFiniteJson(const nlohmann::json& j, const std::string& what) {
 }
 
 std::string designContentHash(const Design& d) {
-  const std::string text = designJsonText(d);
+  // What the cut parts depend on: the rest shapes, widths, crossing marks and over/under, the
+  // thickness and scale, at 9 significant digits (a design saved and read back, or held in the
+  // GUI, hashes alike although its normals are renormalised on reading).
+  std::string text;
+  char buf[64];
+  auto num = [&](double v) {
+    std::snprintf(buf, sizeof buf, "%.9g,", v);
+    text += buf;
+  };
+  text += std::to_string(d.resolution) + ";";
+  num(d.thickness);
+  num(d.mmPerUnit);
+  for (const auto& c : d.crossings) text += std::to_string(c.type) + ",";
+  for (const auto& r : d.ribbons) {
+    text += ";" + r.label + (r.closed ? "c" : "o") + ":";
+    for (double v : r.restLengths) num(v);
+    text += "|";
+    for (double v : r.turningAngles) num(v);
+    text += "|";
+    for (double v : r.widths) num(v);
+    text += "|";
+    for (const auto& c : r.crossings) {
+      text += std::to_string(c.crossing) + (c.over ? "+" : "-") + std::to_string(c.edge) + "@";
+      num(c.arclength);
+    }
+  }
   unsigned long long h = 1469598103934665603ULL;
   for (unsigned char c : text) { h ^= c; h *= 1099511628211ULL; }
-  char buf[17];
   std::snprintf(buf, sizeof buf, "%016llx", h);
   return buf;
 }

@@ -90,7 +90,10 @@ TEST_CASE("topology design of a closed ring integrates back to a closed planar c
 
 TEST_CASE("design.json round trip is exact") {
   Design d = gridDesign(2, 6);
-  d.p = {1.0, 2.5, -3.25};
+  size_t segments = 0;
+  for (const auto& r : d.ribbons) segments += r.segments.size();
+  d.p.assign(segments * 6, 0.5);  // p has resolution entries per segment (the reader checks)
+  d.p[0] = 1.0, d.p[1] = 2.5, d.p[2] = -3.25;
   d.x = {0.125};
   d.metrics["sim_fit"] = 0.0123;
   d.crossings[1].separationForce = 0.5;

@@ -100,8 +100,9 @@ void stripRunTimings(Design& design);
 // NaN, an infinity or a null: every JSON writer checks this before writing (JSON has no inf/NaN).
 void requireFiniteJson(const nlohmann::json& j, const std::string& what);
 
-// Hash of a design's content (FNV-1a 64 of designJsonText, 16 hex digits): what fab_report.json
-// records of the design it was made from, so that `weft guide --fab` can check the pair.
+// Hash of what a design's cut parts depend on (rest shapes, widths, crossing marks, over/under,
+// thickness, scale; FNV-1a 64, 16 hex digits): what fab_report.json records of the design it was
+// made from, so that `weft guide --fab` can check the pair.
 std::string designContentHash(const Design& design);
 
 // Content hash used in design.json (FNV-1a 64 of the file bytes, 16 hex digits; "" if unreadable).
