@@ -226,7 +226,7 @@ TEST_CASE("field-aligned graph on a flat square: no interior singularity, straig
   }
 }
 
-TEST_CASE("--crossings: the spacing is chosen to give about that many crossings", "[field_graph]") {
+TEST_CASE("crossing-count target (--crossings): the spacing is chosen to give about that many crossings", "[field_graph]") {
   const TriangleMesh sphere = weft::makeIcosphere(4);
   for (auto method : {weft::GraphMethod::FieldAligned, weft::GraphMethod::Isotropic}) {
     weft::AutoGraphOptions opt;
